@@ -1,0 +1,134 @@
+//! Rays, orthonormal frames and robust ray-origin offsetting.
+
+use glam::{Vec3, Vec3A};
+
+/// A ray `origin + t·dir` for `t` in `(0, t_max)`. `dir` need not be unit
+/// length for occlusion queries but is for everything that measures distance.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub t_max: f32,
+}
+
+impl Ray {
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Ray {
+            origin,
+            dir,
+            t_max: f32::INFINITY,
+        }
+    }
+
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + t * self.dir
+    }
+}
+
+/// An orthonormal basis with `n` as local +z (Duff et al. 2017, "Building an
+/// Orthonormal Basis, Revisited": branch-free and exact for any unit `n`).
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub s: Vec3,
+    pub t: Vec3,
+    pub n: Vec3,
+}
+
+impl Frame {
+    pub fn from_normal(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { s, t, n }
+    }
+
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.s * v.x + self.t * v.y + self.n * v.z
+    }
+}
+
+/// Moves a ray origin `p` off the surface with geometric normal `n` (unit,
+/// pointing to the side the new ray leaves on), so that the new ray cannot
+/// re-hit the surface it starts on.
+///
+/// Wächter & Binder, "A Fast and Robust Method for Avoiding
+/// Self-Intersection", Ray Tracing Gems ch. 6: the offset is a fixed number
+/// of float ULPs of each coordinate (so it scales with the magnitude of the
+/// hit point and works at any scene scale or distance from the origin), with
+/// a small absolute offset near zero where ULPs vanish.
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65_536.0;
+    const INT_SCALE: f32 = 256.0;
+    let of_i = (n * INT_SCALE).as_ivec3();
+    let bump = |x: f32, o: i32| -> f32 {
+        let bits = x.to_bits() as i32;
+        let moved = if x < 0.0 { bits - o } else { bits + o };
+        f32::from_bits(moved as u32)
+    };
+    let p_i = Vec3::new(bump(p.x, of_i.x), bump(p.y, of_i.y), bump(p.z, of_i.z));
+    let pick = |x: f32, xi: f32, nx: f32| {
+        if x.abs() < ORIGIN { x + FLOAT_SCALE * nx } else { xi }
+    };
+    Vec3::new(
+        pick(p.x, p_i.x, n.x),
+        pick(p.y, p_i.y, n.y),
+        pick(p.z, p_i.z, n.z),
+    )
+}
+
+/// Reflection of `wo` about `n` (both pointing away from the surface).
+#[inline]
+pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
+    2.0 * wo.dot(n) * n - wo
+}
+
+#[inline]
+pub fn to_a(v: Vec3) -> Vec3A {
+    Vec3A::from(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_is_orthonormal() {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.4, 0.866).normalize(),
+            Vec3::new(1e-8, 0.0, -1.0).normalize(),
+        ] {
+            let f = Frame::from_normal(n);
+            assert!((f.s.length() - 1.0).abs() < 1e-5);
+            assert!((f.t.length() - 1.0).abs() < 1e-5);
+            assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5);
+            let v = Vec3::new(0.2, 0.5, -0.7);
+            assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn offset_moves_to_the_normal_side_at_any_scale() {
+        for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e4, 1e5] {
+            let p = Vec3::new(0.37, -1.3, 2.1) * scale;
+            let n = Vec3::new(0.0, 1.0, 0.0);
+            let q = offset_ray_origin(p, n);
+            assert!(q.y > p.y, "scale {scale}");
+            // Offset is tiny relative to the coordinate magnitude.
+            assert!((q - p).length() <= 1e-3 * p.length().max(1.0), "scale {scale}");
+            let q2 = offset_ray_origin(p, -n);
+            assert!(q2.y < p.y);
+        }
+    }
+}

@@ -1,0 +1,138 @@
+//! Reading and writing images: OpenEXR (float, linear, no tone mapping) and
+//! PNG (sRGB, 8 bit, with exposure). Writes are atomic: a temporary file in
+//! the same folder, renamed over the target, so an existing output is never
+//! left half-written.
+
+use crate::color::{linear_to_srgb, srgb_to_linear};
+use crate::error::ImageError;
+use crate::film::Image;
+use crate::Rgb;
+use image::ImageFormat;
+use std::path::{Path, PathBuf};
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
+    ImageError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+fn format_of(path: &Path) -> Result<ImageFormat, ImageError> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("exr") => Ok(ImageFormat::OpenExr),
+        Some("png") => Ok(ImageFormat::Png),
+        _ => Err(ImageError::UnsupportedFormat { path: path.to_path_buf() }),
+    }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// Writes `image` to `path`, choosing the format by extension. PNG output
+/// is `linear × 2^exposure`, clamped, sRGB-encoded; EXR ignores `exposure`.
+pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), ImageError> {
+    let format = format_of(path)?;
+    let tmp = temp_path(path);
+    let result = match format {
+        ImageFormat::OpenExr => {
+            let data: Vec<f32> = image
+                .pixels
+                .iter()
+                .flat_map(|p| {
+                    let p = if p.is_finite() { *p } else { Rgb::ZERO };
+                    [p.x, p.y, p.z]
+                })
+                .collect();
+            let buf = image::Rgb32FImage::from_raw(image.width, image.height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+            buf.save_with_format(&tmp, ImageFormat::OpenExr)
+        }
+        _ => {
+            let scale = 2f32.powf(exposure);
+            let data: Vec<u8> = image
+                .pixels
+                .iter()
+                .flat_map(|p| {
+                    let q = *p * scale;
+                    [q.x, q.y, q.z].map(|v| (linear_to_srgb(v) * 255.0 + 0.5) as u8)
+                })
+                .collect();
+            let buf = image::RgbImage::from_raw(image.width, image.height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+            buf.save_with_format(&tmp, ImageFormat::Png)
+        }
+    };
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}
+
+/// Reads an EXR (linear) or PNG (sRGB-decoded to linear) image.
+pub fn read_image(path: &Path) -> Result<Image, ImageError> {
+    let format = format_of(path)?;
+    let reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
+    let mut reader = reader;
+    reader.set_format(format);
+    let dynimg = reader.decode().map_err(|e| io_err(path, e))?;
+    let (width, height) = (dynimg.width(), dynimg.height());
+    let pixels = match format {
+        ImageFormat::OpenExr => dynimg
+            .into_rgb32f()
+            .pixels()
+            .map(|p| Rgb::new(p[0], p[1], p[2]))
+            .collect(),
+        _ => dynimg
+            .into_rgb8()
+            .pixels()
+            .map(|p| Rgb::new(srgb_to_linear(p[0] as f32 / 255.0), srgb_to_linear(p[1] as f32 / 255.0), srgb_to_linear(p[2] as f32 / 255.0)))
+            .collect(),
+    };
+    Ok(Image { width, height, pixels })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trip_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.exr");
+        let mut img = Image::new(3, 2);
+        for (i, px) in img.pixels.iter_mut().enumerate() {
+            *px = Rgb::new(i as f32 * 0.37, 12.5, 1e-3);
+        }
+        write_image(&p, &img, 0.0).unwrap();
+        assert_eq!(read_image(&p).unwrap(), img);
+        // No temporary file is left behind.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn png_is_srgb_encoded() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        let mut img = Image::new(1, 1);
+        img.pixels[0] = Rgb::new(0.5, 2.0, 0.0);
+        write_image(&p, &img, 0.0).unwrap();
+        let back = read_image(&p).unwrap();
+        assert!((back.pixels[0].x - 0.5).abs() < 0.01);
+        assert_eq!(back.pixels[0].y, 1.0);
+        assert!(write_image(&dir.path().join("a.bmp"), &img, 0.0).is_err());
+    }
+
+    #[test]
+    fn reads_the_kit_reference() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-diffuse.ref.exr");
+        let img = read_image(&p).unwrap();
+        assert_eq!((img.width, img.height), (320, 240));
+        let m = img.mean();
+        // The sidecar's image_mean_rgb.
+        assert!((m.x - 0.308358).abs() < 1e-4 && (m.y - 0.202416).abs() < 1e-4 && (m.z - 0.058242).abs() < 1e-4, "{m:?}");
+    }
+}

@@ -1,0 +1,460 @@
+//! glTF 2.0 loading (`.gltf` with external or embedded buffers, `.glb`).
+//! The only module that sees `gltf` types: it turns a file into a plain
+//! [`SceneDescription`], following the conventions of the scene kit
+//! (`tests/scenes/README.md`).
+
+use super::{Camera, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
+use crate::Rgb;
+use crate::error::LoadError;
+use crate::material::{Material, TextureRef};
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use gltf::khr_lights_punctual::Kind as LightKind;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Extensions whose meaning we implement (a file may require these).
+const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_materials_emissive_strength",
+    // Glass is a closed solid without absorption, which is what we render;
+    // attenuation (absorption) is warned about per material.
+    "KHR_materials_volume",
+];
+
+/// Deepest node hierarchy followed (guards against cyclic `children`).
+const MAX_NODE_DEPTH: usize = 256;
+
+/// Loads a glTF or GLB file.
+pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let base = path.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    load_gltf_slice(&bytes, base, path, &name)
+}
+
+/// Loads from bytes. External URIs resolve against `base` (none: only
+/// embedded data is allowed). `path` names the source in errors.
+pub fn load_gltf_slice(bytes: &[u8], base: Option<&Path>, path: &Path, name: &str) -> Result<SceneDescription, LoadError> {
+    let invalid = |reason: String| LoadError::Invalid {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let parse_err = |e: gltf::Error| LoadError::Parse {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
+    let mut root = document.into_json();
+    let unsupported: Vec<&str> = root
+        .extensions_required
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        .collect();
+    if !unsupported.is_empty() {
+        return Err(LoadError::UnsupportedExtension {
+            path: path.to_path_buf(),
+            names: unsupported.join(", "),
+        });
+    }
+    let mut warnings = Vec::new();
+    for e in &root.extensions_used {
+        if !SUPPORTED_EXTENSIONS.contains(&e.as_str()) {
+            warnings.push(format!("ignoring optional glTF extension {e}"));
+        }
+    }
+    // Required extensions are checked above against our own list (which is
+    // wider than the gltf crate's); validate everything else.
+    root.extensions_required.clear();
+    let document = gltf::Document::from_json(root).map_err(parse_err)?;
+
+    let buffers = load_buffers(&document, base, blob, path)?;
+    let mut loader = Loader {
+        path: path.to_path_buf(),
+        buffers: &buffers,
+        desc: SceneDescription {
+            name: name.to_string(),
+            warnings,
+            ..Default::default()
+        },
+        default_material: None,
+        texture_map: HashMap::new(),
+        base,
+    };
+    for m in document.materials() {
+        let mat = loader.material(&m)?;
+        loader.desc.materials.push(mat);
+    }
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .ok_or_else(|| invalid("the file has no scene".into()))?;
+    loader.desc.image_size = image_size_from_extras(scene.extras());
+    let mut camera = None;
+    for node in scene.nodes() {
+        loader.node(&node, Mat4::IDENTITY, 0, &mut camera)?;
+    }
+    loader.desc.camera = camera;
+    Ok(loader.desc)
+}
+
+fn load_buffers(
+    document: &gltf::Document,
+    base: Option<&Path>,
+    mut blob: Option<Vec<u8>>,
+    path: &Path,
+) -> Result<Vec<gltf::buffer::Data>, LoadError> {
+    let mut out = Vec::new();
+    for buffer in document.buffers() {
+        let what = match buffer.source() {
+            gltf::buffer::Source::Bin => "the GLB binary chunk".to_string(),
+            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => "an embedded data URI".to_string(),
+            gltf::buffer::Source::Uri(u) => format!("{u:?}"),
+        };
+        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob).map_err(|e| {
+            LoadError::Invalid {
+                path: path.to_path_buf(),
+                reason: format!("buffer {} ({what}): {e}", buffer.index()),
+            }
+        })?;
+        if data.len() < buffer.length() {
+            return Err(LoadError::Invalid {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "buffer {} ({what}) is {} bytes, shorter than the {} bytes the file declares",
+                    buffer.index(),
+                    data.len(),
+                    buffer.length()
+                ),
+            });
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+fn image_size_from_extras(extras: &gltf::json::Extras) -> Option<(u32, u32)> {
+    let raw = extras.as_ref()?;
+    let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+    let w = v.get("image_width")?.as_u64()?;
+    let h = v.get("image_height")?.as_u64()?;
+    (w > 0 && h > 0 && w <= 1 << 15 && h <= 1 << 15).then_some((w as u32, h as u32))
+}
+
+struct Loader<'a> {
+    path: PathBuf,
+    buffers: &'a [gltf::buffer::Data],
+    desc: SceneDescription,
+    default_material: Option<u32>,
+    /// glTF texture index → our texture index.
+    texture_map: HashMap<usize, usize>,
+    base: Option<&'a Path>,
+}
+
+impl Loader<'_> {
+    fn invalid(&self, reason: String) -> LoadError {
+        LoadError::Invalid {
+            path: self.path.clone(),
+            reason,
+        }
+    }
+
+    fn material(&mut self, m: &gltf::Material) -> Result<Material, LoadError> {
+        let label = m.name().map_or_else(|| format!("material {}", m.index().unwrap_or(0)), |n| format!("material {n:?}"));
+        let pbr = m.pbr_metallic_roughness();
+        let bc = pbr.base_color_factor();
+        let mut mat = Material {
+            name: m.name().unwrap_or("unnamed").to_string(),
+            base_color: Rgb::new(bc[0], bc[1], bc[2]),
+            metallic: pbr.metallic_factor(),
+            roughness: pbr.roughness_factor(),
+            double_sided: m.double_sided(),
+            ..Material::default()
+        };
+        mat.base_color_texture = self.texture_ref(pbr.base_color_texture(), &label)?;
+        mat.metallic_roughness_texture = self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
+        if let Some(t) = m.transmission() {
+            mat.transmission = t.transmission_factor();
+            if t.transmission_texture().is_some() {
+                self.desc.warnings.push(format!("{label}: transmission texture ignored"));
+            }
+        }
+        if let Some(ior) = m.ior() {
+            mat.ior = if ior.is_finite() && ior >= 1.0 { ior } else { 1.5 };
+        }
+        if let Some(s) = m.specular() {
+            mat.specular = s.specular_factor();
+            let c = s.specular_color_factor();
+            mat.specular_color = Rgb::new(c[0], c[1], c[2]);
+        }
+        if let Some(v) = m.volume()
+            && v.attenuation_distance().is_finite()
+        {
+            self.desc.warnings.push(format!("{label}: volume attenuation ignored (glass is clear)"));
+        }
+        let e = m.emissive_factor();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        mat.emission = Rgb::new(e[0], e[1], e[2]) * strength;
+        if !mat.emission.is_finite() || mat.emission.min_element() < 0.0 {
+            self.desc.warnings.push(format!("{label}: invalid emission {:?} set to black", mat.emission));
+            mat.emission = Rgb::ZERO;
+        }
+        mat.emissive_texture = self.texture_ref(m.emissive_texture(), &label)?;
+        if mat.transmission > 0.0 && mat.transmission < 1.0 {
+            self.desc.warnings.push(format!(
+                "{label}: partial transmission {} rendered as {}",
+                mat.transmission,
+                if mat.is_transmissive() { "clear glass" } else { "opaque" }
+            ));
+        }
+        if mat.is_transmissive() && mat.roughness > 0.0 {
+            self.desc.warnings.push(format!("{label}: rough transmission rendered as smooth glass"));
+        }
+        if !mat.base_color.is_finite() {
+            mat.base_color = Rgb::splat(0.5);
+        }
+        Ok(mat)
+    }
+
+    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, label: &str) -> Result<Option<TextureRef>, LoadError> {
+        let Some(info) = info else {
+            return Ok(None);
+        };
+        if info.tex_coord() != 0 {
+            self.desc
+                .warnings
+                .push(format!("{label}: texture uses TEXCOORD_{}, only TEXCOORD_0 is read", info.tex_coord()));
+        }
+        let tex = info.texture();
+        let index = match self.texture_map.get(&tex.index()) {
+            Some(&i) => i,
+            None => {
+                let t = self.texture(&tex)?;
+                self.desc.textures.push(t);
+                let i = self.desc.textures.len() - 1;
+                self.texture_map.insert(tex.index(), i);
+                i
+            }
+        };
+        Ok(Some(TextureRef {
+            texture: index,
+            tex_coord: 0,
+        }))
+    }
+
+    fn texture(&self, tex: &gltf::Texture) -> Result<Texture, LoadError> {
+        use gltf::image::Format;
+        let image = tex.source();
+        let what = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => format!("image {} ({uri:?})", image.index()),
+            _ => format!("image {}", image.index()),
+        };
+        let data = gltf::image::Data::from_source(image.source(), self.base, self.buffers)
+            .map_err(|e| self.invalid(format!("{what}: {e}")))?;
+        let n = (data.width as usize) * (data.height as usize);
+        let px = &data.pixels;
+        let get8 = |i: usize| px.get(i).copied().unwrap_or(0);
+        let get16 = |i: usize| (u16::from_le_bytes([get8(2 * i), get8(2 * i + 1)]) >> 8) as u8;
+        let getf = |i: usize| {
+            let b = [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)];
+            (f32::from_le_bytes(b).clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+        };
+        let texels: Vec<[u8; 4]> = (0..n)
+            .map(|i| match data.format {
+                Format::R8 => [get8(i), get8(i), get8(i), 255],
+                Format::R8G8 => [get8(2 * i), get8(2 * i + 1), 0, 255],
+                Format::R8G8B8 => [get8(3 * i), get8(3 * i + 1), get8(3 * i + 2), 255],
+                Format::R8G8B8A8 => [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)],
+                Format::R16 => [get16(i), get16(i), get16(i), 255],
+                Format::R16G16 => [get16(2 * i), get16(2 * i + 1), 0, 255],
+                Format::R16G16B16 => [get16(3 * i), get16(3 * i + 1), get16(3 * i + 2), 255],
+                Format::R16G16B16A16 => [get16(4 * i), get16(4 * i + 1), get16(4 * i + 2), get16(4 * i + 3)],
+                Format::R32G32B32FLOAT => [getf(3 * i), getf(3 * i + 1), getf(3 * i + 2), 255],
+                Format::R32G32B32A32FLOAT => [getf(4 * i), getf(4 * i + 1), getf(4 * i + 2), getf(4 * i + 3)],
+            })
+            .collect();
+        let wrap = |m: gltf::texture::WrappingMode| match m {
+            gltf::texture::WrappingMode::Repeat => WrapMode::Repeat,
+            gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
+            gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
+        };
+        let sampler = tex.sampler();
+        Ok(Texture {
+            width: data.width,
+            height: data.height,
+            texels,
+            wrap_s: wrap(sampler.wrap_s()),
+            wrap_t: wrap(sampler.wrap_t()),
+        })
+    }
+
+    fn default_material(&mut self) -> u32 {
+        *self.default_material.get_or_insert_with(|| {
+            self.desc.materials.push(Material::default());
+            (self.desc.materials.len() - 1) as u32
+        })
+    }
+
+    fn node(&mut self, node: &gltf::Node, parent: Mat4, depth: usize, camera: &mut Option<Camera>) -> Result<(), LoadError> {
+        if depth > MAX_NODE_DEPTH {
+            return Err(self.invalid(format!(
+                "node hierarchy deeper than {MAX_NODE_DEPTH} levels (cyclic children?) at node {}",
+                node.index()
+            )));
+        }
+        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        let world = parent * local;
+        if !world.is_finite() {
+            self.desc.warnings.push(format!("node {}: non-finite transform, skipped", node.index()));
+            return Ok(());
+        }
+        if let Some(mesh) = node.mesh() {
+            self.mesh(&mesh, world)?;
+        }
+        if camera.is_none()
+            && let Some(cam) = node.camera()
+        {
+            match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => *camera = Some(Camera::from_world_matrix(world, p.yfov())),
+                gltf::camera::Projection::Orthographic(_) => self
+                    .desc
+                    .warnings
+                    .push(format!("node {}: orthographic cameras are not supported, skipped", node.index())),
+            }
+        }
+        if let Some(light) = node.light() {
+            self.light(&light, world);
+        }
+        for child in node.children() {
+            self.node(&child, world, depth + 1, camera)?;
+        }
+        Ok(())
+    }
+
+    fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world: Mat4) {
+        let c = light.color();
+        let value = Rgb::new(c[0], c[1], c[2]) * light.intensity();
+        let label = light.name().map_or_else(|| format!("light {}", light.index()), |n| format!("light {n:?}"));
+        if !value.is_finite() || value.min_element() < 0.0 {
+            self.desc.warnings.push(format!("{label}: invalid colour/intensity, skipped"));
+            return;
+        }
+        if light.range().is_some() {
+            self.desc.warnings.push(format!("{label}: range cut-off ignored (inverse-square fall-off only)"));
+        }
+        let position = world.transform_point3(Vec3::ZERO);
+        let direction = world.transform_vector3(-Vec3::Z).try_normalize().unwrap_or(-Vec3::Z);
+        let p = match light.kind() {
+            LightKind::Point => PunctualLight::Point { position, intensity: value },
+            LightKind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => PunctualLight::Spot {
+                position,
+                direction,
+                intensity: value,
+                inner_cone: inner_cone_angle,
+                outer_cone: outer_cone_angle,
+            },
+            LightKind::Directional => PunctualLight::Directional {
+                direction,
+                irradiance: value,
+            },
+        };
+        self.desc.lights.push(p);
+    }
+
+    fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), LoadError> {
+        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+        let flip = Mat3::from_mat4(world).determinant() < 0.0;
+        for prim in mesh.primitives() {
+            let label = format!("mesh {} ({}) primitive {}", mesh.index(), mesh.name().unwrap_or("unnamed"), prim.index());
+            use gltf::mesh::Mode;
+            let mode = prim.mode();
+            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+                self.desc.warnings.push(format!("{label}: {mode:?} primitives are not rendered"));
+                continue;
+            }
+            let buffers = self.buffers;
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+            let positions: Vec<Vec3> = match reader.read_positions() {
+                Some(it) => it.map(Vec3::from).collect(),
+                None if prim.get(&gltf::Semantic::Positions).is_some() => {
+                    return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
+                }
+                None => return Err(self.invalid(format!("{label}: has no POSITION attribute"))),
+            };
+            let declared = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
+            if positions.len() != declared {
+                return Err(self.invalid(format!(
+                    "{label}: POSITION accessor declares {declared} vertices but its buffer holds {}",
+                    positions.len()
+                )));
+            }
+            let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
+            let normals = match normals {
+                Some(n) if n.len() == positions.len() => Some(n),
+                Some(_) => {
+                    self.desc.warnings.push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
+                    None
+                }
+                None => None,
+            };
+            let uvs: Option<Vec<Vec2>> = reader
+                .read_tex_coords(0)
+                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
+                .filter(|t| t.len() == positions.len());
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(it) => it.into_u32().collect(),
+                None if prim.indices().is_some() => {
+                    return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
+                }
+                None => (0..positions.len() as u32).collect(),
+            };
+            if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+                return Err(self.invalid(format!(
+                    "{label}: vertex index {bad} out of range ({} vertices)",
+                    positions.len()
+                )));
+            }
+            let tris: Vec<[u32; 3]> = match mode {
+                Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+                Mode::TriangleStrip => (2..indices.len())
+                    .map(|i| {
+                        if i % 2 == 0 {
+                            [indices[i - 2], indices[i - 1], indices[i]]
+                        } else {
+                            [indices[i - 1], indices[i - 2], indices[i]]
+                        }
+                    })
+                    .collect(),
+                _ => (2..indices.len()).map(|i| [indices[0], indices[i - 1], indices[i]]).collect(),
+            };
+            let material = match prim.material().index() {
+                Some(i) if i < self.desc.materials.len() => i as u32,
+                _ => self.default_material(),
+            };
+            let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
+            let world_n: Option<Vec<Vec3>> = normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
+            for mut t in tris {
+                if flip {
+                    t.swap(1, 2);
+                }
+                let idx = t.map(|i| i as usize);
+                self.desc.triangles.push(TriangleDesc {
+                    positions: idx.map(|i| world_pos[i]),
+                    normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
+                    uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
+                    material,
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,318 @@
+//! Lights and the power-proportional light sampler.
+
+use super::{Accel, Bounds, PunctualLight};
+use crate::Rgb;
+use crate::color::luminance;
+use crate::sampling::{AliasTable, uniform_triangle};
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+#[derive(Clone, Copy, Debug)]
+pub enum Light {
+    /// An emissive triangle: Lambertian emitter of radiance `le` from its
+    /// front face (`prim` is its BVH slot).
+    Triangle { prim: u32, le: Rgb, area: f32 },
+    Point { position: Vec3, intensity: Rgb },
+    Spot {
+        position: Vec3,
+        /// Unit axis the spot points along.
+        direction: Vec3,
+        intensity: Rgb,
+        cos_inner: f32,
+        cos_outer: f32,
+    },
+    /// Light travelling along `direction` (unit).
+    Directional { direction: Vec3, irradiance: Rgb },
+}
+
+impl Light {
+    pub fn from_punctual(p: PunctualLight) -> Light {
+        match p {
+            PunctualLight::Point { position, intensity } => Light::Point { position, intensity },
+            PunctualLight::Spot {
+                position,
+                direction,
+                intensity,
+                inner_cone,
+                outer_cone,
+            } => {
+                let outer = outer_cone.clamp(1e-4, PI / 2.0);
+                let inner = inner_cone.clamp(0.0, outer);
+                Light::Spot {
+                    position,
+                    direction: direction.try_normalize().unwrap_or(-Vec3::Z),
+                    intensity,
+                    cos_inner: inner.cos(),
+                    cos_outer: outer.cos(),
+                }
+            }
+            PunctualLight::Directional { direction, irradiance } => Light::Directional {
+                direction: direction.try_normalize().unwrap_or(-Vec3::Y),
+                irradiance,
+            },
+        }
+    }
+
+    /// True for lights with no area (point, spot, directional).
+    pub fn is_delta(&self) -> bool {
+        !matches!(self, Light::Triangle { .. })
+    }
+
+    /// Total emitted power (luminance), for choosing lights in proportion.
+    pub fn power(&self, scene_bounds: &Bounds) -> f32 {
+        match *self {
+            Light::Triangle { le, area, .. } => PI * area * luminance(le),
+            Light::Point { intensity, .. } => 4.0 * PI * luminance(intensity),
+            Light::Spot {
+                intensity,
+                cos_inner,
+                cos_outer,
+                ..
+            } => 2.0 * PI * (1.0 - 0.5 * (cos_inner + cos_outer)) * luminance(intensity),
+            Light::Directional { irradiance, .. } => {
+                let r = scene_bounds.radius();
+                PI * r * r * luminance(irradiance)
+            }
+        }
+    }
+}
+
+/// glTF spot fall-off (the spec's reference implementation): a squared
+/// linear ramp in cos θ between the outer and inner cone.
+pub fn spot_falloff(cos_theta: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+    let scale = 1.0 / (cos_inner - cos_outer).max(1e-3);
+    let a = ((cos_theta - cos_outer) * scale).clamp(0.0, 1.0);
+    a * a
+}
+
+/// Light sample for next-event estimation from a reference point.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// Index of the chosen light.
+    pub light: usize,
+    /// Unit direction from the reference point towards the light.
+    pub wi: Vec3,
+    /// Point on the light (for the shadow ray); for directional lights a
+    /// point beyond the scene.
+    pub p_light: Vec3,
+    /// Geometric normal at `p_light` (zero for punctual lights).
+    pub n_light: Vec3,
+    /// Incident radiance (area lights) or `intensity/d²` / irradiance
+    /// (delta lights), *not* divided by the pdf.
+    pub li: Rgb,
+    /// Solid-angle pdf including the light choice; for delta lights the
+    /// probability of choosing the light.
+    pub pdf: f32,
+    pub is_delta: bool,
+}
+
+/// Chooses lights in proportion to their power (alias table).
+#[derive(Clone, Debug, Default)]
+pub struct LightSampler {
+    table: AliasTable,
+    scene_radius: f32,
+    scene_center: Vec3,
+}
+
+impl LightSampler {
+    pub fn new(lights: &[Light], _accel: &Accel, bounds: &Bounds) -> Self {
+        let powers: Vec<f32> = lights.iter().map(|l| l.power(bounds)).collect();
+        LightSampler {
+            table: AliasTable::new(&powers),
+            scene_radius: bounds.radius().max(1e-3),
+            scene_center: if bounds.is_empty() { Vec3::ZERO } else { bounds.center() },
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.table.is_empty()
+    }
+
+    /// Probability of choosing light `i`.
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.table.pmf(i)
+    }
+
+    /// Picks a light from `u`; returns its index, pmf and a leftover uniform.
+    pub fn choose(&self, u: f32) -> Option<(usize, f32, f32)> {
+        if self.table.is_empty() {
+            return None;
+        }
+        let (i, rest) = self.table.sample(u);
+        Some((i, self.table.pmf(i), rest))
+    }
+
+    /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
+    pub fn sample_li(&self, lights: &[Light], accel: &Accel, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+        let (i, pmf, _) = self.choose(u_light)?;
+        let s = match lights[i] {
+            Light::Triangle { prim, le, area } => {
+                let b = uniform_triangle(u);
+                let q = accel.point(prim, b.x, b.y);
+                let n = accel.geometric_normal(prim);
+                let d = q - p;
+                let dist2 = d.length_squared();
+                let wi = d.try_normalize()?;
+                let cos_l = -wi.dot(n);
+                if cos_l <= 0.0 || area <= 0.0 {
+                    return None;
+                }
+                LightSample {
+                    light: i,
+                    wi,
+                    p_light: q,
+                    n_light: n,
+                    li: le,
+                    pdf: pmf * dist2 / (cos_l * area),
+                    is_delta: false,
+                }
+            }
+            Light::Point { position, intensity } => {
+                let d = position - p;
+                let wi = d.try_normalize()?;
+                LightSample {
+                    light: i,
+                    wi,
+                    p_light: position,
+                    n_light: Vec3::ZERO,
+                    li: intensity / d.length_squared(),
+                    pdf: pmf,
+                    is_delta: true,
+                }
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_inner,
+                cos_outer,
+            } => {
+                let d = position - p;
+                let wi = d.try_normalize()?;
+                let fall = spot_falloff(direction.dot(-wi), cos_inner, cos_outer);
+                if fall <= 0.0 {
+                    return None;
+                }
+                LightSample {
+                    light: i,
+                    wi,
+                    p_light: position,
+                    n_light: Vec3::ZERO,
+                    li: intensity * fall / d.length_squared(),
+                    pdf: pmf,
+                    is_delta: true,
+                }
+            }
+            Light::Directional { direction, irradiance } => {
+                let wi = -direction;
+                let far = (p - self.scene_center).length() + 2.0 * self.scene_radius;
+                LightSample {
+                    light: i,
+                    wi,
+                    p_light: p + wi * far,
+                    n_light: Vec3::ZERO,
+                    li: irradiance,
+                    pdf: pmf,
+                    is_delta: true,
+                }
+            }
+        };
+        (s.pdf > 0.0 && s.pdf.is_finite() && s.li.max_element() > 0.0).then_some(s)
+    }
+
+    /// Solid-angle pdf with which `sample_li` from `p` picks the point `q`
+    /// (normal `n`) on emissive-triangle light `light` (for MIS).
+    pub fn pdf_triangle(&self, light: usize, area: f32, p: Vec3, q: Vec3, n: Vec3) -> f32 {
+        let d = q - p;
+        let dist2 = d.length_squared();
+        let Some(wi) = d.try_normalize() else {
+            return 0.0;
+        };
+        let cos_l = -wi.dot(n);
+        if cos_l <= 0.0 || area <= 0.0 {
+            return 0.0;
+        }
+        self.pmf(light) * dist2 / (cos_l * area)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn quad_accel() -> (Accel, Vec<Light>, Bounds) {
+        // A 1×1 emitter at y = 1 facing down, and a point light.
+        let a = Vec3::new(0.0, 1.0, 0.0);
+        let b = Vec3::new(1.0, 1.0, 0.0);
+        let c = Vec3::new(1.0, 1.0, 1.0);
+        let d = Vec3::new(0.0, 1.0, 1.0);
+        let (accel, _) = Accel::build(vec![[a, b, c], [a, c, d]]);
+        let mut lights: Vec<Light> = (0..2)
+            .map(|prim| Light::Triangle {
+                prim,
+                le: Rgb::splat(2.0),
+                area: accel.area(prim),
+            })
+            .collect();
+        lights.push(Light::Point {
+            position: Vec3::new(0.5, 2.0, 0.5),
+            intensity: Rgb::splat(1.0 / (4.0 * PI) * 2.0 * PI),
+        });
+        let mut bounds = Bounds::EMPTY;
+        bounds.grow(Vec3::ZERO);
+        bounds.grow(Vec3::ONE);
+        (accel, lights, bounds)
+    }
+
+    #[test]
+    fn light_choice_is_proportional_to_power() {
+        let (accel, lights, bounds) = quad_accel();
+        let s = LightSampler::new(&lights, &accel, &bounds);
+        // Emitter power π·A·L = π·1·2 = 2π, split over two triangles; the
+        // point light has 4π·I = 2π.
+        assert!((s.pmf(0) - 0.25).abs() < 1e-5);
+        assert!((s.pmf(1) - 0.25).abs() < 1e-5);
+        assert!((s.pmf(2) - 0.5).abs() < 1e-5);
+    }
+
+    #[test]
+    fn area_light_pdf_matches_sampling_and_integrates_irradiance() {
+        let (accel, mut lights, bounds) = quad_accel();
+        lights.pop();
+        let sampler = LightSampler::new(&lights, &accel, &bounds);
+        let p = Vec3::new(0.3, 0.0, 0.6);
+        let mut rng = Rng::for_key(5, 0, 0);
+        // Irradiance at p from the quad via light sampling, vs. by cosine
+        // sampling the hemisphere and checking which rays hit the quad.
+        let n = 200_000;
+        let mut e_light = 0.0f64;
+        for _ in 0..n {
+            if let Some(s) = sampler.sample_li(&lights, &accel, p, rng.uniform(), rng.uniform2()) {
+                // The returned pdf agrees with pdf_triangle for the same point.
+                let Light::Triangle { area, .. } = lights[s.light] else { panic!("not a triangle light") };
+                let pdf = sampler.pdf_triangle(s.light, area, p, s.p_light, s.n_light);
+                assert!((pdf - s.pdf).abs() < 1e-3 * pdf, "{pdf} vs {}", s.pdf);
+                e_light += (s.li.x * s.wi.y.max(0.0) / s.pdf) as f64;
+            }
+        }
+        e_light /= n as f64;
+        let mut e_bsdf = 0.0f64;
+        let frame = crate::geometry::Frame::from_normal(Vec3::Y);
+        for _ in 0..n {
+            let w = frame.to_world(crate::sampling::cosine_hemisphere(rng.uniform2()));
+            if accel.intersect(&crate::geometry::Ray::new(p, w)).is_some() {
+                e_bsdf += (2.0 * PI) as f64; // L·cos/pdf = L·π
+            }
+        }
+        e_bsdf /= n as f64;
+        assert!((e_light - e_bsdf).abs() < 0.01 * e_bsdf, "{e_light} vs {e_bsdf}");
+    }
+
+    #[test]
+    fn spot_falloff_is_one_inside_zero_outside() {
+        assert_eq!(spot_falloff(1.0, 0.9, 0.8), 1.0);
+        assert_eq!(spot_falloff(0.7, 0.9, 0.8), 0.0);
+        assert!((spot_falloff(0.85, 0.9, 0.8) - 0.25).abs() < 1e-5);
+    }
+}

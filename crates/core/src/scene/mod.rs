@@ -1,0 +1,362 @@
+//! Scenes: what a file describes (`SceneDescription`, plain data) and what
+//! the renderer traces (`Scene`: triangles in BVH order, lights, camera).
+
+mod accel;
+mod camera;
+pub mod default_scene;
+mod gltf_loader;
+mod light;
+mod texture;
+
+pub use accel::{Accel, Hit};
+pub use camera::Camera;
+pub use gltf_loader::load_gltf;
+pub use light::{Light, LightSample, LightSampler};
+pub use texture::{Texture, WrapMode};
+
+use crate::Rgb;
+use crate::material::{Bsdf, Material, ShadingParams, TextureRef};
+use glam::{Vec2, Vec3};
+
+/// Axis-aligned bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Bounds {
+    pub const EMPTY: Bounds = Bounds {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    pub fn grow(&mut self, p: Vec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.min.cmpgt(self.max).any()
+    }
+
+    pub fn center(&self) -> Vec3 {
+        0.5 * (self.min + self.max)
+    }
+
+    pub fn diagonal(&self) -> Vec3 {
+        if self.is_empty() { Vec3::ZERO } else { self.max - self.min }
+    }
+
+    /// Radius of the bounding sphere about `center()`.
+    pub fn radius(&self) -> f32 {
+        0.5 * self.diagonal().length()
+    }
+}
+
+/// One triangle as the loader produced it (world space).
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleDesc {
+    pub positions: [Vec3; 3],
+    /// Vertex normals; `None` when the mesh has none (flat shading).
+    pub normals: Option<[Vec3; 3]>,
+    pub uvs: Option<[Vec2; 3]>,
+    pub material: u32,
+}
+
+/// A light that is not part of the geometry (`KHR_lights_punctual`).
+#[derive(Clone, Copy, Debug)]
+pub enum PunctualLight {
+    /// Radiant intensity `I` (power per steradian) at `position`.
+    Point { position: Vec3, intensity: Rgb },
+    /// glTF spot: `intensity` on the axis, smooth fall-off between the cones.
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        intensity: Rgb,
+        inner_cone: f32,
+        outer_cone: f32,
+    },
+    /// Light arriving along `direction` with irradiance `irradiance` on a
+    /// surface facing it.
+    Directional { direction: Vec3, irradiance: Rgb },
+}
+
+/// A scene as plain data: what the loader (or a test) describes.
+#[derive(Clone, Debug, Default)]
+pub struct SceneDescription {
+    pub name: String,
+    pub triangles: Vec<TriangleDesc>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub lights: Vec<PunctualLight>,
+    pub camera: Option<Camera>,
+    /// Image size the file asks for (`scenes[0].extras.image_width/height`).
+    pub image_size: Option<(u32, u32)>,
+    /// Messages worth showing the user (ignored extensions, dropped data).
+    pub warnings: Vec<String>,
+}
+
+/// Per-triangle shading data, in BVH order (index = BVH primitive slot).
+#[derive(Clone, Copy, Debug)]
+struct TriangleShading {
+    normals: [Vec3; 3],
+    uvs: [Vec2; 3],
+    material: u32,
+    /// Index into the light list when emissive, else `u32::MAX`.
+    light: u32,
+}
+
+/// Summary counts for `photonmap info`.
+#[derive(Clone, Debug, Default)]
+pub struct SceneStats {
+    pub triangles: usize,
+    pub dropped_triangles: usize,
+    pub emissive_triangles: usize,
+    pub specular_triangles: usize,
+    pub point_lights: usize,
+    pub spot_lights: usize,
+    pub directional_lights: usize,
+}
+
+/// A renderable scene.
+pub struct Scene {
+    pub name: String,
+    pub accel: Accel,
+    shading: Vec<TriangleShading>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub lights: Vec<Light>,
+    pub light_sampler: LightSampler,
+    pub camera: Camera,
+    pub bounds: Bounds,
+    pub image_size: Option<(u32, u32)>,
+    pub warnings: Vec<String>,
+    pub stats: SceneStats,
+}
+
+/// A ray–surface intersection with everything shading needs.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    pub p: Vec3,
+    pub t: f32,
+    /// Unit geometric normal, on the triangle's front side (winding order).
+    pub n_geo: Vec3,
+    /// Unit shading normal on the same side as `n_geo`.
+    pub n_shading: Vec3,
+    pub uv: Vec2,
+    pub material: u32,
+    pub prim: u32,
+    /// Light index when the triangle is emissive.
+    pub light: Option<u32>,
+}
+
+impl Scene {
+    /// Builds the BVH and the light sampler. Degenerate triangles (zero area,
+    /// non-finite vertices) are dropped and counted in `stats`.
+    pub fn build(desc: SceneDescription) -> Scene {
+        let SceneDescription {
+            name,
+            triangles,
+            mut materials,
+            textures,
+            lights: punctual,
+            camera,
+            image_size,
+            mut warnings,
+        } = desc;
+        if materials.is_empty() {
+            materials.push(Material::default());
+        }
+        let mut stats = SceneStats::default();
+        let mut kept: Vec<TriangleDesc> = Vec::with_capacity(triangles.len());
+        for mut t in triangles {
+            let [a, b, c] = t.positions;
+            let finite = a.is_finite() && b.is_finite() && c.is_finite();
+            let area2 = (b - a).cross(c - a).length();
+            if !finite || !(area2 > 0.0) || !area2.is_finite() {
+                stats.dropped_triangles += 1;
+                continue;
+            }
+            if t.material as usize >= materials.len() {
+                t.material = 0;
+            }
+            kept.push(t);
+        }
+        if stats.dropped_triangles > 0 {
+            warnings.push(format!(
+                "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
+                stats.dropped_triangles
+            ));
+        }
+        let mut bounds = Bounds::EMPTY;
+        for t in &kept {
+            for p in t.positions {
+                bounds.grow(p);
+            }
+        }
+        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
+        let mut shading = Vec::with_capacity(order.len());
+        let mut lights = Vec::new();
+        for (slot, &orig) in order.iter().enumerate() {
+            let t = &kept[orig as usize];
+            let ng = accel.geometric_normal(slot as u32);
+            let normals = match t.normals {
+                Some(ns) => ns.map(|n| {
+                    let n = n.try_normalize().unwrap_or(ng);
+                    if n.dot(ng) < 0.0 { -n } else { n }
+                }),
+                None => [ng; 3],
+            };
+            let material = &materials[t.material as usize];
+            let mut light = u32::MAX;
+            if material.is_emissive() {
+                light = lights.len() as u32;
+                lights.push(Light::Triangle {
+                    prim: slot as u32,
+                    le: material.emission,
+                    area: accel.area(slot as u32),
+                });
+                stats.emissive_triangles += 1;
+            }
+            if material.is_ideal_specular() {
+                stats.specular_triangles += 1;
+            }
+            shading.push(TriangleShading {
+                normals,
+                uvs: t.uvs.unwrap_or([Vec2::ZERO; 3]),
+                material: t.material,
+                light,
+            });
+        }
+        for p in punctual {
+            match p {
+                PunctualLight::Point { .. } => stats.point_lights += 1,
+                PunctualLight::Spot { .. } => stats.spot_lights += 1,
+                PunctualLight::Directional { .. } => stats.directional_lights += 1,
+            }
+            lights.push(Light::from_punctual(p));
+        }
+        stats.triangles = shading.len();
+        let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
+        let light_sampler = LightSampler::new(&lights, &accel, &bounds);
+        Scene {
+            name,
+            accel,
+            shading,
+            materials,
+            textures,
+            lights,
+            light_sampler,
+            camera,
+            bounds,
+            image_size,
+            warnings,
+            stats,
+        }
+    }
+
+    /// Closest hit along `ray`, with shading data.
+    pub fn intersect(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
+        let hit = self.accel.intersect(ray)?;
+        Some(self.surface(ray, hit))
+    }
+
+    /// True when the segment from `origin` along `dir` (unnormalised ok) to
+    /// `t_max` is blocked.
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.accel.occluded(origin, dir, t_max)
+    }
+
+    fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
+        let s = &self.shading[hit.prim as usize];
+        let (b1, b2) = (hit.b1, hit.b2);
+        let b0 = 1.0 - b1 - b2;
+        let p = self.accel.point(hit.prim, b1, b2);
+        let n_geo = self.accel.geometric_normal(hit.prim);
+        let n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
+        let n_shading = n_interp.try_normalize().unwrap_or(n_geo);
+        let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
+        let _ = ray;
+        SurfaceHit {
+            p,
+            t: hit.t,
+            n_geo,
+            n_shading,
+            uv,
+            material: s.material,
+            prim: hit.prim,
+            light: (s.light != u32::MAX).then_some(s.light),
+        }
+    }
+
+    /// Shading data at barycentrics `(b1, b2)` on triangle `prim` (used for
+    /// points sampled on lights).
+    pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
+        let s = &self.shading[prim as usize];
+        let b0 = 1.0 - b1 - b2;
+        let n_geo = self.accel.geometric_normal(prim);
+        SurfaceHit {
+            p: self.accel.point(prim, b1, b2),
+            t: 0.0,
+            n_geo,
+            n_shading: (b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2])
+                .try_normalize()
+                .unwrap_or(n_geo),
+            uv: b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2],
+            material: s.material,
+            prim,
+            light: (s.light != u32::MAX).then_some(s.light),
+        }
+    }
+
+    pub fn material(&self, hit: &SurfaceHit) -> &Material {
+        &self.materials[hit.material as usize]
+    }
+
+    fn lookup(&self, tex: Option<TextureRef>, uv: Vec2, srgb: bool) -> Option<glam::Vec4> {
+        let t = tex?;
+        // Only TEXCOORD_0 is loaded; the loader warns about other sets.
+        self.textures.get(t.texture).map(|tx| tx.sample(uv, srgb))
+    }
+
+    /// The BSDF at a hit, with textures applied.
+    pub fn bsdf(&self, hit: &SurfaceHit) -> Bsdf {
+        let m = self.material(hit);
+        let mut params = ShadingParams {
+            base_color: m.base_color,
+            metallic: m.metallic,
+            roughness: m.roughness,
+        };
+        if let Some(c) = self.lookup(m.base_color_texture, hit.uv, true) {
+            params.base_color *= c.truncate();
+        }
+        if let Some(mr) = self.lookup(m.metallic_roughness_texture, hit.uv, false) {
+            params.roughness *= mr.y;
+            params.metallic *= mr.z;
+        }
+        m.bsdf(params)
+    }
+
+    /// Radiance emitted from a hit towards `wo` (front face only).
+    pub fn emitted(&self, hit: &SurfaceHit, wo: Vec3) -> Rgb {
+        let m = self.material(hit);
+        if !m.is_emissive() || wo.dot(hit.n_geo) <= 0.0 {
+            return Rgb::ZERO;
+        }
+        match self.lookup(m.emissive_texture, hit.uv, true) {
+            Some(c) => m.emission * c.truncate(),
+            None => m.emission,
+        }
+    }
+
+    /// True when the scene has a surface with an ideal specular lobe.
+    pub fn has_specular(&self) -> bool {
+        self.stats.specular_triangles > 0
+    }
+
+    /// Image size to render when the user gives none.
+    pub fn default_image_size(&self) -> (u32, u32) {
+        self.image_size.unwrap_or((640, 480))
+    }
+}
