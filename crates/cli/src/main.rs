@@ -1,1 +1,43 @@
-fn main() {}
+//! `photonmap`: render scenes, compare images, describe scenes.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// A physically based photon-mapping renderer (the reference path tracer
+/// for now; the photon mapper is under construction).
+#[derive(Parser, Debug)]
+#[command(name = "photonmap", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a glTF scene (or the embedded default scene) to EXR or PNG.
+    Render(commands::render::RenderArgs),
+    /// Compare an image with a reference: prints relMSE and RMSE.
+    Compare(commands::compare::CompareArgs),
+    /// Describe a scene: triangles, materials, lights, bounds, what it contains.
+    Info(commands::info::InfoArgs),
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Render(a)) => commands::render::run(a),
+        Some(Command::Compare(a)) => commands::compare::run(a),
+        Some(Command::Info(a)) => commands::info::run(a),
+        None => commands::render::run_default(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -3,10 +3,10 @@
 //! the same folder, renamed over the target, so an existing output is never
 //! left half-written.
 
+use crate::Rgb;
 use crate::color::{linear_to_srgb, srgb_to_linear};
 use crate::error::ImageError;
 use crate::film::Image;
-use crate::Rgb;
 use image::ImageFormat;
 use std::path::{Path, PathBuf};
 
@@ -18,15 +18,25 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
 }
 
 fn format_of(path: &Path) -> Result<ImageFormat, ImageError> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("exr") => Ok(ImageFormat::OpenExr),
         Some("png") => Ok(ImageFormat::Png),
-        _ => Err(ImageError::UnsupportedFormat { path: path.to_path_buf() }),
+        _ => Err(ImageError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        }),
     }
 }
 
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
@@ -45,7 +55,8 @@ pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), Imag
                     [p.x, p.y, p.z]
                 })
                 .collect();
-            let buf = image::Rgb32FImage::from_raw(image.width, image.height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+            let buf = image::Rgb32FImage::from_raw(image.width, image.height, data)
+                .ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
             buf.save_with_format(&tmp, ImageFormat::OpenExr)
         }
         _ => {
@@ -58,7 +69,8 @@ pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), Imag
                     [q.x, q.y, q.z].map(|v| (linear_to_srgb(v) * 255.0 + 0.5) as u8)
                 })
                 .collect();
-            let buf = image::RgbImage::from_raw(image.width, image.height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+            let buf = image::RgbImage::from_raw(image.width, image.height, data)
+                .ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
             buf.save_with_format(&tmp, ImageFormat::Png)
         }
     };
@@ -89,10 +101,20 @@ pub fn read_image(path: &Path) -> Result<Image, ImageError> {
         _ => dynimg
             .into_rgb8()
             .pixels()
-            .map(|p| Rgb::new(srgb_to_linear(p[0] as f32 / 255.0), srgb_to_linear(p[1] as f32 / 255.0), srgb_to_linear(p[2] as f32 / 255.0)))
+            .map(|p| {
+                Rgb::new(
+                    srgb_to_linear(p[0] as f32 / 255.0),
+                    srgb_to_linear(p[1] as f32 / 255.0),
+                    srgb_to_linear(p[2] as f32 / 255.0),
+                )
+            })
             .collect(),
     };
-    Ok(Image { width, height, pixels })
+    Ok(Image {
+        width,
+        height,
+        pixels,
+    })
 }
 
 #[cfg(test)]
@@ -128,11 +150,17 @@ mod tests {
 
     #[test]
     fn reads_the_kit_reference() {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-diffuse.ref.exr");
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/scenes/cornell-diffuse.ref.exr");
         let img = read_image(&p).unwrap();
         assert_eq!((img.width, img.height), (320, 240));
         let m = img.mean();
         // The sidecar's image_mean_rgb.
-        assert!((m.x - 0.308358).abs() < 1e-4 && (m.y - 0.202416).abs() < 1e-4 && (m.z - 0.058242).abs() < 1e-4, "{m:?}");
+        assert!(
+            (m.x - 0.308358).abs() < 1e-4
+                && (m.y - 0.202416).abs() < 1e-4
+                && (m.z - 0.058242).abs() < 1e-4,
+            "{m:?}"
+        );
     }
 }

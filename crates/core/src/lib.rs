@@ -24,6 +24,9 @@ pub mod scene;
 /// Linear RGB radiometric colour.
 pub type Rgb = glam::Vec3;
 
+pub use glam;
+
+pub use color::luminance;
 pub use error::{ImageError, LoadError};
 pub use film::{Film, Image};
 pub use integrator::{Budget, Method, RenderControl, RenderOutput, RenderSettings, render};

@@ -63,27 +63,33 @@ pub fn render_pass(
     let (w, h) = (settings.width, settings.height);
     let mut sums = vec![DVec3::ZERO; w as usize * h as usize];
     let stopped = AtomicBool::new(false);
-    sums.par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
-        if stopped.load(Ordering::Relaxed) {
-            return;
-        }
-        if control.cancel.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() > d) {
-            stopped.store(true, Ordering::Relaxed);
-            return;
-        }
-        for (x, sum) in row.iter_mut().enumerate() {
-            let pixel = y as u64 * w as u64 + x as u64;
-            for s in first..first + spp {
-                let mut rng = Rng::for_key(settings.seed, pixel, s);
-                let jitter = rng.uniform2();
-                let film = Vec2::new(x as f32, y as f32) + jitter;
-                let ray = scene.camera.generate_ray(film, (w, h));
-                let l = path_radiance(scene, ray, &settings.path_tracer, &mut rng);
-                *sum += l.as_dvec3();
+    sums.par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            if stopped.load(Ordering::Relaxed) {
+                return;
             }
-        }
-        control.samples_done.fetch_add(spp * w as u64, Ordering::Relaxed);
-    });
+            if control.cancel.load(Ordering::Relaxed)
+                || deadline.is_some_and(|d| Instant::now() > d)
+            {
+                stopped.store(true, Ordering::Relaxed);
+                return;
+            }
+            for (x, sum) in row.iter_mut().enumerate() {
+                let pixel = y as u64 * w as u64 + x as u64;
+                for s in first..first + spp {
+                    let mut rng = Rng::for_key(settings.seed, pixel, s);
+                    let jitter = rng.uniform2();
+                    let film = Vec2::new(x as f32, y as f32) + jitter;
+                    let ray = scene.camera.generate_ray(film, (w, h));
+                    let l = path_radiance(scene, ray, &settings.path_tracer, &mut rng);
+                    *sum += l.as_dvec3();
+                }
+            }
+            control
+                .samples_done
+                .fetch_add(spp * w as u64, Ordering::Relaxed);
+        });
     (!stopped.load(Ordering::Relaxed)).then_some(sums)
 }
 
@@ -139,7 +145,9 @@ pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl)
                 done += spp;
                 passes += 1;
                 let pass_time = pass_start.elapsed().as_secs_f64() / spp as f64;
-                let left = deadline.saturating_duration_since(Instant::now()).as_secs_f64();
+                let left = deadline
+                    .saturating_duration_since(Instant::now())
+                    .as_secs_f64();
                 if left <= 0.0 {
                     break;
                 }

@@ -23,7 +23,7 @@ impl Default for PathTracerSettings {
     fn default() -> Self {
         PathTracerSettings {
             max_bounces: 63,
-            rr_start: 5,
+            rr_start: 16,
         }
     }
 }
@@ -60,7 +60,11 @@ pub(crate) fn spawn_origin(p: Vec3, n_geo: Vec3, dir: Vec3) -> Vec3 {
 pub(crate) fn visible(scene: &Scene, p: Vec3, n_geo: Vec3, q: Vec3, n_light: Vec3) -> bool {
     let d = q - p;
     let origin = spawn_origin(p, n_geo, d);
-    let target = if n_light == Vec3::ZERO { q } else { spawn_origin(q, n_light, -d) };
+    let target = if n_light == Vec3::ZERO {
+        q
+    } else {
+        spawn_origin(q, n_light, -d)
+    };
     !scene.occluded(origin, target - origin, 1.0)
 }
 
@@ -90,7 +94,13 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
                         Light::Triangle { area, .. } => area,
                         _ => 0.0,
                     };
-                    let light_pdf = scene.light_sampler.pdf_triangle(light as usize, area, prev_p, hit.p, hit.n_geo);
+                    let light_pdf = scene.light_sampler.pdf_triangle(
+                        light as usize,
+                        area,
+                        prev_p,
+                        hit.p,
+                        hit.n_geo,
+                    );
                     power_heuristic(prev_pdf, light_pdf)
                 };
                 l += beta * le * w;
@@ -106,13 +116,24 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         if !bsdf.is_delta() {
             let u_light = rng.uniform();
             let u = rng.uniform2();
-            if let Some(ls) = scene.light_sampler.sample_li(&scene.lights, &scene.accel, hit.p, u_light, u) {
+            if let Some(ls) =
+                scene
+                    .light_sampler
+                    .sample_li(&scene.lights, &scene.accel, hit.p, u_light, u)
+            {
                 let wi_l = sp.frame.to_local(ls.wi);
                 // Reflection only: light must arrive on wo's geometric side.
                 let same_side = ls.wi.dot(sp.n_geo) > 0.0;
                 let f = bsdf.eval(wo_l, wi_l);
-                if same_side && f.max_element() > 0.0 && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light) {
-                    let w = if ls.is_delta { 1.0 } else { power_heuristic(ls.pdf, bsdf.pdf(wo_l, wi_l)) };
+                if same_side
+                    && f.max_element() > 0.0
+                    && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light)
+                {
+                    let w = if ls.is_delta {
+                        1.0
+                    } else {
+                        power_heuristic(ls.pdf, bsdf.pdf(wo_l, wi_l))
+                    };
                     l += beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf);
                 }
             }

@@ -10,7 +10,11 @@ use glam::Vec3;
 /// `(F, cos_t, eta)` with `eta = η_t/η_i` and `cos_t ≥ 0`; `F = 1` under
 /// total internal reflection.
 pub fn fresnel_dielectric(cos_i: f32, ior: f32) -> (f32, f32, f32) {
-    let (eta, cos_i) = if cos_i >= 0.0 { (ior, cos_i) } else { (1.0 / ior, -cos_i) };
+    let (eta, cos_i) = if cos_i >= 0.0 {
+        (ior, cos_i)
+    } else {
+        (1.0 / ior, -cos_i)
+    };
     let cos_i = cos_i.min(1.0);
     let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
     if sin2_t >= 1.0 {
@@ -30,7 +34,11 @@ pub struct Dielectric {
 impl Dielectric {
     pub fn new(ior: f32) -> Self {
         // An IOR of exactly 1 is an invisible interface; keep it well defined.
-        let ior = if ior.is_finite() && ior > 0.0 { ior } else { 1.5 };
+        let ior = if ior.is_finite() && ior > 0.0 {
+            ior
+        } else {
+            1.5
+        };
         Dielectric { ior }
     }
 

@@ -38,7 +38,12 @@ pub fn chi2_p_value(bsdf: &Bsdf, wo: Vec3, samples: usize, seed: u64) -> f64 {
             // Weight must agree with eval/pdf for every sample.
             let expected = bsdf.eval(wo, s.wi) * s.wi.z.abs() / bsdf.pdf(wo, s.wi);
             let err = (s.weight - expected).abs().max_element();
-            assert!(err <= 1e-3 * expected.max_element().max(1.0), "weight {:?} vs {:?}", s.weight, expected);
+            assert!(
+                err <= 1e-3 * expected.max_element().max(1.0),
+                "weight {:?} vs {:?}",
+                s.weight,
+                expected
+            );
             assert!((s.pdf - bsdf.pdf(wo, s.wi)).abs() <= 1e-3 * s.pdf.max(1.0));
             observed[bin_of(s.wi)] += 1.0;
         }
@@ -124,7 +129,11 @@ pub fn albedo_sampled(bsdf: &Bsdf, wo: Vec3, n: usize, seed: u64) -> Rgb {
 
 /// Albedo by deterministic quadrature of `eval` (independent of `sample`).
 pub fn albedo_quadrature(bsdf: &Bsdf, wo: Vec3) -> Rgb {
-    let c = |ch: usize| integrate_cells(|w| (bsdf.eval(wo, w)[ch] * w.z.abs()) as f64).iter().sum::<f64>() as f32;
+    let c = |ch: usize| {
+        integrate_cells(|w| (bsdf.eval(wo, w)[ch] * w.z.abs()) as f64)
+            .iter()
+            .sum::<f64>() as f32
+    };
     Rgb::new(c(0), c(1), c(2))
 }
 
@@ -132,16 +141,34 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf)> {
     let base = Rgb::new(0.9, 0.6, 0.3);
     vec![
         ("lambertian", Bsdf::Lambertian(Lambertian { albedo: base })),
-        ("metal r=0.3", Bsdf::MetallicRoughness(MetallicRoughness::new(base, 1.0, 0.3, 1.5, 1.0, Rgb::ONE))),
-        ("metal r=0.7", Bsdf::MetallicRoughness(MetallicRoughness::new(base, 1.0, 0.7, 1.5, 1.0, Rgb::ONE))),
-        ("plastic r=0.2", Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.0, 0.2, 1.5, 1.0, Rgb::ONE))),
-        ("plastic r=0.9", Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.0, 0.9, 1.5, 1.0, Rgb::ONE))),
-        ("half-metal r=0.5", Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.5, 0.5, 1.4, 0.8, Rgb::ONE))),
+        (
+            "metal r=0.3",
+            Bsdf::MetallicRoughness(MetallicRoughness::new(base, 1.0, 0.3, 1.5, 1.0, Rgb::ONE)),
+        ),
+        (
+            "metal r=0.7",
+            Bsdf::MetallicRoughness(MetallicRoughness::new(base, 1.0, 0.7, 1.5, 1.0, Rgb::ONE)),
+        ),
+        (
+            "plastic r=0.2",
+            Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.0, 0.2, 1.5, 1.0, Rgb::ONE)),
+        ),
+        (
+            "plastic r=0.9",
+            Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.0, 0.9, 1.5, 1.0, Rgb::ONE)),
+        ),
+        (
+            "half-metal r=0.5",
+            Bsdf::MetallicRoughness(MetallicRoughness::new(base, 0.5, 0.5, 1.4, 0.8, Rgb::ONE)),
+        ),
     ]
 }
 
 fn outgoing_dirs() -> Vec<Vec3> {
-    [0.95f32, 0.6, 0.25, 0.05].iter().map(|&c| dir(c, 0.7)).collect()
+    [0.95f32, 0.6, 0.25, 0.05]
+        .iter()
+        .map(|&c| dir(c, 0.7))
+        .collect()
 }
 
 #[test]
@@ -170,17 +197,33 @@ fn white_furnace_energy_conservation() {
             assert!(a.max_element() <= 1.0 + 0.01, "{name}: albedo {a:?} > 1");
             let q = albedo_quadrature(&b, wo);
             let tol = 0.01 * a.max_element().max(0.2);
-            assert!((a - q).abs().max_element() < tol, "{name} cos {}: sampled {a:?} vs quadrature {q:?}", wo.z);
+            assert!(
+                (a - q).abs().max_element() < tol,
+                "{name} cos {}: sampled {a:?} vs quadrature {q:?}",
+                wo.z
+            );
         }
     }
     // Lambertian: exactly its albedo.
-    let l = Bsdf::Lambertian(Lambertian { albedo: Rgb::splat(0.8) });
+    let l = Bsdf::Lambertian(Lambertian {
+        albedo: Rgb::splat(0.8),
+    });
     let a = albedo_sampled(&l, dir(0.5, 0.1), 10_000, 1);
     assert!((a - Rgb::splat(0.8)).abs().max_element() < 1e-4, "{a:?}");
     // A white metal with α→0 loses energy only to single-scattering shadowing, never gains.
-    let white = Bsdf::MetallicRoughness(MetallicRoughness::new(Rgb::ONE, 1.0, 0.05, 1.5, 1.0, Rgb::ONE));
+    let white = Bsdf::MetallicRoughness(MetallicRoughness::new(
+        Rgb::ONE,
+        1.0,
+        0.05,
+        1.5,
+        1.0,
+        Rgb::ONE,
+    ));
     let a = albedo_sampled(&white, dir(0.9, 0.0), 100_000, 2);
-    assert!(a.x > 0.97 && a.x <= 1.001, "smooth white metal albedo {a:?}");
+    assert!(
+        a.x > 0.97 && a.x <= 1.001,
+        "smooth white metal albedo {a:?}"
+    );
 }
 
 #[test]
@@ -198,7 +241,10 @@ fn ideal_specular_conserves_energy() {
         for side in [1.0f32, -1.0] {
             let w = Vec3::new(wo.x, wo.y, side * wo.z);
             let a = albedo_sampled(&d, w, 20_000, 3);
-            assert!((a - Rgb::ONE).abs().max_element() < 1e-5, "dielectric albedo {a:?}");
+            assert!(
+                (a - Rgb::ONE).abs().max_element() < 1e-5,
+                "dielectric albedo {a:?}"
+            );
         }
     }
 }
@@ -212,9 +258,10 @@ fn reciprocity() {
             let c = crate::sampling::cosine_hemisphere(rng.uniform2());
             let f1 = b.eval(a, c);
             let f2 = b.eval(c, a);
-            assert!((f1 - f2).abs().max_element() <= 1e-4 * f1.max_element().max(1.0), "{name}: {f1:?} vs {f2:?}");
+            assert!(
+                (f1 - f2).abs().max_element() <= 1e-4 * f1.max_element().max(1.0),
+                "{name}: {f1:?} vs {f2:?}"
+            );
         }
     }
 }
-
-

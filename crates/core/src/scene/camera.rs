@@ -18,9 +18,17 @@ impl Camera {
     /// From a node's world matrix columns (scale is removed).
     pub fn from_world_matrix(m: glam::Mat4, yfov: f32) -> Camera {
         let (_, rotation, translation) = m.to_scale_rotation_translation();
-        let rotation = if rotation.is_finite() { rotation.normalize() } else { glam::Quat::IDENTITY };
+        let rotation = if rotation.is_finite() {
+            rotation.normalize()
+        } else {
+            glam::Quat::IDENTITY
+        };
         Camera {
-            position: if translation.is_finite() { translation } else { Vec3::ZERO },
+            position: if translation.is_finite() {
+                translation
+            } else {
+                Vec3::ZERO
+            },
             world_from_camera: Mat3::from_quat(rotation),
             yfov: sanitize_fov(yfov),
         }
@@ -29,7 +37,10 @@ impl Camera {
     /// A camera at `position` looking at `target`.
     pub fn look_at(position: Vec3, target: Vec3, up: Vec3, yfov: f32) -> Camera {
         let back = (position - target).try_normalize().unwrap_or(Vec3::Z);
-        let right = up.cross(back).try_normalize().unwrap_or_else(|| back.any_orthonormal_vector());
+        let right = up
+            .cross(back)
+            .try_normalize()
+            .unwrap_or_else(|| back.any_orthonormal_vector());
         let up = back.cross(right);
         Camera {
             position,
@@ -82,7 +93,12 @@ mod tests {
 
     #[test]
     fn centre_ray_is_forward_and_corners_match_fov() {
-        let c = Camera::look_at(Vec3::new(0.0, 1.0, 4.0), Vec3::new(0.0, 1.0, 0.0), Vec3::Y, 0.6);
+        let c = Camera::look_at(
+            Vec3::new(0.0, 1.0, 4.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::Y,
+            0.6,
+        );
         let r = c.generate_ray(Vec2::new(160.0, 120.0), (320, 240));
         assert!((r.dir - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
         let top = c.generate_ray(Vec2::new(160.0, 0.0), (320, 240));

@@ -33,14 +33,28 @@ pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let base = path.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let base = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     load_gltf_slice(&bytes, base, path, &name)
 }
 
 /// Loads from bytes. External URIs resolve against `base` (none: only
 /// embedded data is allowed). `path` names the source in errors.
-pub fn load_gltf_slice(bytes: &[u8], base: Option<&Path>, path: &Path, name: &str) -> Result<SceneDescription, LoadError> {
+pub fn load_gltf_slice(
+    bytes: &[u8],
+    base: Option<&Path>,
+    path: &Path,
+    name: &str,
+) -> Result<SceneDescription, LoadError> {
     let invalid = |reason: String| LoadError::Invalid {
         path: path.to_path_buf(),
         reason,
@@ -49,7 +63,8 @@ pub fn load_gltf_slice(bytes: &[u8], base: Option<&Path>, path: &Path, name: &st
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
     let mut root = document.into_json();
     let unsupported: Vec<&str> = root
         .extensions_required
@@ -114,15 +129,16 @@ fn load_buffers(
     for buffer in document.buffers() {
         let what = match buffer.source() {
             gltf::buffer::Source::Bin => "the GLB binary chunk".to_string(),
-            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => "an embedded data URI".to_string(),
+            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => {
+                "an embedded data URI".to_string()
+            }
             gltf::buffer::Source::Uri(u) => format!("{u:?}"),
         };
-        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob).map_err(|e| {
-            LoadError::Invalid {
+        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob)
+            .map_err(|e| LoadError::Invalid {
                 path: path.to_path_buf(),
                 reason: format!("buffer {} ({what}): {e}", buffer.index()),
-            }
-        })?;
+            })?;
         if data.len() < buffer.length() {
             return Err(LoadError::Invalid {
                 path: path.to_path_buf(),
@@ -166,7 +182,10 @@ impl Loader<'_> {
     }
 
     fn material(&mut self, m: &gltf::Material) -> Result<Material, LoadError> {
-        let label = m.name().map_or_else(|| format!("material {}", m.index().unwrap_or(0)), |n| format!("material {n:?}"));
+        let label = m.name().map_or_else(
+            || format!("material {}", m.index().unwrap_or(0)),
+            |n| format!("material {n:?}"),
+        );
         let pbr = m.pbr_metallic_roughness();
         let bc = pbr.base_color_factor();
         let mut mat = Material {
@@ -178,15 +197,22 @@ impl Loader<'_> {
             ..Material::default()
         };
         mat.base_color_texture = self.texture_ref(pbr.base_color_texture(), &label)?;
-        mat.metallic_roughness_texture = self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
+        mat.metallic_roughness_texture =
+            self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
             if t.transmission_texture().is_some() {
-                self.desc.warnings.push(format!("{label}: transmission texture ignored"));
+                self.desc
+                    .warnings
+                    .push(format!("{label}: transmission texture ignored"));
             }
         }
         if let Some(ior) = m.ior() {
-            mat.ior = if ior.is_finite() && ior >= 1.0 { ior } else { 1.5 };
+            mat.ior = if ior.is_finite() && ior >= 1.0 {
+                ior
+            } else {
+                1.5
+            };
         }
         if let Some(s) = m.specular() {
             mat.specular = s.specular_factor();
@@ -196,13 +222,18 @@ impl Loader<'_> {
         if let Some(v) = m.volume()
             && v.attenuation_distance().is_finite()
         {
-            self.desc.warnings.push(format!("{label}: volume attenuation ignored (glass is clear)"));
+            self.desc.warnings.push(format!(
+                "{label}: volume attenuation ignored (glass is clear)"
+            ));
         }
         let e = m.emissive_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
         mat.emission = Rgb::new(e[0], e[1], e[2]) * strength;
         if !mat.emission.is_finite() || mat.emission.min_element() < 0.0 {
-            self.desc.warnings.push(format!("{label}: invalid emission {:?} set to black", mat.emission));
+            self.desc.warnings.push(format!(
+                "{label}: invalid emission {:?} set to black",
+                mat.emission
+            ));
             mat.emission = Rgb::ZERO;
         }
         mat.emissive_texture = self.texture_ref(m.emissive_texture(), &label)?;
@@ -210,11 +241,17 @@ impl Loader<'_> {
             self.desc.warnings.push(format!(
                 "{label}: partial transmission {} rendered as {}",
                 mat.transmission,
-                if mat.is_transmissive() { "clear glass" } else { "opaque" }
+                if mat.is_transmissive() {
+                    "clear glass"
+                } else {
+                    "opaque"
+                }
             ));
         }
         if mat.is_transmissive() && mat.roughness > 0.0 {
-            self.desc.warnings.push(format!("{label}: rough transmission rendered as smooth glass"));
+            self.desc.warnings.push(format!(
+                "{label}: rough transmission rendered as smooth glass"
+            ));
         }
         if !mat.base_color.is_finite() {
             mat.base_color = Rgb::splat(0.5);
@@ -222,14 +259,19 @@ impl Loader<'_> {
         Ok(mat)
     }
 
-    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, label: &str) -> Result<Option<TextureRef>, LoadError> {
+    fn texture_ref(
+        &mut self,
+        info: Option<gltf::texture::Info>,
+        label: &str,
+    ) -> Result<Option<TextureRef>, LoadError> {
         let Some(info) = info else {
             return Ok(None);
         };
         if info.tex_coord() != 0 {
-            self.desc
-                .warnings
-                .push(format!("{label}: texture uses TEXCOORD_{}, only TEXCOORD_0 is read", info.tex_coord()));
+            self.desc.warnings.push(format!(
+                "{label}: texture uses TEXCOORD_{}, only TEXCOORD_0 is read",
+                info.tex_coord()
+            ));
         }
         let tex = info.texture();
         let index = match self.texture_map.get(&tex.index()) {
@@ -252,7 +294,9 @@ impl Loader<'_> {
         use gltf::image::Format;
         let image = tex.source();
         let what = match image.source() {
-            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => format!("image {} ({uri:?})", image.index()),
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                format!("image {} ({uri:?})", image.index())
+            }
             _ => format!("image {}", image.index()),
         };
         let data = gltf::image::Data::from_source(image.source(), self.base, self.buffers)
@@ -262,7 +306,12 @@ impl Loader<'_> {
         let get8 = |i: usize| px.get(i).copied().unwrap_or(0);
         let get16 = |i: usize| (u16::from_le_bytes([get8(2 * i), get8(2 * i + 1)]) >> 8) as u8;
         let getf = |i: usize| {
-            let b = [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)];
+            let b = [
+                get8(4 * i),
+                get8(4 * i + 1),
+                get8(4 * i + 2),
+                get8(4 * i + 3),
+            ];
             (f32::from_le_bytes(b).clamp(0.0, 1.0) * 255.0 + 0.5) as u8
         };
         let texels: Vec<[u8; 4]> = (0..n)
@@ -270,13 +319,28 @@ impl Loader<'_> {
                 Format::R8 => [get8(i), get8(i), get8(i), 255],
                 Format::R8G8 => [get8(2 * i), get8(2 * i + 1), 0, 255],
                 Format::R8G8B8 => [get8(3 * i), get8(3 * i + 1), get8(3 * i + 2), 255],
-                Format::R8G8B8A8 => [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)],
+                Format::R8G8B8A8 => [
+                    get8(4 * i),
+                    get8(4 * i + 1),
+                    get8(4 * i + 2),
+                    get8(4 * i + 3),
+                ],
                 Format::R16 => [get16(i), get16(i), get16(i), 255],
                 Format::R16G16 => [get16(2 * i), get16(2 * i + 1), 0, 255],
                 Format::R16G16B16 => [get16(3 * i), get16(3 * i + 1), get16(3 * i + 2), 255],
-                Format::R16G16B16A16 => [get16(4 * i), get16(4 * i + 1), get16(4 * i + 2), get16(4 * i + 3)],
+                Format::R16G16B16A16 => [
+                    get16(4 * i),
+                    get16(4 * i + 1),
+                    get16(4 * i + 2),
+                    get16(4 * i + 3),
+                ],
                 Format::R32G32B32FLOAT => [getf(3 * i), getf(3 * i + 1), getf(3 * i + 2), 255],
-                Format::R32G32B32A32FLOAT => [getf(4 * i), getf(4 * i + 1), getf(4 * i + 2), getf(4 * i + 3)],
+                Format::R32G32B32A32FLOAT => [
+                    getf(4 * i),
+                    getf(4 * i + 1),
+                    getf(4 * i + 2),
+                    getf(4 * i + 3),
+                ],
             })
             .collect();
         let wrap = |m: gltf::texture::WrappingMode| match m {
@@ -301,7 +365,13 @@ impl Loader<'_> {
         })
     }
 
-    fn node(&mut self, node: &gltf::Node, parent: Mat4, depth: usize, camera: &mut Option<Camera>) -> Result<(), LoadError> {
+    fn node(
+        &mut self,
+        node: &gltf::Node,
+        parent: Mat4,
+        depth: usize,
+        camera: &mut Option<Camera>,
+    ) -> Result<(), LoadError> {
         if depth > MAX_NODE_DEPTH {
             return Err(self.invalid(format!(
                 "node hierarchy deeper than {MAX_NODE_DEPTH} levels (cyclic children?) at node {}",
@@ -311,7 +381,10 @@ impl Loader<'_> {
         let local = Mat4::from_cols_array_2d(&node.transform().matrix());
         let world = parent * local;
         if !world.is_finite() {
-            self.desc.warnings.push(format!("node {}: non-finite transform, skipped", node.index()));
+            self.desc.warnings.push(format!(
+                "node {}: non-finite transform, skipped",
+                node.index()
+            ));
             return Ok(());
         }
         if let Some(mesh) = node.mesh() {
@@ -321,11 +394,13 @@ impl Loader<'_> {
             && let Some(cam) = node.camera()
         {
             match cam.projection() {
-                gltf::camera::Projection::Perspective(p) => *camera = Some(Camera::from_world_matrix(world, p.yfov())),
-                gltf::camera::Projection::Orthographic(_) => self
-                    .desc
-                    .warnings
-                    .push(format!("node {}: orthographic cameras are not supported, skipped", node.index())),
+                gltf::camera::Projection::Perspective(p) => {
+                    *camera = Some(Camera::from_world_matrix(world, p.yfov()))
+                }
+                gltf::camera::Projection::Orthographic(_) => self.desc.warnings.push(format!(
+                    "node {}: orthographic cameras are not supported, skipped",
+                    node.index()
+                )),
             }
         }
         if let Some(light) = node.light() {
@@ -340,18 +415,31 @@ impl Loader<'_> {
     fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world: Mat4) {
         let c = light.color();
         let value = Rgb::new(c[0], c[1], c[2]) * light.intensity();
-        let label = light.name().map_or_else(|| format!("light {}", light.index()), |n| format!("light {n:?}"));
+        let label = light.name().map_or_else(
+            || format!("light {}", light.index()),
+            |n| format!("light {n:?}"),
+        );
         if !value.is_finite() || value.min_element() < 0.0 {
-            self.desc.warnings.push(format!("{label}: invalid colour/intensity, skipped"));
+            self.desc
+                .warnings
+                .push(format!("{label}: invalid colour/intensity, skipped"));
             return;
         }
         if light.range().is_some() {
-            self.desc.warnings.push(format!("{label}: range cut-off ignored (inverse-square fall-off only)"));
+            self.desc.warnings.push(format!(
+                "{label}: range cut-off ignored (inverse-square fall-off only)"
+            ));
         }
         let position = world.transform_point3(Vec3::ZERO);
-        let direction = world.transform_vector3(-Vec3::Z).try_normalize().unwrap_or(-Vec3::Z);
+        let direction = world
+            .transform_vector3(-Vec3::Z)
+            .try_normalize()
+            .unwrap_or(-Vec3::Z);
         let p = match light.kind() {
-            LightKind::Point => PunctualLight::Point { position, intensity: value },
+            LightKind::Point => PunctualLight::Point {
+                position,
+                intensity: value,
+            },
             LightKind::Spot {
                 inner_cone_angle,
                 outer_cone_angle,
@@ -374,11 +462,21 @@ impl Loader<'_> {
         let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
         let flip = Mat3::from_mat4(world).determinant() < 0.0;
         for prim in mesh.primitives() {
-            let label = format!("mesh {} ({}) primitive {}", mesh.index(), mesh.name().unwrap_or("unnamed"), prim.index());
+            let label = format!(
+                "mesh {} ({}) primitive {}",
+                mesh.index(),
+                mesh.name().unwrap_or("unnamed"),
+                prim.index()
+            );
             use gltf::mesh::Mode;
             let mode = prim.mode();
-            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-                self.desc.warnings.push(format!("{label}: {mode:?} primitives are not rendered"));
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
+                self.desc
+                    .warnings
+                    .push(format!("{label}: {mode:?} primitives are not rendered"));
                 continue;
             }
             let buffers = self.buffers;
@@ -386,22 +484,29 @@ impl Loader<'_> {
             let positions: Vec<Vec3> = match reader.read_positions() {
                 Some(it) => it.map(Vec3::from).collect(),
                 None if prim.get(&gltf::Semantic::Positions).is_some() => {
-                    return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
+                    return Err(self.invalid(format!(
+                        "{label}: POSITION accessor lies outside its buffer"
+                    )));
                 }
                 None => return Err(self.invalid(format!("{label}: has no POSITION attribute"))),
             };
-            let declared = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
+            let declared = prim
+                .get(&gltf::Semantic::Positions)
+                .map_or(0, |a| a.count());
             if positions.len() != declared {
                 return Err(self.invalid(format!(
                     "{label}: POSITION accessor declares {declared} vertices but its buffer holds {}",
                     positions.len()
                 )));
             }
-            let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
+            let normals: Option<Vec<Vec3>> =
+                reader.read_normals().map(|it| it.map(Vec3::from).collect());
             let normals = match normals {
                 Some(n) if n.len() == positions.len() => Some(n),
                 Some(_) => {
-                    self.desc.warnings.push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
+                    self.desc.warnings.push(format!(
+                        "{label}: NORMAL count differs from POSITION, normals computed"
+                    ));
                     None
                 }
                 None => None,
@@ -413,7 +518,9 @@ impl Loader<'_> {
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(it) => it.into_u32().collect(),
                 None if prim.indices().is_some() => {
-                    return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
+                    return Err(
+                        self.invalid(format!("{label}: index accessor lies outside its buffer"))
+                    );
                 }
                 None => (0..positions.len() as u32).collect(),
             };
@@ -424,7 +531,10 @@ impl Loader<'_> {
                 )));
             }
             let tris: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+                Mode::Triangles => indices
+                    .chunks_exact(3)
+                    .map(|c| [c[0], c[1], c[2]])
+                    .collect(),
                 Mode::TriangleStrip => (2..indices.len())
                     .map(|i| {
                         if i % 2 == 0 {
@@ -434,14 +544,23 @@ impl Loader<'_> {
                         }
                     })
                     .collect(),
-                _ => (2..indices.len()).map(|i| [indices[0], indices[i - 1], indices[i]]).collect(),
+                _ => (2..indices.len())
+                    .map(|i| [indices[0], indices[i - 1], indices[i]])
+                    .collect(),
             };
             let material = match prim.material().index() {
                 Some(i) if i < self.desc.materials.len() => i as u32,
                 _ => self.default_material(),
             };
-            let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
-            let world_n: Option<Vec<Vec3>> = normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
+            let world_pos: Vec<Vec3> = positions
+                .iter()
+                .map(|&p| world.transform_point3(p))
+                .collect();
+            let world_n: Option<Vec<Vec3>> = normals.map(|ns| {
+                ns.iter()
+                    .map(|&n| (normal_matrix * n).normalize_or_zero())
+                    .collect()
+            });
             for mut t in tris {
                 if flip {
                     t.swap(1, 2);

@@ -11,8 +11,15 @@ use std::f32::consts::PI;
 pub enum Light {
     /// An emissive triangle: Lambertian emitter of radiance `le` from its
     /// front face (`prim` is its BVH slot).
-    Triangle { prim: u32, le: Rgb, area: f32 },
-    Point { position: Vec3, intensity: Rgb },
+    Triangle {
+        prim: u32,
+        le: Rgb,
+        area: f32,
+    },
+    Point {
+        position: Vec3,
+        intensity: Rgb,
+    },
     Spot {
         position: Vec3,
         /// Unit axis the spot points along.
@@ -22,13 +29,22 @@ pub enum Light {
         cos_outer: f32,
     },
     /// Light travelling along `direction` (unit).
-    Directional { direction: Vec3, irradiance: Rgb },
+    Directional {
+        direction: Vec3,
+        irradiance: Rgb,
+    },
 }
 
 impl Light {
     pub fn from_punctual(p: PunctualLight) -> Light {
         match p {
-            PunctualLight::Point { position, intensity } => Light::Point { position, intensity },
+            PunctualLight::Point {
+                position,
+                intensity,
+            } => Light::Point {
+                position,
+                intensity,
+            },
             PunctualLight::Spot {
                 position,
                 direction,
@@ -46,7 +62,10 @@ impl Light {
                     cos_outer: outer.cos(),
                 }
             }
-            PunctualLight::Directional { direction, irradiance } => Light::Directional {
+            PunctualLight::Directional {
+                direction,
+                irradiance,
+            } => Light::Directional {
                 direction: direction.try_normalize().unwrap_or(-Vec3::Y),
                 irradiance,
             },
@@ -120,7 +139,11 @@ impl LightSampler {
         LightSampler {
             table: AliasTable::new(&powers),
             scene_radius: bounds.radius().max(1e-3),
-            scene_center: if bounds.is_empty() { Vec3::ZERO } else { bounds.center() },
+            scene_center: if bounds.is_empty() {
+                Vec3::ZERO
+            } else {
+                bounds.center()
+            },
         }
     }
 
@@ -143,7 +166,14 @@ impl LightSampler {
     }
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
-    pub fn sample_li(&self, lights: &[Light], accel: &Accel, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+    pub fn sample_li(
+        &self,
+        lights: &[Light],
+        accel: &Accel,
+        p: Vec3,
+        u_light: f32,
+        u: Vec2,
+    ) -> Option<LightSample> {
         let (i, pmf, _) = self.choose(u_light)?;
         let s = match lights[i] {
             Light::Triangle { prim, le, area } => {
@@ -167,7 +197,10 @@ impl LightSampler {
                     is_delta: false,
                 }
             }
-            Light::Point { position, intensity } => {
+            Light::Point {
+                position,
+                intensity,
+            } => {
                 let d = position - p;
                 let wi = d.try_normalize()?;
                 LightSample {
@@ -203,7 +236,10 @@ impl LightSampler {
                     is_delta: true,
                 }
             }
-            Light::Directional { direction, irradiance } => {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => {
                 let wi = -direction;
                 let far = (p - self.scene_center).length() + 2.0 * self.scene_radius;
                 LightSample {
@@ -290,7 +326,9 @@ mod tests {
         for _ in 0..n {
             if let Some(s) = sampler.sample_li(&lights, &accel, p, rng.uniform(), rng.uniform2()) {
                 // The returned pdf agrees with pdf_triangle for the same point.
-                let Light::Triangle { area, .. } = lights[s.light] else { panic!("not a triangle light") };
+                let Light::Triangle { area, .. } = lights[s.light] else {
+                    panic!("not a triangle light")
+                };
                 let pdf = sampler.pdf_triangle(s.light, area, p, s.p_light, s.n_light);
                 assert!((pdf - s.pdf).abs() < 1e-3 * pdf, "{pdf} vs {}", s.pdf);
                 e_light += (s.li.x * s.wi.y.max(0.0) / s.pdf) as f64;
@@ -306,7 +344,10 @@ mod tests {
             }
         }
         e_bsdf /= n as f64;
-        assert!((e_light - e_bsdf).abs() < 0.01 * e_bsdf, "{e_light} vs {e_bsdf}");
+        assert!(
+            (e_light - e_bsdf).abs() < 0.01 * e_bsdf,
+            "{e_light} vs {e_bsdf}"
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ mod texture;
 
 pub use accel::{Accel, Hit};
 pub use camera::Camera;
-pub use gltf_loader::load_gltf;
+pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler};
 pub use texture::{Texture, WrapMode};
 
@@ -45,7 +45,11 @@ impl Bounds {
     }
 
     pub fn diagonal(&self) -> Vec3 {
-        if self.is_empty() { Vec3::ZERO } else { self.max - self.min }
+        if self.is_empty() {
+            Vec3::ZERO
+        } else {
+            self.max - self.min
+        }
     }
 
     /// Radius of the bounding sphere about `center()`.
@@ -174,7 +178,7 @@ impl Scene {
             let [a, b, c] = t.positions;
             let finite = a.is_finite() && b.is_finite() && c.is_finite();
             let area2 = (b - a).cross(c - a).length();
-            if !finite || !(area2 > 0.0) || !area2.is_finite() {
+            if !finite || area2.is_nan() || area2 <= 0.0 || !area2.is_finite() {
                 stats.dropped_triangles += 1;
                 continue;
             }

@@ -45,7 +45,13 @@ impl Texture {
         let x = wrap(x, self.width, self.wrap_s);
         let y = wrap(y, self.height, self.wrap_t);
         let t = self.texels[(y * self.width + x) as usize];
-        let lin = |v: u8| if srgb { srgb_lut()[v as usize] } else { v as f32 / 255.0 };
+        let lin = |v: u8| {
+            if srgb {
+                srgb_lut()[v as usize]
+            } else {
+                v as f32 / 255.0
+            }
+        };
         Vec4::new(lin(t[0]), lin(t[1]), lin(t[2]), t[3] as f32 / 255.0)
     }
 
@@ -61,7 +67,10 @@ impl Texture {
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         // Keep indices in range even for huge uv values.
-        let (xi, yi) = ((x0 as i64).clamp(-(1 << 40), 1 << 40), (y0 as i64).clamp(-(1 << 40), 1 << 40));
+        let (xi, yi) = (
+            (x0 as i64).clamp(-(1 << 40), 1 << 40),
+            (y0 as i64).clamp(-(1 << 40), 1 << 40),
+        );
         let a = self.texel(xi, yi, srgb);
         let b = self.texel(xi + 1, yi, srgb);
         let c = self.texel(xi, yi + 1, srgb);
@@ -86,7 +95,10 @@ mod tests {
         assert!((t.sample(Vec2::new(0.25, 0.5), false).x).abs() < 1e-6);
         assert!((t.sample(Vec2::new(0.5, 0.5), false).x - 0.5).abs() < 1e-6);
         assert!((t.sample(Vec2::new(0.75, 0.5), true).x - 1.0).abs() < 1e-6);
-        assert!((t.sample(Vec2::new(0.5, 0.5), true).x - 0.5).abs() < 1e-6, "sRGB decoded per texel, then filtered");
+        assert!(
+            (t.sample(Vec2::new(0.5, 0.5), true).x - 0.5).abs() < 1e-6,
+            "sRGB decoded per texel, then filtered"
+        );
         assert_eq!(wrap(-1, 4, WrapMode::Repeat), 3);
         assert_eq!(wrap(-1, 4, WrapMode::MirroredRepeat), 0);
         assert_eq!(wrap(5, 4, WrapMode::MirroredRepeat), 2);

@@ -1,0 +1,27 @@
+//! One module per subcommand.
+
+pub mod compare;
+pub mod info;
+pub mod render;
+
+use anyhow::{Context, Result};
+use photonmap::Scene;
+use std::path::Path;
+
+/// Loads `path`, or the embedded default scene when `None`; prints the
+/// loader's warnings to stderr.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    let desc = match path {
+        Some(p) => photonmap::scene::load_gltf(p)
+            .with_context(|| format!("loading scene {}", p.display()))?,
+        None => photonmap::scene::default_scene::description(),
+    };
+    let scene = Scene::build(desc);
+    for w in &scene.warnings {
+        eprintln!(
+            "warning: {}: {w}",
+            path.map_or("default scene".into(), |p| p.display().to_string())
+        );
+    }
+    Ok(scene)
+}

@@ -1,0 +1,174 @@
+//! `photonmap render`.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use photonmap::integrator::PathTracerSettings;
+use photonmap::{Budget, RenderControl, RenderSettings};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Reference path tracer (next-event estimation + MIS).
+    Pt,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// glTF 2.0 scene (.gltf or .glb). Omit to render the embedded default scene.
+    pub scene: Option<PathBuf>,
+    /// Rendering method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Pt)]
+    pub method: MethodArg,
+    /// Samples per pixel [default: 64 when --time is not given].
+    #[arg(long, conflicts_with = "time")]
+    pub spp: Option<u64>,
+    /// Render for this many seconds of wall time instead of a fixed spp.
+    #[arg(long)]
+    pub time: Option<f64>,
+    /// Image width in pixels [default: the scene's, else 640].
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels [default: the scene's, else 480].
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Random seed: the same seed gives the same image on any thread count.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Exposure in stops applied to PNG output (EXR stays linear).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Most scattering events per path.
+    #[arg(long, default_value_t = PathTracerSettings::default().max_bounces)]
+    pub max_bounces: u32,
+    /// Russian roulette starts after this many scattering events.
+    #[arg(long, default_value_t = PathTracerSettings::default().rr_start)]
+    pub rr_start: u32,
+    /// Output image: .exr (linear float) or .png (sRGB, 8 bit).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// `photonmap` with no subcommand: a quick preview of the default scene.
+pub fn run_default() -> Result<()> {
+    let out = PathBuf::from("photonmap-default.png");
+    eprintln!(
+        "No command given: rendering the embedded default scene to {} (see `photonmap --help`).",
+        out.display()
+    );
+    run(RenderArgs {
+        scene: None,
+        method: MethodArg::Pt,
+        spp: Some(64),
+        time: None,
+        width: None,
+        height: None,
+        seed: 1,
+        threads: None,
+        exposure: 0.0,
+        max_bounces: PathTracerSettings::default().max_bounces,
+        rr_start: PathTracerSettings::default().rr_start,
+        output: out,
+    })
+}
+
+fn check_output_path(p: &Path) -> Result<()> {
+    match p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("exr" | "png") => Ok(()),
+        _ => bail!(
+            "output {}: unsupported image format (use .exr or .png)",
+            p.display()
+        ),
+    }
+}
+
+pub fn run(args: RenderArgs) -> Result<()> {
+    check_output_path(&args.output)?;
+    let budget = match (args.spp, args.time) {
+        (_, Some(t)) if !(t.is_finite() && t > 0.0) => {
+            bail!("--time must be a positive number of seconds")
+        }
+        (_, Some(t)) => Budget::Time(Duration::from_secs_f64(t)),
+        (Some(0), _) => bail!("--spp must be at least 1"),
+        (Some(n), _) => Budget::Samples(n),
+        (None, None) => Budget::Samples(64),
+    };
+    let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("render-{i}"));
+    if let Some(t) = args.threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build().context("starting worker threads")?;
+    let scene = super::load_scene(args.scene.as_deref())?;
+    let (dw, dh) = scene.default_image_size();
+    let (width, height) = (args.width.unwrap_or(dw), args.height.unwrap_or(dh));
+    if width == 0 || height == 0 || width as u64 * height as u64 > 1 << 28 {
+        bail!("image size {width}x{height} is out of range");
+    }
+    let settings = RenderSettings {
+        width,
+        height,
+        seed: args.seed,
+        budget,
+        path_tracer: PathTracerSettings {
+            max_bounces: args.max_bounces,
+            rr_start: args.rr_start,
+        },
+    };
+    let control = RenderControl::default();
+    let bar = match budget {
+        Budget::Samples(n) => ProgressBar::new(n * width as u64 * height as u64).with_style(
+            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ),
+        Budget::Time(t) => ProgressBar::new(t.as_millis() as u64).with_style(
+            ProgressStyle::with_template(
+                "{spinner} rendering [{bar:40}] {elapsed} of the time budget",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ),
+    };
+    let output = std::thread::scope(|s| {
+        let worker = s.spawn(|| pool.install(|| photonmap::render(&scene, &settings, &control)));
+        let start = std::time::Instant::now();
+        while !worker.is_finished() {
+            match budget {
+                Budget::Samples(_) => {
+                    bar.set_position(control.samples_done.load(Ordering::Relaxed))
+                }
+                Budget::Time(t) => bar.set_position(start.elapsed().min(t).as_millis() as u64),
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        worker.join()
+    })
+    .map_err(|_| {
+        anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)")
+    })?;
+    bar.finish_and_clear();
+    let image = output.film.image();
+    photonmap::image_io::write_image(&args.output, &image, args.exposure)
+        .context("writing the image")?;
+    eprintln!(
+        "rendered {}x{} at {} spp in {:.2} s ({} passes) -> {}",
+        width,
+        height,
+        output.film.samples_per_pixel(),
+        output.elapsed.as_secs_f64(),
+        output.passes,
+        args.output.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,160 @@
+//! The `photonmap` binary end to end: output formats, error reporting.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_photonmap"))
+}
+
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes")
+}
+
+#[test]
+fn render_then_compare_prints_relmse_and_rmse() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("x.exr");
+    let out = bin()
+        .args(["render"])
+        .arg(scenes().join("cornell-diffuse.gltf"))
+        .args([
+            "--method",
+            "pt",
+            "--spp",
+            "4",
+            "--width",
+            "320",
+            "--height",
+            "240",
+            "--threads",
+            "2",
+            "-o",
+        ])
+        .arg(&exr)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = bin()
+        .arg("compare")
+        .arg(&exr)
+        .arg(scenes().join("cornell-diffuse.ref.exr"))
+        .arg("--diff")
+        .arg(dir.path().join("d.png"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let value = |key: &str| -> f64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no {key} line in {text}"))
+            .trim()
+            .parse()
+            .unwrap()
+    };
+    let relmse = value("relmse:");
+    let rmse = value("rmse:");
+    // 4 spp: Mitsuba gets 6.9e-2; anything far off means a broken render.
+    assert!(relmse > 0.02 && relmse < 0.2, "relmse {relmse}");
+    assert!(rmse > 0.0 && rmse < 0.5);
+    assert!(dir.path().join("d.png").exists());
+    // An image compared with itself has zero error.
+    let out = bin().arg("compare").arg(&exr).arg(&exr).output().unwrap();
+    assert!(
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .contains("relmse: 0\n")
+    );
+}
+
+#[test]
+fn png_output_and_time_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("default.png");
+    let out = bin()
+        .args([
+            "render", "--time", "0.5", "--width", "64", "--height", "48", "-o",
+        ])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+fn assert_clean_error(out: std::process::Output, must_contain: &str) {
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(must_contain),
+        "stderr lacks {must_contain:?}: {err}"
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_nonzero_exit() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.gltf");
+    std::fs::write(&bad, "{ \"asset\": ").unwrap();
+    let out = bin()
+        .arg("render")
+        .arg(&bad)
+        .args(["-o"])
+        .arg(dir.path().join("x.exr"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "bad.gltf");
+    let out = bin()
+        .arg("info")
+        .arg(dir.path().join("missing.glb"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "missing.glb");
+    let out = bin().arg("render").args(["-o", "x.bmp"]).output().unwrap();
+    assert_clean_error(out, "x.bmp");
+    let out = bin()
+        .arg("compare")
+        .arg(dir.path().join("a.exr"))
+        .arg(scenes().join("cornell-diffuse.ref.exr"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "a.exr");
+}
+
+#[test]
+fn info_reports_contents() {
+    let out = bin()
+        .arg("info")
+        .arg(scenes().join("cornell-diffuse.gltf"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("triangles: 36"), "{text}");
+    assert!(text.contains("specular surfaces: none"), "{text}");
+    let out = bin()
+        .arg("info")
+        .arg(scenes().join("point-caustic.gltf"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("1 point"), "{text}");
+    assert!(text.contains("specular surfaces: yes"), "{text}");
+}

@@ -1,0 +1,62 @@
+//! Same seed → bit-identical image, whatever the thread count or pass split.
+
+use photonmap::integrator::PathTracerSettings;
+use photonmap::{Budget, RenderControl, RenderSettings, Scene};
+
+fn render_with_threads(
+    scene: &Scene,
+    threads: usize,
+    budget: Budget,
+    seed: u64,
+) -> photonmap::Image {
+    let settings = RenderSettings {
+        width: 64,
+        height: 48,
+        seed,
+        budget,
+        path_tracer: PathTracerSettings::default(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
+        .film
+        .image()
+}
+
+#[test]
+fn same_seed_same_image_on_one_and_two_threads() {
+    let scene = Scene::build(photonmap::scene::default_scene::description());
+    let a = render_with_threads(&scene, 1, Budget::Samples(8), 7);
+    let b = render_with_threads(&scene, 2, Budget::Samples(8), 7);
+    assert!(
+        a.pixels
+            .iter()
+            .zip(&b.pixels)
+            .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits))
+    );
+    // A different seed gives a different image (the test can fail).
+    let c = render_with_threads(&scene, 2, Budget::Samples(8), 8);
+    assert_ne!(a, c);
+    assert!(a.pixels.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn cancelled_render_keeps_finished_passes_only() {
+    let scene = Scene::build(photonmap::scene::default_scene::description());
+    let control = RenderControl::default();
+    control
+        .cancel
+        .store(true, std::sync::atomic::Ordering::Relaxed);
+    let settings = RenderSettings {
+        width: 16,
+        height: 16,
+        seed: 1,
+        budget: Budget::Samples(4),
+        path_tracer: PathTracerSettings::default(),
+    };
+    let out = photonmap::render(&scene, &settings, &control);
+    assert!(out.cancelled);
+    assert_eq!(out.film.samples_per_pixel(), 0);
+}

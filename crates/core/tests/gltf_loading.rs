@@ -1,0 +1,239 @@
+//! Loader tests: every kit scene loads as its README says; malformed files
+//! give errors that name the file and the problem, never a panic.
+
+use photonmap::scene::{Light, load_gltf};
+use photonmap::{LoadError, Scene};
+use std::path::{Path, PathBuf};
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes")
+}
+
+#[test]
+fn every_kit_scene_loads() {
+    // (scene, triangles, emissive triangles, point lights, has specular)
+    let expect = [
+        ("cornell-diffuse", 36, 2, 0, false),
+        ("cornell-glass", 163_852, 2, 0, true),
+        ("point-caustic", 81_926, 0, 1, true),
+        ("sds", 81_948, 2, 0, true),
+    ];
+    for (name, tris, emissive, points, specular) in expect {
+        let desc = load_gltf(&scenes_dir().join(format!("{name}.gltf"))).unwrap();
+        assert!(desc.warnings.is_empty(), "{name}: {:?}", desc.warnings);
+        assert_eq!(desc.image_size, Some((320, 240)), "{name}");
+        let scene = Scene::build(desc);
+        assert_eq!(scene.stats.triangles, tris, "{name}");
+        assert_eq!(scene.stats.dropped_triangles, 0, "{name}");
+        assert_eq!(scene.stats.emissive_triangles, emissive, "{name}");
+        assert_eq!(scene.stats.point_lights, points, "{name}");
+        assert_eq!(scene.has_specular(), specular, "{name}");
+    }
+}
+
+#[test]
+fn kit_conventions_are_followed() {
+    let scene = photonmap::load_scene(&scenes_dir().join("cornell-glass.gltf")).unwrap();
+    // Camera from the sidecar: position (0, 1, 3.95), looking down −Z, 38°.
+    let c = &scene.camera;
+    assert!((c.position - photonmap::glam::Vec3::new(0.0, 1.0, 3.95)).length() < 1e-6);
+    assert!((c.forward() - photonmap::glam::Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
+    assert!((c.yfov.to_degrees() - 38.0).abs() < 1e-4);
+    // Light: emissiveFactor × strength = 17 × (1, 0.706, 0.235), facing down.
+    let Light::Triangle { prim, le, area } = scene.lights[0] else {
+        panic!("expected an area light")
+    };
+    assert!(
+        (le.x - 17.0).abs() < 1e-5 && (le.y - 12.0).abs() < 1e-4 && (le.z - 4.0).abs() < 1e-4,
+        "{le:?}"
+    );
+    assert!(
+        scene.accel.geometric_normal(prim).y < -0.999,
+        "emitter must face down"
+    );
+    let total_area: f32 = scene
+        .lights
+        .iter()
+        .map(|l| match l {
+            Light::Triangle { area, .. } => *area,
+            _ => 0.0,
+        })
+        .sum();
+    assert!(
+        (total_area - 0.64 * 0.52).abs() < 1e-5,
+        "{total_area} {area}"
+    );
+    // Glass IOR from the file; the mirror is ideal specular.
+    let glass = scene.materials.iter().find(|m| m.name == "glass").unwrap();
+    assert!(glass.is_transmissive() && (glass.ior - 1.5).abs() < 1e-6);
+    assert!(
+        scene
+            .materials
+            .iter()
+            .find(|m| m.name == "mirror")
+            .unwrap()
+            .is_ideal_specular()
+    );
+    // Sphere instancing: node scale 0.42 about (0.55, 0.421, 0.3).
+    let b = scene.bounds;
+    assert!((b.max.y - 2.0).abs() < 1e-5 && (b.min.x + 1.3).abs() < 1e-5);
+}
+
+#[test]
+fn point_light_is_radiant_intensity() {
+    let scene = photonmap::load_scene(&scenes_dir().join("point-caustic.gltf")).unwrap();
+    let Some(Light::Point {
+        position,
+        intensity,
+    }) = scene.lights.first().copied()
+    else {
+        panic!("no point light")
+    };
+    assert!((position - photonmap::glam::Vec3::new(-1.45, 0.95, 0.35)).length() < 1e-6);
+    // color × intensity = 12 × (1, 0.933, 0.833).
+    assert!((intensity.x - 12.0).abs() < 1e-5 && (intensity.z - 10.0).abs() < 1e-4);
+}
+
+/// Copies a kit scene into a temp dir so tests can break it.
+fn broken_copy(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let src = std::fs::read_to_string(scenes_dir().join(format!("{name}.gltf"))).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&src).unwrap();
+    edit(&mut json);
+    let p = dir.join(format!("{name}.gltf"));
+    std::fs::write(&p, serde_json::to_string(&json).unwrap()).unwrap();
+    std::fs::copy(
+        scenes_dir().join(format!("{name}.bin")),
+        dir.join(format!("{name}.bin")),
+    )
+    .unwrap();
+    p
+}
+
+fn error_of(p: &Path) -> String {
+    let e = load_gltf(p).expect_err("expected an error");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&p.display().to_string()),
+        "error must name the file: {msg}"
+    );
+    msg
+}
+
+#[test]
+fn malformed_files_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+
+    // Truncated JSON.
+    let src = std::fs::read(scenes_dir().join("cornell-diffuse.gltf")).unwrap();
+    let p = d.join("truncated.gltf");
+    std::fs::write(&p, &src[..src.len() / 2]).unwrap();
+    let msg = error_of(&p);
+    assert!(msg.contains("not a valid glTF"), "{msg}");
+
+    // Not JSON at all / wrong GLB magic and truncated GLB.
+    let p = d.join("garbage.glb");
+    std::fs::write(&p, b"glTF\x02\x00\x00\x00\xff\xff").unwrap();
+    error_of(&p);
+    let p = d.join("garbage.gltf");
+    std::fs::write(&p, b"\x00\x01binary junk").unwrap();
+    error_of(&p);
+
+    // Missing file.
+    let p = d.join("nope.gltf");
+    assert!(matches!(load_gltf(&p), Err(LoadError::Io { .. })));
+    error_of(&p);
+
+    // Missing .bin.
+    let p = broken_copy(d, "cornell-diffuse", |_| {});
+    std::fs::remove_file(d.join("cornell-diffuse.bin")).unwrap();
+    let msg = error_of(&p);
+    assert!(msg.contains("cornell-diffuse.bin"), "{msg}");
+
+    // Short buffer: the file declares more bytes than the .bin has.
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        j["buffers"][0]["byteLength"] = 1_000_000.into()
+    });
+    let msg = error_of(&p);
+    assert!(msg.contains("shorter"), "{msg}");
+
+    // Accessor index out of range (JSON reference).
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        j["meshes"][0]["primitives"][0]["indices"] = 999.into()
+    });
+    let msg = error_of(&p);
+    assert!(msg.contains("not a valid glTF"), "{msg}");
+
+    // Vertex indices out of range: point the index accessor at the position data
+    // (float bits read as huge u32 indices).
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        let pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize;
+        let view = j["accessors"][pos]["bufferView"].clone();
+        let idx = j["meshes"][0]["primitives"][0]["indices"].as_u64().unwrap() as usize;
+        j["accessors"][idx]["bufferView"] = view;
+    });
+    let msg = error_of(&p);
+    assert!(msg.contains("out of range"), "{msg}");
+
+    // An accessor that runs past the end of its buffer view.
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        let pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize;
+        j["accessors"][pos]["count"] = 100_000.into();
+    });
+    error_of(&p);
+
+    // A required extension we do not support is refused by name…
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        j["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+        j["extensionsUsed"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    });
+    let msg = error_of(&p);
+    assert!(
+        msg.contains("KHR_draco_mesh_compression") && msg.contains("does not support"),
+        "{msg}"
+    );
+
+    // …an unknown optional one is only a warning, and a required one we
+    // support is accepted.
+    let p = broken_copy(d, "cornell-diffuse", |j| {
+        j["extensionsUsed"] = serde_json::json!(["EXT_unknown_thing", "KHR_materials_specular"]);
+        j["extensionsRequired"] = serde_json::json!(["KHR_materials_specular"]);
+    });
+    let desc = load_gltf(&p).unwrap();
+    assert!(
+        desc.warnings
+            .iter()
+            .any(|w| w.contains("EXT_unknown_thing")),
+        "{:?}",
+        desc.warnings
+    );
+}
+
+#[test]
+fn missing_normals_are_computed_and_no_camera_gets_a_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        for m in j["meshes"].as_array_mut().unwrap() {
+            m["primitives"][0]["attributes"]
+                .as_object_mut()
+                .unwrap()
+                .remove("NORMAL");
+        }
+        j["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .retain(|n| n.get("camera").is_none());
+        let n = j["nodes"].as_array().unwrap().len();
+        j["scenes"][0]["nodes"] = (0..n).collect::<Vec<_>>().into();
+    });
+    let scene = photonmap::load_scene(&p).unwrap();
+    assert_eq!(scene.stats.triangles, 36);
+    // Default camera frames the bounds: looks down −Z at their centre.
+    let c = scene.camera;
+    assert!((c.forward() + photonmap::glam::Vec3::Z).length() < 1e-5);
+    assert!(c.position.z > scene.bounds.max.z);
+}

@@ -1,0 +1,103 @@
+//! End-to-end: the path tracer against Mitsuba 3 references.
+//!
+//! Renders at 80×60 and compares with the 320×240 reference box-filtered
+//! down by 4 (a box-filtered image downsampled by block averaging is the
+//! box-filtered image at the coarser resolution, so no bias is introduced).
+//!
+//! Tolerance: an unbiased renderer's relMSE is variance, falling as 1/spp.
+//! One 80×60 pixel at N spp covers 16 reference pixels, so it has the noise
+//! of a 320×240 render at N/16 spp averaged over 16 pixels: expected relMSE
+//! ≈ relMSE_mitsuba(N/16 spp at 320×240) / 16. We allow 1.5× that (plus the
+//! reference's own noise), which a correct renderer passes with near
+//! certainty over 14 400 pixel-channels, and a biased one (wrong BSDF,
+//! light units, missed emitter side…) fails. On failure the render, the
+//! reference and a difference image are written to `target/render_tests/`.
+
+use photonmap::integrator::PathTracerSettings;
+use photonmap::{Budget, Image, RenderControl, RenderSettings};
+use std::path::{Path, PathBuf};
+
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+}
+
+fn evidence_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/render_tests")
+}
+
+/// Mitsuba `path` relMSE at 16 spp, 320×240, from `mitsuba_path_curves.csv`.
+fn mitsuba_relmse_16spp(scene: &str) -> f64 {
+    let csv = std::fs::read_to_string(scenes().join("mitsuba_path_curves.csv")).unwrap();
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|f| f[0] == scene && f[1] == "path" && f[2] == "16")
+        .map(|f| f[4].parse().unwrap())
+        .unwrap()
+}
+
+fn check_scene(name: &str, spp: u64, reference_floor: f64) {
+    let scene = photonmap::load_scene(&scenes().join(format!("{name}.gltf"))).unwrap();
+    let settings = RenderSettings {
+        width: 80,
+        height: 60,
+        seed: 1,
+        budget: Budget::Samples(spp),
+        path_tracer: PathTracerSettings::default(),
+    };
+    let image = photonmap::render(&scene, &settings, &RenderControl::default())
+        .film
+        .image();
+    let reference = photonmap::image_io::read_image(&scenes().join(format!("{name}.ref.exr")))
+        .unwrap()
+        .downsample(4);
+    let m = photonmap::metrics::compare(&image, &reference);
+    // N spp at 80×60 ≈ N/16 spp per 320×240 pixel, averaged over 16 pixels.
+    let expected = mitsuba_relmse_16spp(name) * (16.0 / (spp as f64 / 16.0)) / 16.0;
+    let tolerance = 1.5 * expected + reference_floor / 16.0;
+    let (mean, ref_mean) = (image.mean(), reference.mean());
+    let mean_err = ((mean - ref_mean) / ref_mean).abs().max_element();
+    let ok = m.relmse <= tolerance && mean_err < 0.01 && image.pixels.iter().all(|p| p.is_finite());
+    if !ok {
+        let dir = evidence_dir();
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut diff = Image::new(image.width, image.height);
+        for (d, (a, b)) in diff
+            .pixels
+            .iter_mut()
+            .zip(image.pixels.iter().zip(&reference.pixels))
+        {
+            *d = (*a - *b).abs() * 4.0;
+        }
+        for (suffix, img) in [
+            ("actual", &image),
+            ("reference", &reference),
+            ("diff", &diff),
+        ] {
+            photonmap::image_io::write_image(&dir.join(format!("{name}.{suffix}.png")), img, 0.0)
+                .unwrap();
+        }
+    }
+    assert!(
+        ok,
+        "{name}: relMSE {:.3e} (tolerance {tolerance:.3e}, expected {expected:.3e}); mean {mean:?} vs reference {ref_mean:?} ({:.2}% off); evidence in {}",
+        m.relmse,
+        100.0 * mean_err,
+        evidence_dir().display()
+    );
+}
+
+#[test]
+fn cornell_diffuse_matches_mitsuba() {
+    check_scene("cornell-diffuse", 256, 1.12e-4);
+}
+
+#[test]
+fn cornell_glass_matches_mitsuba() {
+    check_scene("cornell-glass", 256, 3.23e-4);
+}
+
+#[test]
+fn sds_matches_mitsuba() {
+    check_scene("sds", 256, 2.59e-4);
+}
