@@ -20,6 +20,7 @@ pub mod metrics;
 pub mod rng;
 pub mod sampling;
 pub mod scene;
+pub mod spatial;
 
 /// Linear RGB radiometric colour.
 pub type Rgb = glam::Vec3;

@@ -57,6 +57,11 @@ fn check_scene(name: &str, spp: u64, reference_floor: f64) {
     let tolerance = 1.5 * expected + reference_floor / 16.0;
     let (mean, ref_mean) = (image.mean(), reference.mean());
     let mean_err = ((mean - ref_mean) / ref_mean).abs().max_element();
+    eprintln!(
+        "{name}: relMSE {:.3e} (expected {expected:.3e}, tolerance {tolerance:.3e}), mean off by {:.3}%",
+        m.relmse,
+        100.0 * mean_err
+    );
     let ok = m.relmse <= tolerance && mean_err < 0.01 && image.pixels.iter().all(|p| p.is_finite());
     if !ok {
         let dir = evidence_dir();
