@@ -11,12 +11,14 @@
 
 pub mod color;
 pub mod error;
+pub mod estimate;
 pub mod film;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
 pub mod material;
 pub mod metrics;
+pub mod photon;
 pub mod rng;
 pub mod sampling;
 pub mod scene;

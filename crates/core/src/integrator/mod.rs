@@ -3,6 +3,7 @@
 mod path_tracer;
 
 pub use path_tracer::{PathTracerSettings, radiance as path_radiance};
+pub(crate) use path_tracer::{shading_point, spawn_origin};
 
 use crate::film::Film;
 use crate::rng::Rng;

@@ -99,6 +99,7 @@ pub fn load_gltf_slice(
             ..Default::default()
         },
         default_material: None,
+        instances: 0,
         texture_map: HashMap::new(),
         base,
     };
@@ -168,6 +169,8 @@ struct Loader<'a> {
     buffers: &'a [gltf::buffer::Data],
     desc: SceneDescription,
     default_material: Option<u32>,
+    /// Mesh primitive instances emitted so far (next instance id).
+    instances: u32,
     /// glTF texture index → our texture index.
     texture_map: HashMap<usize, usize>,
     base: Option<&'a Path>,
@@ -552,6 +555,7 @@ impl Loader<'_> {
                 Some(i) if i < self.desc.materials.len() => i as u32,
                 _ => self.default_material(),
             };
+            self.instances += 1;
             let world_pos: Vec<Vec3> = positions
                 .iter()
                 .map(|&p| world.transform_point3(p))
@@ -571,6 +575,7 @@ impl Loader<'_> {
                     normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
                     uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
                     material,
+                    instance: self.instances,
                 });
             }
         }

@@ -11,7 +11,7 @@ mod texture;
 pub use accel::{Accel, Hit};
 pub use camera::Camera;
 pub use gltf_loader::{load_gltf, load_gltf_slice};
-pub use light::{Light, LightSample, LightSampler};
+pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub use texture::{Texture, WrapMode};
 
 use crate::Rgb;
@@ -66,6 +66,16 @@ pub struct TriangleDesc {
     pub normals: Option<[Vec3; 3]>,
     pub uvs: Option<[Vec2; 3]>,
     pub material: u32,
+    /// Which object (mesh primitive instance) the triangle belongs to; used
+    /// to bound specular objects for aiming caustic photons.
+    pub instance: u32,
+}
+
+/// A bounding sphere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sphere {
+    pub center: Vec3,
+    pub radius: f32,
 }
 
 /// A light that is not part of the geometry (`KHR_lights_punctual`).
@@ -99,6 +109,40 @@ pub struct SceneDescription {
     pub image_size: Option<(u32, u32)>,
     /// Messages worth showing the user (ignored extensions, dropped data).
     pub warnings: Vec<String>,
+}
+
+/// Bounding spheres of the specular objects: triangles grouped by instance.
+fn specular_object_bounds(tris: &[TriangleDesc], materials: &[Material]) -> Vec<Sphere> {
+    use std::collections::BTreeMap;
+    let specular = || {
+        tris.iter()
+            .filter(|t| materials[t.material as usize].is_ideal_specular())
+    };
+    let mut boxes: BTreeMap<u32, Bounds> = BTreeMap::new();
+    for t in specular() {
+        let b = boxes.entry(t.instance).or_insert(Bounds::EMPTY);
+        t.positions.iter().for_each(|&p| b.grow(p));
+    }
+    // Centre of the box, radius to the farthest vertex (tight for spheres).
+    let mut radii: BTreeMap<u32, f32> = BTreeMap::new();
+    for t in specular() {
+        let c = boxes[&t.instance].center();
+        let r = radii.entry(t.instance).or_insert(0.0);
+        for p in t.positions {
+            *r = r.max((p - c).length());
+        }
+    }
+    boxes
+        .iter()
+        .map(|(id, b)| {
+            let center = b.center();
+            // Slightly enlarged so the surface lies strictly inside.
+            Sphere {
+                center,
+                radius: radii[id] * (1.0 + 1e-4) + 1e-7 * center.abs().max_element(),
+            }
+        })
+        .collect()
 }
 
 /// Per-triangle shading data, in BVH order (index = BVH primitive slot).
@@ -137,6 +181,9 @@ pub struct Scene {
     pub image_size: Option<(u32, u32)>,
     pub warnings: Vec<String>,
     pub stats: SceneStats,
+    /// Bounding spheres of the objects with ideal specular materials (the
+    /// targets of caustic photons). Empty when the scene has none.
+    pub specular_bounds: Vec<Sphere>,
 }
 
 /// A ray–surface intersection with everything shading needs.
@@ -242,6 +289,7 @@ impl Scene {
             lights.push(Light::from_punctual(p));
         }
         stats.triangles = shading.len();
+        let specular_bounds = specular_object_bounds(&kept, &materials);
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
         let light_sampler = LightSampler::new(&lights, &accel, &bounds);
         Scene {
@@ -257,6 +305,7 @@ impl Scene {
             image_size,
             warnings,
             stats,
+            specular_bounds,
         }
     }
 

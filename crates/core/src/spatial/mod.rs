@@ -1,7 +1,123 @@
-//! Spatial search over photons: our balanced kd-tree and its k-NN heap.
+//! Spatial search over photons.
+//!
+//! [`KdTree`] is Jensen's balanced kd-tree, one point per node in heap
+//! order: the reference. [`BucketKdTree`] is the same heap-ordered median
+//! tree with leaf buckets and coordinates in separate arrays: what the
+//! photon maps use, because it is faster (see `benches/kdtree.rs` and
+//! `docs/benchmarks.md`). Both are tested against brute force.
 
+mod bucket_tree;
 mod kd_tree;
 mod knn_heap;
 
+pub use bucket_tree::{BUCKET, BucketKdTree};
 pub use kd_tree::KdTree;
 pub use knn_heap::{KnnHeap, Neighbor};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn dist2(a: [f32; 3], b: [f32; 3]) -> f32 {
+        let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    }
+
+    fn brute(points: &[[f32; 3]], q: [f32; 3], k: usize, r2: f32) -> Vec<f32> {
+        let mut d: Vec<f32> = points
+            .iter()
+            .map(|&p| dist2(p, q))
+            .filter(|&d| d < r2)
+            .collect();
+        d.sort_by(f32::total_cmp);
+        d.truncate(k);
+        d
+    }
+
+    fn check_bucket(points: &[[f32; 3]], seed: u64) {
+        let (tree, order) = BucketKdTree::build(points);
+        assert_eq!(tree.len(), points.len());
+        for (i, &o) in order.iter().enumerate() {
+            assert_eq!(tree.point(i), points[o as usize]);
+        }
+        let mut rng = Rng::for_key(seed, 0, 0);
+        let mut heap = KnnHeap::new(1);
+        let mut out = Vec::new();
+        for _ in 0..200 {
+            let q = [
+                rng.uniform() * 1.2 - 0.1,
+                rng.uniform() * 1.2 - 0.1,
+                rng.uniform() * 1.2 - 0.1,
+            ];
+            for k in [1usize, 5, 50, points.len() + 3] {
+                for r2 in [f32::INFINITY, 0.01, 0.0] {
+                    tree.nearest_k(q, k, r2, &mut heap);
+                    let got: Vec<f32> = heap.sorted().iter().map(|n| n.dist2).collect();
+                    assert_eq!(
+                        got,
+                        brute(points, q, k, r2),
+                        "k {k} r2 {r2} n {}",
+                        points.len()
+                    );
+                    for n in heap.as_slice_unsorted() {
+                        assert_eq!(dist2(tree.point(n.index as usize), q), n.dist2);
+                    }
+                }
+            }
+            out.clear();
+            tree.within_radius_unsorted(q, 0.04, &mut out);
+            let mut got: Vec<f32> = out.iter().map(|n| n.dist2).collect();
+            got.sort_by(f32::total_cmp);
+            assert_eq!(got, brute(points, q, usize::MAX, 0.04));
+        }
+    }
+
+    #[test]
+    fn bucket_tree_matches_brute_force_on_random_and_degenerate_sets() {
+        let mut rng = Rng::for_key(3, 0, 0);
+        let random: Vec<[f32; 3]> = (0..3000)
+            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
+            .collect();
+        check_bucket(&random, 1);
+        let dup: Vec<[f32; 3]> = (0..500).map(|i| [0.5, 0.5, (i % 3) as f32 * 0.1]).collect();
+        check_bucket(&dup, 2);
+        let all_same: Vec<[f32; 3]> = vec![[0.2, 0.2, 0.2]; 100];
+        check_bucket(&all_same, 7);
+        let plane: Vec<[f32; 3]> = (0..1000)
+            .map(|_| [rng.uniform(), 0.25, rng.uniform()])
+            .collect();
+        check_bucket(&plane, 3);
+        let line: Vec<[f32; 3]> = (0..700).map(|_| [0.3, rng.uniform(), 0.3]).collect();
+        check_bucket(&line, 4);
+        for n in [0usize, 1, 2, 15, 16, 17, 33] {
+            let pts: Vec<[f32; 3]> = (0..n)
+                .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
+                .collect();
+            check_bucket(&pts, 10 + n as u64);
+        }
+    }
+
+    #[test]
+    fn bucket_tree_parallel_build_matches_brute_force() {
+        let mut rng = Rng::for_key(9, 0, 0);
+        let pts: Vec<[f32; 3]> = (0..200_000)
+            .map(|_| [rng.uniform(), rng.uniform() * 0.1, rng.uniform()])
+            .collect();
+        let (tree, _) = BucketKdTree::build(&pts);
+        let mut heap = KnnHeap::new(1);
+        for _ in 0..50 {
+            let q = [rng.uniform(), rng.uniform() * 0.1, rng.uniform()];
+            tree.nearest_k(q, 100, f32::INFINITY, &mut heap);
+            let got: Vec<f32> = heap.sorted().iter().map(|n| n.dist2).collect();
+            assert_eq!(got, brute(&pts, q, 100, f32::INFINITY));
+        }
+        // Same tree whatever the thread count.
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| BucketKdTree::build(&pts).1);
+        assert_eq!(one, BucketKdTree::build(&pts).1);
+    }
+}

@@ -1,0 +1,7 @@
+//! Radiance estimates from photon maps.
+
+mod kernel;
+mod radiance;
+
+pub use kernel::Filter;
+pub use radiance::{Estimate, EstimateSettings, MIN_PHOTONS, radiance_estimate};

@@ -1,0 +1,11 @@
+//! Photons: the compact record, tracing (pass 1) and the maps.
+
+mod map;
+mod record;
+mod tracer;
+
+pub use map::PhotonMap;
+pub use record::{
+    Photon, PhotonPayload, decode_direction, decode_rgbe, encode_direction, encode_rgbe,
+};
+pub use tracer::{MapKind, TraceOutput, TraceSettings, trace_photons};

@@ -1,0 +1,369 @@
+//! Pass 1 of photon mapping: emission from the lights and random walks
+//! through the scene, storing photons on non-specular surfaces.
+//!
+//! * **Global map** (`L [S|D]* D`): photons emitted by each light's own
+//!   distribution, stored at every non-specular hit (first hits included).
+//! * **Caustic map** (`L S+ D`): photons *aimed* at the specular objects —
+//!   emitted only into the cones (discs, for directional lights) that cover
+//!   the specular objects' bounding spheres, Jensen's projection maps in
+//!   their analytic form — and stored at the first non-specular hit after
+//!   at least one specular bounce. The flux divides by the aimed direction
+//!   density, so the estimate stays unbiased while no photon is spent on
+//!   directions that cannot start a caustic.
+//!
+//! Flux: `Φ = L_e cos θ / (N · p_light · p(x) · p(ω))` at emission,
+//! `Φ ← Φ · f |cos θ| / p(ω)` per bounce, then Russian roulette with
+//! `q = max(Φ_new) / max(Φ_old)` (capped at 1), dividing by `q`: the
+//! photon's largest channel never grows and stays constant while it lives.
+//! Refraction leaves flux unchanged (no η² factor: flux, not radiance).
+
+use super::record::Photon;
+use crate::Rgb;
+use crate::geometry::{Frame, Ray};
+use crate::integrator::{shading_point, spawn_origin};
+use crate::rng::Rng;
+use crate::sampling::{
+    UNIFORM_SPHERE_PDF, concentric_disc, cosine_hemisphere, cosine_hemisphere_pdf, uniform_cone,
+    uniform_cone_pdf, uniform_sphere, uniform_triangle,
+};
+use crate::scene::{Light, Scene, Sphere};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Photons traced per parallel work item (fixed, so results do not depend
+/// on the thread count).
+const CHUNK: usize = 4096;
+
+/// Which map a photon walk is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapKind {
+    Global,
+    Caustic,
+}
+
+/// Settings for tracing one map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceSettings {
+    /// Photon paths emitted (not stored photons).
+    pub emitted: u64,
+    pub max_bounces: u32,
+    pub seed: u64,
+}
+
+/// What tracing produced, with bookkeeping for tests and stats.
+#[derive(Clone, Debug, Default)]
+pub struct TraceOutput {
+    pub photons: Vec<Photon>,
+    pub emitted: u64,
+    /// Sum of the flux of photons stored at their first hit (direct light):
+    /// in a closed scene it equals the emitted power.
+    pub direct_flux: Rgb,
+    /// Caustic photons that hit a non-specular surface first (discarded).
+    pub caustic_misses: u64,
+    /// Photons whose flux grew through a bounce (must stay 0).
+    pub flux_increases: u64,
+}
+
+/// One emitted photon: origin, direction and flux (already divided by N).
+#[derive(Clone, Copy, Debug)]
+struct Emission {
+    origin: Vec3,
+    /// Normal to offset the origin along (zero for punctual lights).
+    n: Vec3,
+    dir: Vec3,
+    flux: Rgb,
+}
+
+/// Directions towards the specular objects from `x`: cones about each
+/// bounding sphere, chosen in proportion to solid angle. `None` if `x` is
+/// inside a sphere (then the caller emits unaimed).
+fn aim_cones(x: Vec3, spheres: &[Sphere]) -> Option<Vec<(Vec3, f32, f32)>> {
+    let mut cones = Vec::with_capacity(spheres.len());
+    for s in spheres {
+        let d = s.center - x;
+        let dist2 = d.length_squared();
+        if dist2 <= s.radius * s.radius {
+            return None;
+        }
+        let cos_max = (1.0 - s.radius * s.radius / dist2).max(0.0).sqrt();
+        let solid = 2.0 * PI * (1.0 - cos_max);
+        cones.push((d / dist2.sqrt(), cos_max, solid));
+    }
+    Some(cones)
+}
+
+/// Samples a direction from the cone mixture; returns it with its density.
+fn sample_cones(cones: &[(Vec3, f32, f32)], u_pick: f32, u: Vec2) -> Option<(Vec3, f32)> {
+    let total: f32 = cones.iter().map(|c| c.2).sum();
+    if total.is_nan() || total <= 0.0 {
+        return None;
+    }
+    let mut acc = 0.0;
+    let mut pick = cones.len() - 1;
+    for (i, c) in cones.iter().enumerate() {
+        acc += c.2 / total;
+        if u_pick < acc {
+            pick = i;
+            break;
+        }
+    }
+    let (axis, cos_max, _) = cones[pick];
+    let dir = Frame::from_normal(axis)
+        .to_world(uniform_cone(u, cos_max))
+        .try_normalize()?;
+    // Density of the mixture: every cone containing `dir` contributes.
+    let pdf: f32 = cones
+        .iter()
+        .filter(|c| dir.dot(c.0) >= c.1)
+        .map(|c| (c.2 / total) * uniform_cone_pdf(c.1))
+        .sum();
+    (pdf > 0.0).then_some((dir, pdf))
+}
+
+fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<Emission> {
+    let (li, pmf, _) = scene.light_sampler.choose(rng.uniform())?;
+    let scale = 1.0 / (n_emitted as f32 * pmf);
+    let aim = kind == MapKind::Caustic;
+    let spheres = &scene.specular_bounds;
+    match scene.lights[li] {
+        Light::Triangle { prim, le, area } => {
+            let b = uniform_triangle(rng.uniform2());
+            let x = scene.accel.point(prim, b.x, b.y);
+            let n = scene.accel.geometric_normal(prim);
+            let emitted = scene
+                .emitted(&scene.surface_at(prim, b.x, b.y), n)
+                .max(Rgb::ZERO);
+            let le = if emitted.max_element() > 0.0 {
+                emitted
+            } else {
+                le
+            };
+            let (u_pick, u) = (rng.uniform(), rng.uniform2());
+            let cones = if aim { aim_cones(x, spheres) } else { None };
+            let (dir, pdf_dir) = match cones {
+                Some(c) => sample_cones(&c, u_pick, u)?,
+                None => {
+                    let d = Frame::from_normal(n).to_world(cosine_hemisphere(u));
+                    (d, cosine_hemisphere_pdf(d.dot(n)))
+                }
+            };
+            let cos = dir.dot(n);
+            if cos <= 0.0 || pdf_dir <= 0.0 {
+                return None;
+            }
+            Some(Emission {
+                origin: x,
+                n,
+                dir,
+                flux: le * (cos * area / pdf_dir * scale),
+            })
+        }
+        Light::Point {
+            position,
+            intensity,
+        } => {
+            let (u_pick, u) = (rng.uniform(), rng.uniform2());
+            let (dir, pdf) = match if aim {
+                aim_cones(position, spheres)
+            } else {
+                None
+            } {
+                Some(c) => sample_cones(&c, u_pick, u)?,
+                None => (uniform_sphere(u), UNIFORM_SPHERE_PDF),
+            };
+            Some(Emission {
+                origin: position,
+                n: Vec3::ZERO,
+                dir,
+                flux: intensity * (scale / pdf),
+            })
+        }
+        Light::Spot {
+            position,
+            direction,
+            intensity,
+            cos_inner,
+            cos_outer,
+        } => {
+            let (u_pick, u) = (rng.uniform(), rng.uniform2());
+            let (dir, pdf) = match if aim {
+                aim_cones(position, spheres)
+            } else {
+                None
+            } {
+                Some(c) => sample_cones(&c, u_pick, u)?,
+                None => (
+                    Frame::from_normal(direction).to_world(uniform_cone(u, cos_outer)),
+                    uniform_cone_pdf(cos_outer),
+                ),
+            };
+            let fall = crate::scene::spot_falloff(dir.dot(direction), cos_inner, cos_outer);
+            (fall > 0.0).then_some(Emission {
+                origin: position,
+                n: Vec3::ZERO,
+                dir,
+                flux: intensity * (fall * scale / pdf),
+            })
+        }
+        Light::Directional {
+            direction,
+            irradiance,
+        } => {
+            // A disc perpendicular to the light, covering the scene (or, aimed,
+            // the specular objects' projected discs), placed before it.
+            let frame = Frame::from_normal(direction);
+            let r_scene = scene.bounds.radius().max(1e-6);
+            let c_scene = scene.bounds.center();
+            let start = c_scene - direction * (2.0 * r_scene);
+            let (u_pick, u) = (rng.uniform(), rng.uniform2());
+            let (offset, pdf_area) = if aim && !spheres.is_empty() {
+                let total: f32 = spheres.iter().map(|s| PI * s.radius * s.radius).sum();
+                let mut acc = 0.0;
+                let mut pick = spheres.len() - 1;
+                for (i, s) in spheres.iter().enumerate() {
+                    acc += PI * s.radius * s.radius / total;
+                    if u_pick < acc {
+                        pick = i;
+                        break;
+                    }
+                }
+                let s = spheres[pick];
+                let rel = s.center - c_scene;
+                let centre2 = Vec2::new(rel.dot(frame.s), rel.dot(frame.t));
+                let q = centre2 + concentric_disc(u) * s.radius;
+                // Mixture density: (πr²/total)·1/(πr²) for every disc containing q.
+                let covering = spheres
+                    .iter()
+                    .filter(|t| {
+                        let r = t.center - c_scene;
+                        (Vec2::new(r.dot(frame.s), r.dot(frame.t)) - q).length_squared()
+                            <= t.radius * t.radius
+                    })
+                    .count();
+                let pdf = covering as f32 / total;
+                (q, pdf)
+            } else {
+                (concentric_disc(u) * r_scene, 1.0 / (PI * r_scene * r_scene))
+            };
+            (pdf_area > 0.0).then_some(Emission {
+                origin: start + frame.s * offset.x + frame.t * offset.y,
+                n: Vec3::ZERO,
+                dir: direction,
+                flux: irradiance * (scale / pdf_area),
+            })
+        }
+    }
+}
+
+/// Traces one photon path; stored photons go to `out`.
+fn trace_photon(
+    scene: &Scene,
+    kind: MapKind,
+    settings: &TraceSettings,
+    index: u64,
+    out: &mut TraceOutput,
+) {
+    let tag = match kind {
+        MapKind::Global => 0x009a_0ba1,
+        MapKind::Caustic => 0x0ca0_571c,
+    };
+    let mut rng = Rng::for_key(settings.seed ^ tag, index, 0);
+    let Some(e) = emit(scene, kind, settings.emitted, &mut rng) else {
+        return;
+    };
+    let origin = if e.n == Vec3::ZERO {
+        e.origin
+    } else {
+        spawn_origin(e.origin, e.n, e.dir)
+    };
+    let mut ray = Ray::new(origin, e.dir);
+    let mut flux = e.flux;
+    let mut specular_bounces = 0u32;
+    for bounce in 0..=settings.max_bounces {
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
+        let wo = -ray.dir;
+        let bsdf = scene.bsdf(&hit);
+        let sp = shading_point(&hit, wo, bsdf.is_transmissive());
+        if !bsdf.is_delta() {
+            match kind {
+                MapKind::Global => {
+                    out.photons.push(Photon::new(hit.p, wo, sp.n_geo, flux));
+                    if bounce == 0 {
+                        out.direct_flux += flux;
+                    }
+                }
+                MapKind::Caustic => {
+                    if specular_bounces > 0 {
+                        out.photons.push(Photon::new(hit.p, wo, sp.n_geo, flux));
+                    } else {
+                        out.caustic_misses += 1;
+                    }
+                    return;
+                }
+            }
+        } else {
+            specular_bounces += 1;
+        }
+        if bounce == settings.max_bounces {
+            return;
+        }
+        let wo_l = sp.frame.to_local(wo);
+        let Some(s) = bsdf.sample(wo_l, rng.uniform(), rng.uniform2()) else {
+            return;
+        };
+        let wi = sp.frame.to_world(s.wi);
+        if !bsdf.is_transmissive() && wi.dot(sp.n_geo) <= 0.0 {
+            return;
+        }
+        let new_flux = flux * s.weight;
+        let old_max = flux.max_element();
+        let q = (new_flux.max_element() / old_max).min(1.0);
+        if q.is_nan() || q <= 0.0 || rng.uniform() >= q {
+            return;
+        }
+        flux = new_flux / q;
+        if flux.max_element() > old_max * (1.0 + 1e-5) {
+            out.flux_increases += 1;
+        }
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+    }
+}
+
+/// Traces `settings.emitted` photon paths for one map, in parallel;
+/// deterministic for a seed.
+pub fn trace_photons(scene: &Scene, kind: MapKind, settings: &TraceSettings) -> TraceOutput {
+    if scene.light_sampler.is_empty()
+        || settings.emitted == 0
+        || (kind == MapKind::Caustic && scene.specular_bounds.is_empty())
+    {
+        return TraceOutput::default();
+    }
+    let chunks = settings.emitted.div_ceil(CHUNK as u64);
+    let parts: Vec<TraceOutput> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut out = TraceOutput::default();
+            let start = c * CHUNK as u64;
+            let end = (start + CHUNK as u64).min(settings.emitted);
+            for i in start..end {
+                trace_photon(scene, kind, settings, i, &mut out);
+            }
+            out
+        })
+        .collect();
+    let mut all = TraceOutput {
+        photons: Vec::with_capacity(parts.iter().map(|p| p.photons.len()).sum()),
+        emitted: settings.emitted,
+        ..TraceOutput::default()
+    };
+    for p in parts {
+        all.photons.extend_from_slice(&p.photons);
+        all.direct_flux += p.direct_flux;
+        all.caustic_misses += p.caustic_misses;
+        all.flux_increases += p.flux_increases;
+    }
+    all
+}

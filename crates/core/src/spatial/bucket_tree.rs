@@ -1,0 +1,290 @@
+//! The kd-tree the photon maps use: the same median-split, heap-ordered
+//! tree as [`super::KdTree`] (children of `i` at `2i`, `2i+1`, no
+//! pointers), but splitting stops at buckets of at most [`BUCKET`] points
+//! and the points are stored in leaf order as separate x/y/z arrays.
+//!
+//! Why a second layout: with one point per node, a k-NN query visits a
+//! node — a dependent load and an unpredictable branch — for every point
+//! it examines. Buckets turn the last levels into a straight loop over
+//! contiguous coordinates that the compiler vectorises; `benches/kdtree.rs`
+//! measures both against `kiddo`. `KdTree` stays as the textbook
+//! reference and is tested against the same brute-force oracle.
+//!
+//! Node `i` at depth `d` (root `1`, depth 0) covers the points
+//! `[⌊j·n/2^d⌋, ⌊(j+1)·n/2^d⌋)` with `j = i − 2^d`, so ranges need no storage.
+
+use super::knn_heap::{KnnHeap, Neighbor};
+
+/// Most points in a leaf.
+pub const BUCKET: usize = 16;
+
+/// Subranges smaller than this are partitioned on the current thread.
+const PARALLEL_CUTOFF: usize = 1 << 15;
+
+#[derive(Clone, Debug, Default)]
+pub struct BucketKdTree {
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+    /// Split plane of internal node `i` (index 0 unused).
+    splits: Vec<f32>,
+    axes: Vec<u8>,
+    /// Depth of the leaves (the tree has `2^depth` leaves).
+    depth: u32,
+}
+
+#[inline]
+fn range(n: usize, depth: u32, j: usize) -> (usize, usize) {
+    (
+        ((j as u128 * n as u128) >> depth) as usize,
+        (((j as u128 + 1) * n as u128) >> depth) as usize,
+    )
+}
+
+#[derive(Clone, Copy)]
+struct Item {
+    p: [f32; 3],
+    id: u32,
+}
+
+fn largest_axis(items: &[Item]) -> usize {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for it in items {
+        for a in 0..3 {
+            lo[a] = lo[a].min(it.p[a]);
+            hi[a] = hi[a].max(it.p[a]);
+        }
+    }
+    let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    if e[0] >= e[1] && e[0] >= e[2] {
+        0
+    } else if e[1] >= e[2] {
+        1
+    } else {
+        2
+    }
+}
+
+/// Partitions `items` (the range of node `node` at `depth`, starting at
+/// global offset `lo`) so each child's points lie on its side of the split;
+/// records `(node, split, axis)` for every internal node in `out`.
+fn partition(
+    items: &mut [Item],
+    lo: usize,
+    n: usize,
+    node: usize,
+    depth: u32,
+    leaf_depth: u32,
+    out: &mut Vec<(u32, f32, u8)>,
+) {
+    if depth == leaf_depth {
+        return;
+    }
+    let j = node - (1 << depth);
+    let (_, mid_global) = range(n, depth + 1, 2 * j);
+    let mid = mid_global - lo;
+    let axis = if items.len() > 1 {
+        largest_axis(items)
+    } else {
+        0
+    };
+    if mid > 0 && mid < items.len() {
+        items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
+    }
+    let split = if mid < items.len() {
+        items[mid].p[axis]
+    } else {
+        f32::INFINITY
+    };
+    out.push((node as u32, split, axis as u8));
+    let (left, right) = items.split_at_mut(mid);
+    if left.len() + right.len() >= PARALLEL_CUTOFF {
+        let mut out_right = Vec::new();
+        rayon::join(
+            || partition(left, lo, n, 2 * node, depth + 1, leaf_depth, out),
+            || {
+                partition(
+                    right,
+                    mid_global,
+                    n,
+                    2 * node + 1,
+                    depth + 1,
+                    leaf_depth,
+                    &mut out_right,
+                )
+            },
+        );
+        out.append(&mut out_right);
+    } else {
+        partition(left, lo, n, 2 * node, depth + 1, leaf_depth, out);
+        partition(
+            right,
+            mid_global,
+            n,
+            2 * node + 1,
+            depth + 1,
+            leaf_depth,
+            out,
+        );
+    }
+}
+
+impl BucketKdTree {
+    /// Builds the tree (parallel on the current rayon pool). Non-finite
+    /// points are skipped. Returns the tree and `order`: `order[i]` is the
+    /// input index of the point queries report as `i`.
+    pub fn build(points: &[[f32; 3]]) -> (BucketKdTree, Vec<u32>) {
+        let mut items: Vec<Item> = points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.iter().all(|c| c.is_finite()))
+            .map(|(i, &p)| Item { p, id: i as u32 })
+            .collect();
+        let n = items.len();
+        let mut depth = 0u32;
+        while (n >> depth) > BUCKET {
+            depth += 1;
+        }
+        let mut nodes = Vec::with_capacity(1usize << depth);
+        partition(&mut items, 0, n, 1, 0, depth, &mut nodes);
+        let mut splits = vec![(f32::INFINITY, 0u8); 1usize << depth];
+        for (node, split, axis) in nodes {
+            splits[node as usize] = (split, axis);
+        }
+        let tree = BucketKdTree {
+            xs: items.iter().map(|i| i.p[0]).collect(),
+            ys: items.iter().map(|i| i.p[1]).collect(),
+            zs: items.iter().map(|i| i.p[2]).collect(),
+            splits: splits.iter().map(|s| s.0).collect(),
+            axes: splits.iter().map(|s| s.1).collect(),
+            depth,
+        };
+        (tree, items.iter().map(|i| i.id).collect())
+    }
+
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    pub fn point(&self, i: usize) -> [f32; 3] {
+        [self.xs[i], self.ys[i], self.zs[i]]
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        (self.xs.capacity() + self.ys.capacity() + self.zs.capacity() + self.splits.capacity()) * 4
+            + self.axes.capacity()
+    }
+
+    /// Squared distances from `q` to the points of leaf `j`, into `out`.
+    #[inline]
+    fn leaf_dist2(&self, j: usize, q: [f32; 3], out: &mut [f32; 2 * BUCKET]) -> (usize, usize) {
+        let (lo, hi) = range(self.len(), self.depth, j);
+        let (xs, ys, zs) = (&self.xs[lo..hi], &self.ys[lo..hi], &self.zs[lo..hi]);
+        for i in 0..xs.len() {
+            let (dx, dy, dz) = (xs[i] - q[0], ys[i] - q[1], zs[i] - q[2]);
+            out[i] = dx * dx + dy * dy + dz * dz;
+        }
+        (lo, hi)
+    }
+
+    /// The `k` nearest points within squared radius `max_dist2`, into `heap`
+    /// (reset first). Indices are leaf-order positions (see `build`).
+    pub fn nearest_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
+        heap.reset(k);
+        if self.is_empty() || k == 0 {
+            return;
+        }
+        let first_leaf = 1usize << self.depth;
+        let mut bound = max_dist2;
+        let mut stack = [(0u32, 0.0f32); 64];
+        let mut sp = 0;
+        let mut node = 1usize;
+        let mut d2 = [0.0f32; 2 * BUCKET];
+        loop {
+            while node < first_leaf {
+                let axis = self.axes[node] as usize;
+                let delta = q[axis] - self.splits[node];
+                let (near, far) = if delta < 0.0 {
+                    (2 * node, 2 * node + 1)
+                } else {
+                    (2 * node + 1, 2 * node)
+                };
+                if delta * delta < bound {
+                    stack[sp] = (far as u32, delta * delta);
+                    sp += 1;
+                }
+                node = near;
+            }
+            let (lo, hi) = self.leaf_dist2(node - first_leaf, q, &mut d2);
+            for (i, &d) in d2[..hi - lo].iter().enumerate() {
+                if d < bound {
+                    heap.push(Neighbor {
+                        dist2: d,
+                        index: (lo + i) as u32,
+                    });
+                    if heap.is_full() {
+                        bound = bound.min(heap.max_dist2());
+                    }
+                }
+            }
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                let (f, plane2) = stack[sp];
+                if plane2 < bound {
+                    node = f as usize;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// All points within squared radius `r2` of `q` (unsorted), appended to `out`.
+    pub fn within_radius_unsorted(&self, q: [f32; 3], r2: f32, out: &mut Vec<Neighbor>) {
+        if self.is_empty() {
+            return;
+        }
+        let first_leaf = 1usize << self.depth;
+        let mut stack = [0u32; 64];
+        let mut sp = 0;
+        let mut node = 1usize;
+        let mut d2 = [0.0f32; 2 * BUCKET];
+        loop {
+            while node < first_leaf {
+                let axis = self.axes[node] as usize;
+                let delta = q[axis] - self.splits[node];
+                let (near, far) = if delta < 0.0 {
+                    (2 * node, 2 * node + 1)
+                } else {
+                    (2 * node + 1, 2 * node)
+                };
+                if delta * delta < r2 {
+                    stack[sp] = far as u32;
+                    sp += 1;
+                }
+                node = near;
+            }
+            let (lo, hi) = self.leaf_dist2(node - first_leaf, q, &mut d2);
+            for (i, &d) in d2[..hi - lo].iter().enumerate() {
+                if d < r2 {
+                    out.push(Neighbor {
+                        dist2: d,
+                        index: (lo + i) as u32,
+                    });
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            node = stack[sp] as usize;
+        }
+    }
+}
