@@ -20,6 +20,8 @@ enum Command {
     Render(commands::render::RenderArgs),
     /// Compare an image with a reference: prints relMSE and RMSE.
     Compare(commands::compare::CompareArgs),
+    /// Error against time: render each budget from scratch and compare with a reference.
+    Bench(commands::bench::BenchArgs),
     /// Describe a scene: triangles, materials, lights, bounds, what it contains.
     Info(commands::info::InfoArgs),
 }
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
         Some(Command::Render(a)) => commands::render::run(a),
         Some(Command::Compare(a)) => commands::compare::run(a),
         Some(Command::Info(a)) => commands::info::run(a),
+        Some(Command::Bench(a)) => commands::bench::run(a),
         None => commands::render::run_default(),
     };
     match result {

@@ -158,3 +158,87 @@ fn info_reports_contents() {
     assert!(text.contains("1 point"), "{text}");
     assert!(text.contains("specular surfaces: yes"), "{text}");
 }
+
+#[test]
+fn bench_csv_relmse_equals_compare() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("b.csv");
+    let plot = dir.path().join("b.png");
+    let out = bin()
+        .arg("bench")
+        .arg(scenes().join("cornell-diffuse.gltf"))
+        .arg("--reference")
+        .arg(scenes().join("cornell-diffuse.ref.exr"))
+        .args([
+            "--budgets",
+            "0.3",
+            "--width",
+            "80",
+            "--height",
+            "60",
+            "--csv",
+        ])
+        .arg(&csv)
+        .arg("--plot")
+        .arg(&plot)
+        .arg("--sidecar")
+        .arg(scenes().join("cornell-diffuse.json"))
+        .arg("--save-images")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[..8],
+        [
+            "scene",
+            "method",
+            "budget_s",
+            "elapsed_s",
+            "passes",
+            "samples_or_photons",
+            "relmse",
+            "rmse"
+        ]
+    );
+    assert!(
+        header.contains(&"load_s")
+            && header.contains(&"render_s")
+            && header.contains(&"photon_trace_s")
+    );
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let csv_relmse: f64 = row[6].parse().unwrap();
+    // The same image through `compare`, against the same (downsampled) reference.
+    let reference = photonmap::image_io::read_image(&scenes().join("cornell-diffuse.ref.exr"))
+        .unwrap()
+        .downsample(4);
+    let ref_path = dir.path().join("ref80.exr");
+    photonmap::image_io::write_image(&ref_path, &reference, 0.0).unwrap();
+    let out = bin()
+        .arg("compare")
+        .arg(dir.path().join("cornell-diffuse-pt-0.3s-0.exr"))
+        .arg(&ref_path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let compare_relmse: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("relmse:"))
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(
+        (csv_relmse - compare_relmse).abs() <= 1e-6 * compare_relmse,
+        "csv {csv_relmse} vs compare {compare_relmse}"
+    );
+    let png = std::fs::read(&plot).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}

@@ -9,6 +9,7 @@
 //!    path tracer is [`integrator::path_radiance`]);
 //! 6. write EXR/PNG — [`image_io`]; measure error — [`metrics::compare`].
 
+pub mod benchmark;
 pub mod color;
 pub mod error;
 pub mod estimate;

@@ -106,3 +106,33 @@ fn cornell_glass_matches_mitsuba() {
 fn sds_matches_mitsuba() {
     check_scene("sds", 256, 2.59e-4);
 }
+
+/// The bench's error curve for the path tracer falls as 1/samples (slope
+/// −1 on log–log axes) well above the reference floor. Measured against
+/// samples, not seconds, so the test does not depend on machine speed; the
+/// bench's time axis is proportional to samples for a fixed scene.
+#[test]
+fn path_tracer_error_falls_as_one_over_samples() {
+    let scene = scenes().join("cornell-diffuse.gltf");
+    let reference = photonmap::image_io::read_image(&scenes().join("cornell-diffuse.ref.exr"))
+        .unwrap()
+        .downsample(4);
+    let points: Vec<(f64, f64)> = [4u64, 16, 64]
+        .iter()
+        .map(|&spp| {
+            let run = photonmap::benchmark::timed_run(
+                &scene,
+                &reference,
+                photonmap::Method::PathTracer,
+                Budget::Samples(spp),
+                1,
+            )
+            .unwrap();
+            assert_eq!(run.samples_or_photons, spp);
+            (spp as f64, run.error.relmse)
+        })
+        .collect();
+    let slope = photonmap::benchmark::log_log_slope(&points).unwrap();
+    eprintln!("relMSE vs spp: {points:?}, slope {slope:.3}");
+    assert!((-1.15..=-0.85).contains(&slope), "slope {slope}");
+}

@@ -1,7 +1,9 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod compare;
 pub mod info;
+pub mod plot;
 pub mod render;
 
 use anyhow::{Context, Result};

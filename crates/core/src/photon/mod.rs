@@ -1,9 +1,11 @@
 //! Photons: the compact record, tracing (pass 1) and the maps.
 
+mod budget;
 mod map;
 mod record;
 mod tracer;
 
+pub use budget::PhotonSettings;
 pub use map::PhotonMap;
 pub use record::{
     Photon, PhotonPayload, decode_direction, decode_rgbe, encode_direction, encode_rgbe,

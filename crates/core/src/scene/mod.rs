@@ -403,6 +403,13 @@ impl Scene {
         }
     }
 
+    /// True when light can reach a specular surface, so caustics (`L S+ D`)
+    /// exist and a caustic map is worth tracing: some light has power and
+    /// some object is ideal specular.
+    pub fn caustics_possible(&self) -> bool {
+        !self.light_sampler.is_empty() && !self.specular_bounds.is_empty()
+    }
+
     /// True when the scene has a surface with an ideal specular lobe.
     pub fn has_specular(&self) -> bool {
         self.stats.specular_triangles > 0

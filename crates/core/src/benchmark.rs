@@ -1,0 +1,148 @@
+//! Error against time: one render from scratch per budget, every phase
+//! timed, the image compared with a reference. The `photonmap bench`
+//! command and the tests share this code, and the error comes from
+//! [`crate::metrics::compare`], so the CSV's relMSE is what `compare` prints.
+
+use crate::LoadError;
+use crate::film::Image;
+use crate::integrator::{
+    Budget, Method, PathTracerSettings, RenderControl, RenderSettings, render,
+};
+use crate::metrics::{ErrorMetrics, compare};
+use crate::scene::{Scene, load_gltf};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Seconds spent in each phase of one run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    pub load_s: f64,
+    pub accel_s: f64,
+    pub photon_trace_s: f64,
+    pub map_build_s: f64,
+    pub render_s: f64,
+}
+
+/// One timed run.
+#[derive(Clone, Debug)]
+pub struct TimedRun {
+    pub method: Method,
+    /// The budget asked for (seconds of wall time, all phases), or `None`
+    /// for a sample budget.
+    pub budget_s: Option<f64>,
+    pub elapsed_s: f64,
+    pub passes: u32,
+    /// Samples per pixel (pt) or photons traced (pm).
+    pub samples_or_photons: u64,
+    pub phases: PhaseTimes,
+    pub image: Image,
+    pub error: ErrorMetrics,
+}
+
+/// Renders `scene_path` from scratch with `method` within `budget` (a time
+/// budget counts loading and BVH build), at the reference's size, and
+/// measures the error against `reference`.
+pub fn timed_run(
+    scene_path: &Path,
+    reference: &Image,
+    method: Method,
+    budget: Budget,
+    seed: u64,
+) -> Result<TimedRun, LoadError> {
+    let start = Instant::now();
+    let desc = load_gltf(scene_path)?;
+    let load_s = start.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let scene = Scene::build(desc);
+    let accel_s = t.elapsed().as_secs_f64();
+    let render_budget = match budget {
+        Budget::Time(total) => Budget::Time(
+            total
+                .saturating_sub(start.elapsed())
+                .max(Duration::from_millis(1)),
+        ),
+        b => b,
+    };
+    let settings = RenderSettings {
+        width: reference.width,
+        height: reference.height,
+        seed,
+        budget: render_budget,
+        path_tracer: PathTracerSettings::default(),
+    };
+    let t = Instant::now();
+    let out = match method {
+        Method::PathTracer => render(&scene, &settings, &RenderControl::default()),
+    };
+    let render_s = t.elapsed().as_secs_f64();
+    let image = out.film.image();
+    let error = compare(&image, reference);
+    Ok(TimedRun {
+        method,
+        budget_s: match budget {
+            Budget::Time(d) => Some(d.as_secs_f64()),
+            Budget::Samples(_) => None,
+        },
+        elapsed_s: start.elapsed().as_secs_f64(),
+        passes: out.passes,
+        samples_or_photons: out.film.samples_per_pixel(),
+        phases: PhaseTimes {
+            load_s,
+            accel_s,
+            photon_trace_s: 0.0,
+            map_build_s: 0.0,
+            render_s,
+        },
+        image,
+        error,
+    })
+}
+
+/// Least-squares slope of `ln y` against `ln x` (points with non-positive
+/// values are ignored). `None` with fewer than two usable points.
+pub fn log_log_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// Median of `v` (empty: NaN).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slope_of_a_power_law() {
+        let pts: Vec<(f64, f64)> = [1.0, 2.0, 4.0, 8.0]
+            .iter()
+            .map(|&x: &f64| (x, 3.0 * x.powf(-1.0)))
+            .collect();
+        assert!((log_log_slope(&pts).unwrap() + 1.0).abs() < 1e-12);
+        assert!(log_log_slope(&pts[..1]).is_none());
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+}

@@ -1,0 +1,54 @@
+//! How many photons to trace, chosen from what the scene contains.
+
+use crate::scene::Scene;
+
+/// Photon budgets per map (emitted paths, not stored photons).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonSettings {
+    /// Photon paths for the global map (`L [S|D]* D`).
+    pub global_photons: u64,
+    /// Photon paths for the caustic map (`L S+ D`), aimed at the specular
+    /// objects; 0 when the scene cannot have caustics.
+    pub caustic_photons: u64,
+    /// Most bounces per photon path.
+    pub max_bounces: u32,
+    pub seed: u64,
+}
+
+impl PhotonSettings {
+    /// Budgets for `scene` at the default quality: a caustic map only when
+    /// a light can reach a specular surface, with more photons than the
+    /// global map because caustics are sharp (Jensen).
+    pub fn for_scene(scene: &Scene) -> Self {
+        Self::scaled(scene, 1.0)
+    }
+
+    /// Quick look: a tenth of the default.
+    pub fn preview(scene: &Scene) -> Self {
+        Self::scaled(scene, 0.1)
+    }
+
+    /// For final images: four times the default.
+    pub fn final_quality(scene: &Scene) -> Self {
+        Self::scaled(scene, 4.0)
+    }
+
+    fn scaled(scene: &Scene, f: f64) -> Self {
+        let global = if scene.light_sampler.is_empty() {
+            0
+        } else {
+            (250_000.0 * f) as u64
+        };
+        let caustic = if scene.caustics_possible() {
+            (500_000.0 * f) as u64
+        } else {
+            0
+        };
+        PhotonSettings {
+            global_photons: global,
+            caustic_photons: caustic,
+            max_bounces: 64,
+            seed: 1,
+        }
+    }
+}
