@@ -69,12 +69,20 @@ pub fn timed_run(
         seed,
         budget: render_budget,
         path_tracer: PathTracerSettings::default(),
+        method,
+        photon_mapper: None,
     };
     let t = Instant::now();
-    let out = match method {
-        Method::PathTracer => render(&scene, &settings, &RenderControl::default()),
+    let out = render(&scene, &settings, &RenderControl::default());
+    let render_total_s = t.elapsed().as_secs_f64();
+    // The photon mapper reports its photon time; the rest is rendering.
+    let (photon_trace_s, render_s) = match &out.pm_stats {
+        Some(st) => (
+            st.photon_trace_s,
+            (render_total_s - st.photon_trace_s).max(0.0),
+        ),
+        None => (0.0, render_total_s),
     };
-    let render_s = t.elapsed().as_secs_f64();
     let image = out.film.image();
     let error = compare(&image, reference);
     Ok(TimedRun {
@@ -85,11 +93,15 @@ pub fn timed_run(
         },
         elapsed_s: start.elapsed().as_secs_f64(),
         passes: out.passes,
-        samples_or_photons: out.film.samples_per_pixel(),
+        samples_or_photons: match &out.pm_stats {
+            Some(st) => st.photons_global + st.photons_caustic,
+            None => out.film.samples_per_pixel(),
+        },
         phases: PhaseTimes {
             load_s,
             accel_s,
-            photon_trace_s: 0.0,
+            photon_trace_s,
+            // Map builds run inside each pass's photon phase and are counted there.
             map_build_s: 0.0,
             render_s,
         },

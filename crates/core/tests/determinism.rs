@@ -15,6 +15,8 @@ fn render_with_threads(
         seed,
         budget,
         path_tracer: PathTracerSettings::default(),
+        method: photonmap::Method::PathTracer,
+        photon_mapper: None,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -55,6 +57,8 @@ fn cancelled_render_keeps_finished_passes_only() {
         seed: 1,
         budget: Budget::Samples(4),
         path_tracer: PathTracerSettings::default(),
+        method: photonmap::Method::PathTracer,
+        photon_mapper: None,
     };
     let out = photonmap::render(&scene, &settings, &control);
     assert!(out.cancelled);

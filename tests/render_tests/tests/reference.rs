@@ -44,6 +44,8 @@ fn check_scene(name: &str, spp: u64, reference_floor: f64) {
         seed: 1,
         budget: Budget::Samples(spp),
         path_tracer: PathTracerSettings::default(),
+        method: photonmap::Method::PathTracer,
+        photon_mapper: None,
     };
     let image = photonmap::render(&scene, &settings, &RenderControl::default())
         .film

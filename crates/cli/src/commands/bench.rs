@@ -23,7 +23,7 @@ pub struct BenchArgs {
     /// (and `X.json` for the noise floor).
     #[arg(long, value_name = "DIR")]
     pub suite: Option<PathBuf>,
-    /// Comma-separated methods: pt (path tracer); pm arrives with the photon mapper.
+    /// Comma-separated methods: pt (path tracer), pm (photon mapper).
     #[arg(long, default_value = "pt", value_delimiter = ',')]
     pub methods: Vec<String>,
     /// Comma-separated wall-time budgets in seconds.
@@ -87,14 +87,15 @@ fn say(bar: &ProgressBar, line: impl std::fmt::Display) {
 fn parse_method(m: &str) -> Result<Method> {
     match m.trim() {
         "pt" => Ok(Method::PathTracer),
-        "pm" => bail!("method pm (the photon mapper) is not implemented yet"),
-        other => bail!("unknown method {other:?} (known: pt)"),
+        "pm" => Ok(Method::PhotonMapper),
+        other => bail!("unknown method {other:?} (known: pt, pm)"),
     }
 }
 
 fn method_name(m: Method) -> &'static str {
     match m {
         Method::PathTracer => "pt",
+        Method::PhotonMapper => "pm",
     }
 }
 

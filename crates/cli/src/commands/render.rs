@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use photonmap::integrator::PathTracerSettings;
-use photonmap::{Budget, RenderControl, RenderSettings};
+use photonmap::{Budget, Method, RenderControl, RenderSettings};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -13,6 +13,8 @@ use std::time::Duration;
 pub enum MethodArg {
     /// Reference path tracer (next-event estimation + MIS).
     Pt,
+    /// Progressive photon mapping: direct light, caustic map, final gathering.
+    Pm,
 }
 
 #[derive(Args, Debug)]
@@ -126,6 +128,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
             max_bounces: args.max_bounces,
             rr_start: args.rr_start,
         },
+        method: match args.method {
+            MethodArg::Pt => Method::PathTracer,
+            MethodArg::Pm => Method::PhotonMapper,
+        },
+        photon_mapper: None,
     };
     let control = RenderControl::default();
     let bar = match budget {
@@ -161,6 +168,25 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let image = output.film.image();
     photonmap::image_io::write_image(&args.output, &image, args.exposure)
         .context("writing the image")?;
+    if let Some(st) = &output.pm_stats {
+        eprintln!(
+            "photon mapper: {} passes, {} global + {} caustic photon paths{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",
+            output.passes,
+            st.photons_global,
+            st.photons_caustic,
+            if st.caustics_skipped {
+                " (caustic map skipped: no specular surfaces)"
+            } else {
+                ""
+            },
+            st.initial_global_radius,
+            st.final_global_radius,
+            st.initial_caustic_radius,
+            st.final_caustic_radius,
+            st.photon_trace_s,
+            st.render_s
+        );
+    }
     eprintln!(
         "rendered {}x{} at {} spp in {:.2} s ({} passes) -> {}",
         width,

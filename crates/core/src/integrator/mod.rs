@@ -1,9 +1,16 @@
 //! Integrators and the render loop that drives them.
 
 mod path_tracer;
+mod photon_mapper;
+mod progressive;
 
 pub use path_tracer::{PathTracerSettings, radiance as path_radiance};
 pub(crate) use path_tracer::{shading_point, spawn_origin};
+pub use photon_mapper::{
+    Components, PassMaps, PhotonMapperSettings, build_pass, initial_radii, pass_seed,
+    render_pm_pass,
+};
+pub use progressive::radius2_scale;
 
 use crate::film::Film;
 use crate::rng::Rng;
@@ -18,6 +25,8 @@ use std::time::{Duration, Instant};
 pub enum Method {
     /// Reference path tracer.
     PathTracer,
+    /// Progressive photon mapping with final gathering.
+    PhotonMapper,
 }
 
 /// When to stop.
@@ -33,7 +42,10 @@ pub struct RenderSettings {
     pub height: u32,
     pub seed: u64,
     pub budget: Budget,
+    pub method: Method,
     pub path_tracer: PathTracerSettings,
+    /// Photon-mapper settings; `None` = [`PhotonMapperSettings::for_scene`].
+    pub photon_mapper: Option<PhotonMapperSettings>,
 }
 
 /// Shared with whoever watches a render: progress counters and a cancel flag.
@@ -94,6 +106,31 @@ pub fn render_pass(
     (!stopped.load(Ordering::Relaxed)).then_some(sums)
 }
 
+/// What the photon mapper did (for stats, the bench's phase times, `info`).
+#[derive(Clone, Debug, Default)]
+pub struct PhotonMapperStats {
+    /// Photon paths traced over all passes (the pilot pass included).
+    pub photons_global: u64,
+    pub photons_caustic: u64,
+    pub initial_global_radius: f32,
+    pub initial_caustic_radius: f32,
+    pub final_global_radius: f32,
+    pub final_caustic_radius: f32,
+    pub photon_trace_s: f64,
+    pub render_s: f64,
+    /// True when the scene needed no caustic map.
+    pub caustics_skipped: bool,
+}
+
+/// Component images (AOVs) of the photon mapper; they sum to the beauty film.
+#[derive(Clone, Debug)]
+pub struct ComponentFilms {
+    pub emitted: Film,
+    pub direct: Film,
+    pub caustic: Film,
+    pub indirect: Film,
+}
+
 /// Summary of a finished render.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
@@ -102,11 +139,20 @@ pub struct RenderOutput {
     pub passes: u32,
     /// True when stopped by the cancel flag.
     pub cancelled: bool,
+    pub components: Option<ComponentFilms>,
+    pub pm_stats: Option<PhotonMapperStats>,
 }
 
 /// Renders with the current rayon pool until the budget is met or
 /// `control.cancel` is set; whatever complete passes exist are returned.
 pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> RenderOutput {
+    match settings.method {
+        Method::PathTracer => render_pt(scene, settings, control),
+        Method::PhotonMapper => render_pm(scene, settings, control),
+    }
+}
+
+fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> RenderOutput {
     let start = Instant::now();
     let mut film = Film::new(settings.width, settings.height);
     let mut passes = 0;
@@ -163,5 +209,107 @@ pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl)
         elapsed: start.elapsed(),
         passes,
         cancelled,
+        components: None,
+        pm_stats: None,
+    }
+}
+
+/// Progressive photon mapping: passes until the budget (samples = passes ×
+/// `spp_per_pass`, or time) is spent or the render is cancelled.
+fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> RenderOutput {
+    let start = Instant::now();
+    let s = settings
+        .photon_mapper
+        .unwrap_or_else(|| PhotonMapperSettings::for_scene(scene));
+    let size = (settings.width, settings.height);
+    let (w, h) = size;
+    let mut films = ComponentFilms {
+        emitted: Film::new(w, h),
+        direct: Film::new(w, h),
+        caustic: Film::new(w, h),
+        indirect: Film::new(w, h),
+    };
+    let mut film = Film::new(w, h);
+    let t = Instant::now();
+    let radii = initial_radii(scene, &s, settings.seed, size);
+    let pilot = s.global_radius.is_none() || s.caustic_radius.is_none();
+    let mut stats = PhotonMapperStats {
+        initial_global_radius: radii.0,
+        initial_caustic_radius: radii.1,
+        caustics_skipped: !scene.caustics_possible(),
+        // The pilot pass behind automatic radii (see `initial_radii`).
+        photons_global: if pilot { s.photons.global_photons } else { 0 },
+        photons_caustic: if pilot && scene.caustics_possible() {
+            s.photons.caustic_photons
+        } else {
+            0
+        },
+        ..Default::default()
+    };
+    stats.photon_trace_s += t.elapsed().as_secs_f64();
+    let max_passes = match settings.budget {
+        Budget::Samples(n) => n.div_ceil(s.spp_per_pass.max(1) as u64) as u32,
+        Budget::Time(_) => u32::MAX,
+    };
+    let deadline = match settings.budget {
+        Budget::Time(t) => Some(start + t),
+        Budget::Samples(_) => None,
+    };
+    let mut passes = 0u32;
+    let mut cancelled = false;
+    let mut last_pass = Duration::ZERO;
+    while passes < max_passes {
+        if control.cancel.load(Ordering::Relaxed) {
+            cancelled = true;
+            break;
+        }
+        // Stop when the next pass would not fit (always render one).
+        if let Some(d) = deadline
+            && passes > 0
+            && Instant::now() + last_pass.mul_f64(0.5) > d
+        {
+            break;
+        }
+        let pass_start = Instant::now();
+        let maps = build_pass(scene, &s, settings.seed, passes, radii);
+        stats.photon_trace_s += pass_start.elapsed().as_secs_f64();
+        stats.photons_global += maps.traced_global;
+        stats.photons_caustic += maps.traced_caustic;
+        let t = Instant::now();
+        let first = passes == 0;
+        let stop = || {
+            control.cancel.load(Ordering::Relaxed)
+                || (!first && deadline.is_some_and(|d| Instant::now() > d))
+        };
+        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, passes, &stop)
+        else {
+            cancelled = control.cancel.load(Ordering::Relaxed);
+            break;
+        };
+        stats.render_s += t.elapsed().as_secs_f64();
+        stats.final_global_radius = maps.global_radius;
+        stats.final_caustic_radius = maps.caustic_radius;
+        let spp = s.spp_per_pass as u64;
+        let pick = |f: fn(&Components) -> crate::Rgb| {
+            sums.iter().map(|c| f(c).as_dvec3()).collect::<Vec<DVec3>>()
+        };
+        films.emitted.add_pass(&pick(|c| c.emitted), spp);
+        films.direct.add_pass(&pick(|c| c.direct), spp);
+        films.caustic.add_pass(&pick(|c| c.caustic), spp);
+        films.indirect.add_pass(&pick(|c| c.indirect), spp);
+        film.add_pass(&pick(|c| c.total()), spp);
+        control
+            .samples_done
+            .fetch_add(spp * w as u64 * h as u64, Ordering::Relaxed);
+        passes += 1;
+        last_pass = pass_start.elapsed();
+    }
+    RenderOutput {
+        film,
+        elapsed: start.elapsed(),
+        passes,
+        cancelled,
+        components: Some(films),
+        pm_stats: Some(stats),
     }
 }

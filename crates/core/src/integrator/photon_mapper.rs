@@ -1,0 +1,567 @@
+//! The photon-map renderer (pass 2 of photon mapping), progressive.
+//!
+//! Per pass: trace a fresh batch of global and caustic photons (new seeds),
+//! build the maps, then for each pixel sample follow the camera path
+//! through ideal specular surfaces (Fresnel-sampled) to the first
+//! non-specular hit `x`, where the outgoing radiance is split into
+//! * **emitted** — an emitter seen directly or through the specular chain;
+//! * **direct** — light sampling with shadow rays, MIS-combined with the
+//!   gather rays that hit an emitter directly (multi-sample power heuristic);
+//! * **caustic** — the caustic-map estimate at `x` (paths `L S+ x`);
+//! * **indirect** — final gathering: BSDF-sampled gather rays, specular
+//!   surfaces followed, and at the first non-specular gather hit `y` the
+//!   reflected radiance from the global map, read from irradiance
+//!   precomputed at a subset of the photons (Christensen 1999) for
+//!   Lambertian `y`. Emitters found by gather rays through a specular chain
+//!   are not counted (the caustic map holds those paths) and neither is
+//!   direct emission except through MIS (direct light is counted once).
+//!
+//! Both estimates use a fixed radius per pass that shrinks by the
+//! Knaus–Zwicker schedule (`progressive.rs`); the image is the running
+//! average of the passes, so the error keeps falling instead of stalling
+//! at a fixed radius's bias.
+
+use super::path_tracer::{shading_point, spawn_origin, visible};
+use super::progressive::radius2_scale;
+use crate::Rgb;
+use crate::geometry::Ray;
+use crate::material::Bsdf;
+use crate::photon::{MapKind, PhotonMap, PhotonSettings, TraceSettings, trace_photons};
+use crate::rng::{Rng, mix64};
+use crate::sampling::power_heuristic;
+use crate::scene::{Light, Scene, SurfaceHit};
+use crate::spatial::{BucketKdTree, KnnHeap, Neighbor};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Settings of the photon mapper. Radii in world units; `None` = automatic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonMapperSettings {
+    /// Photons per pass (each pass traces a new batch).
+    pub photons: PhotonSettings,
+    /// First-pass caustic lookup radius; `None` picks it from the photon
+    /// density at the visible surfaces.
+    pub caustic_radius: Option<f32>,
+    /// First-pass global-map lookup radius (gather hits); `None` = auto.
+    pub global_radius: Option<f32>,
+    /// Photons the automatic radii aim to gather in the first pass.
+    pub k_caustic: usize,
+    pub k_global: usize,
+    /// Knaus–Zwicker α in `r²_{i+1} = r²_i (i+α)/(i+1)`.
+    pub alpha: f32,
+    /// Final-gather rays per camera sample.
+    pub gather_rays: u32,
+    /// Camera samples per pixel per pass.
+    pub spp_per_pass: u32,
+    /// Most specular bounces followed on camera and gather paths.
+    pub max_specular_depth: u32,
+    /// Read indirect light from irradiance precomputed at every
+    /// `irradiance_stride`-th global photon (Christensen); 0 = full
+    /// radiance estimate at every gather hit.
+    pub irradiance_stride: u32,
+}
+
+impl PhotonMapperSettings {
+    pub fn for_scene(scene: &Scene) -> Self {
+        let mut photons = PhotonSettings::for_scene(scene);
+        // Per pass: progressive passes add up; smaller batches give more
+        // passes (the radius shrinks faster) for the same time.
+        photons.global_photons /= 2;
+        photons.caustic_photons /= 2;
+        PhotonMapperSettings {
+            photons,
+            caustic_radius: None,
+            global_radius: None,
+            k_caustic: 40,
+            k_global: 60,
+            alpha: 2.0 / 3.0,
+            gather_rays: 8,
+            spp_per_pass: 1,
+            max_specular_depth: 32,
+            irradiance_stride: 4,
+        }
+    }
+}
+
+/// One pass's sums per pixel, by component. They add up to the beauty image.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Components {
+    pub emitted: Rgb,
+    pub direct: Rgb,
+    pub caustic: Rgb,
+    pub indirect: Rgb,
+}
+
+impl Components {
+    pub fn total(&self) -> Rgb {
+        self.emitted + self.direct + self.caustic + self.indirect
+    }
+}
+
+/// Irradiance precomputed at a subset of the global photons.
+struct IrradianceCache {
+    tree: BucketKdTree,
+    /// Per tree point: irradiance and the surface normal it was computed for.
+    values: Vec<(Rgb, Vec3)>,
+}
+
+/// Everything a pass needs: its maps and radii.
+pub struct PassMaps {
+    pub global: PhotonMap,
+    pub caustic: PhotonMap,
+    pub global_radius: f32,
+    pub caustic_radius: f32,
+    irradiance: Option<IrradianceCache>,
+    pub traced_global: u64,
+    pub traced_caustic: u64,
+}
+
+/// Seed of pass `pass`: independent batches, reproducible for any pass range.
+pub fn pass_seed(seed: u64, pass: u32) -> u64 {
+    mix64(seed ^ mix64(0x5eed_0000_0000 + pass as u64))
+}
+
+fn trace_maps(
+    scene: &Scene,
+    s: &PhotonMapperSettings,
+    seed: u64,
+) -> (PhotonMap, PhotonMap, u64, u64) {
+    let g = trace_photons(
+        scene,
+        MapKind::Global,
+        &TraceSettings {
+            emitted: s.photons.global_photons,
+            max_bounces: s.photons.max_bounces,
+            seed,
+        },
+    );
+    let c = trace_photons(
+        scene,
+        MapKind::Caustic,
+        &TraceSettings {
+            emitted: s.photons.caustic_photons,
+            max_bounces: s.photons.max_bounces,
+            seed,
+        },
+    );
+    (
+        PhotonMap::build(&g.photons, g.emitted),
+        PhotonMap::build(&c.photons, c.emitted),
+        g.emitted,
+        c.emitted,
+    )
+}
+
+/// First non-specular hit along a camera ray (following mirrors and glass
+/// with Fresnel sampling), for radius estimation.
+fn first_diffuse_hit(
+    scene: &Scene,
+    mut ray: Ray,
+    rng: &mut Rng,
+    max_depth: u32,
+) -> Option<SurfaceHit> {
+    for _ in 0..=max_depth {
+        let hit = scene.intersect(&ray)?;
+        let bsdf = scene.bsdf(&hit);
+        if !bsdf.is_delta() {
+            return Some(hit);
+        }
+        let wo = -ray.dir;
+        let sp = shading_point(&hit, wo, bsdf.is_transmissive());
+        let s = bsdf.sample(sp.frame.to_local(wo), rng.uniform(), rng.uniform2())?;
+        let wi = sp.frame.to_world(s.wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+    }
+    None
+}
+
+/// Median distance to the k-th photon around the visible surfaces: the
+/// radius that gathers about k photons where the camera looks.
+fn median_knn_radius(
+    scene: &Scene,
+    map: &PhotonMap,
+    k: usize,
+    size: (u32, u32),
+    seed: u64,
+    max_depth: u32,
+) -> Option<f32> {
+    if map.len() < k {
+        return None;
+    }
+    let mut heap = KnnHeap::new(k);
+    let mut rng = Rng::for_key(seed, 0xa0_70, 0);
+    let limit = scene.bounds.radius() * 0.1;
+    let mut radii = Vec::new();
+    for _ in 0..4000 {
+        let film = Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
+        let ray = scene.camera.generate_ray(film, size);
+        if let Some(hit) = first_diffuse_hit(scene, ray, &mut rng, max_depth) {
+            map.tree
+                .nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
+            if heap.is_full() {
+                radii.push(heap.max_dist2().sqrt());
+            }
+        }
+    }
+    if radii.len() < 20 {
+        return None;
+    }
+    radii.sort_by(f32::total_cmp);
+    Some(radii[radii.len() / 2])
+}
+
+/// The first-pass radii: the given ones, or from the photon density of a
+/// pilot pass (pass 0's photons) at the visible surfaces.
+pub fn initial_radii(
+    scene: &Scene,
+    s: &PhotonMapperSettings,
+    seed: u64,
+    size: (u32, u32),
+) -> (f32, f32) {
+    let fallback = scene.bounds.radius().max(1e-6) * 0.02;
+    if let (Some(g), Some(c)) = (s.global_radius, s.caustic_radius) {
+        return (g, c);
+    }
+    let (global, caustic, _, _) = trace_maps(scene, s, pass_seed(seed, 0));
+    let g = s
+        .global_radius
+        .or_else(|| median_knn_radius(scene, &global, s.k_global, size, seed, s.max_specular_depth))
+        .unwrap_or(fallback);
+    let c = s
+        .caustic_radius
+        .or_else(|| {
+            median_knn_radius(
+                scene,
+                &caustic,
+                s.k_caustic,
+                size,
+                seed,
+                s.max_specular_depth,
+            )
+        })
+        .unwrap_or(fallback * 0.5);
+    (g, c)
+}
+
+/// Traces pass `pass`'s photons and builds its maps and irradiance cache.
+pub fn build_pass(
+    scene: &Scene,
+    s: &PhotonMapperSettings,
+    seed: u64,
+    pass: u32,
+    radii: (f32, f32),
+) -> PassMaps {
+    let (global, caustic, traced_global, traced_caustic) =
+        trace_maps(scene, s, pass_seed(seed, pass));
+    let scale = radius2_scale(pass, s.alpha).sqrt();
+    let (global_radius, caustic_radius) = (radii.0 * scale, radii.1 * scale);
+    let irradiance = (s.irradiance_stride > 0 && !global.is_empty())
+        .then(|| irradiance_cache(&global, global_radius, s.irradiance_stride));
+    PassMaps {
+        global,
+        caustic,
+        global_radius,
+        caustic_radius,
+        irradiance,
+        traced_global,
+        traced_caustic,
+    }
+}
+
+/// Irradiance `E = Σ Φ_p / (π r²)` over photons within `r` arriving on the
+/// front of the surface, at every `stride`-th photon.
+fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> IrradianceCache {
+    let idx: Vec<u32> = (0..map.len() as u32).step_by(stride as usize).collect();
+    let values: Vec<([f32; 3], Rgb, Vec3)> = idx
+        .par_iter()
+        .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
+            let p = map.tree.point(i as usize);
+            let n = map.payload(i).normal();
+            buf.clear();
+            map.tree.within_radius_unsorted(p, r * r, buf);
+            let mut e = Rgb::ZERO;
+            for nb in buf.iter() {
+                let ph = map.payload(nb.index);
+                if ph.wi().dot(n) > 0.0 && ph.normal().dot(n) > 0.7 {
+                    e += ph.flux();
+                }
+            }
+            (p, e / (PI * r * r), n)
+        })
+        .collect();
+    let positions: Vec<[f32; 3]> = values.iter().map(|v| v.0).collect();
+    let (tree, order) = BucketKdTree::build(&positions);
+    IrradianceCache {
+        tree,
+        values: order
+            .iter()
+            .map(|&i| (values[i as usize].1, values[i as usize].2))
+            .collect(),
+    }
+}
+
+/// Per-thread scratch.
+struct Scratch {
+    heap: KnnHeap,
+    buf: Vec<Neighbor>,
+}
+
+/// Photon-map density estimate at `x` with a fixed radius `r` (a range
+/// query, as progressive photon mapping prescribes): `Σ f Φ / (π r²)`.
+fn fixed_radius_estimate(
+    map: &PhotonMap,
+    x: Vec3,
+    n: Vec3,
+    r: f32,
+    brdf: impl Fn(Vec3) -> Rgb,
+    buf: &mut Vec<Neighbor>,
+) -> Rgb {
+    if map.is_empty() || r <= 0.0 {
+        return Rgb::ZERO;
+    }
+    buf.clear();
+    map.tree.within_radius_unsorted(x.to_array(), r * r, buf);
+    let mut l = Rgb::ZERO;
+    for nb in buf.iter() {
+        let p = map.payload(nb.index);
+        let wi = p.wi();
+        if wi.dot(n) <= 0.0 || p.normal().dot(n) < 0.7 {
+            continue;
+        }
+        l += brdf(wi) * p.flux();
+    }
+    l / (PI * r * r)
+}
+
+/// Reflected radiance at a gather hit from the global map.
+fn gather_radiance(
+    scene: &Scene,
+    maps: &PassMaps,
+    hit: &SurfaceHit,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    scratch: &mut Scratch,
+) -> Rgb {
+    let sp = shading_point(hit, wo, false);
+    let n = sp.n_geo;
+    if let (Bsdf::Lambertian(l), Some(cache)) = (bsdf, &maps.irradiance) {
+        let r = maps.global_radius;
+        cache
+            .tree
+            .nearest_k(hit.p.to_array(), 4, r * r, &mut scratch.heap);
+        let best = scratch
+            .heap
+            .as_slice_unsorted()
+            .iter()
+            .filter(|nb| cache.values[nb.index as usize].1.dot(n) > 0.7)
+            .min_by(|a, b| a.dist2.total_cmp(&b.dist2));
+        return match best {
+            Some(nb) => l.albedo / PI * cache.values[nb.index as usize].0,
+            None => Rgb::ZERO,
+        };
+    }
+    let _ = scene;
+    let wo_l = sp.frame.to_local(wo);
+    fixed_radius_estimate(
+        &maps.global,
+        hit.p,
+        n,
+        maps.global_radius,
+        |wi| bsdf.eval(wo_l, sp.frame.to_local(wi)),
+        &mut scratch.buf,
+    )
+}
+
+/// Follows a gather ray to its first non-specular hit and returns the
+/// reflected radiance there (emitters on the way count zero).
+fn trace_gather(
+    scene: &Scene,
+    maps: &PassMaps,
+    s: &PhotonMapperSettings,
+    mut ray: Ray,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+) -> (Rgb, Option<SurfaceHit>) {
+    let mut beta = Rgb::ONE;
+    for depth in 0..=s.max_specular_depth {
+        let Some(hit) = scene.intersect(&ray) else {
+            return (Rgb::ZERO, None);
+        };
+        let bsdf = scene.bsdf(&hit);
+        let wo = -ray.dir;
+        if !bsdf.is_delta() {
+            let first = (depth == 0).then_some(hit);
+            return (
+                beta * gather_radiance(scene, maps, &hit, &bsdf, wo, scratch),
+                first,
+            );
+        }
+        let sp = shading_point(&hit, wo, bsdf.is_transmissive());
+        let Some(smp) = bsdf.sample(sp.frame.to_local(wo), rng.uniform(), rng.uniform2()) else {
+            return (Rgb::ZERO, None);
+        };
+        beta *= smp.weight / (smp.eta * smp.eta);
+        let wi = sp.frame.to_world(smp.wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+    }
+    (Rgb::ZERO, None)
+}
+
+/// Light-sampling pdf of the emitter point `hit` as seen from `p`.
+fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
+    match hit.light.map(|l| (l, scene.lights[l as usize])) {
+        Some((l, Light::Triangle { area, .. })) => scene
+            .light_sampler
+            .pdf_triangle(l as usize, area, p, hit.p, hit.n_geo),
+        _ => 0.0,
+    }
+}
+
+/// One camera sample: the radiance along `ray`, by component.
+fn camera_sample(
+    scene: &Scene,
+    maps: &PassMaps,
+    s: &PhotonMapperSettings,
+    ray: Ray,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+) -> Components {
+    let mut c = Components::default();
+    let mut beta = Rgb::ONE;
+    let mut ray = ray;
+    for _ in 0..=s.max_specular_depth {
+        let Some(hit) = scene.intersect(&ray) else {
+            break;
+        };
+        let wo = -ray.dir;
+        c.emitted += beta * scene.emitted(&hit, wo);
+        let bsdf = scene.bsdf(&hit);
+        let sp = shading_point(&hit, wo, bsdf.is_transmissive());
+        let wo_l = sp.frame.to_local(wo);
+        if bsdf.is_delta() {
+            let Some(smp) = bsdf.sample(wo_l, rng.uniform(), rng.uniform2()) else {
+                break;
+            };
+            beta *= smp.weight / (smp.eta * smp.eta);
+            let wi = sp.frame.to_world(smp.wi);
+            ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+            continue;
+        }
+        let n_gather = s.gather_rays.max(1) as f32;
+        // Direct light: one light sample, MIS against the gather rays.
+        if let Some(ls) = scene.light_sampler.sample_li(
+            &scene.lights,
+            &scene.accel,
+            hit.p,
+            rng.uniform(),
+            rng.uniform2(),
+        ) {
+            let wi_l = sp.frame.to_local(ls.wi);
+            let f = bsdf.eval(wo_l, wi_l);
+            if ls.wi.dot(sp.n_geo) > 0.0
+                && f.max_element() > 0.0
+                && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light)
+            {
+                let w = if ls.is_delta {
+                    1.0
+                } else {
+                    power_heuristic(ls.pdf, n_gather * bsdf.pdf(wo_l, wi_l))
+                };
+                c.direct += beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf);
+            }
+        }
+        // Caustics from the caustic map.
+        if !maps.caustic.is_empty() {
+            c.caustic += beta
+                * fixed_radius_estimate(
+                    &maps.caustic,
+                    hit.p,
+                    sp.n_geo,
+                    maps.caustic_radius,
+                    |wi| bsdf.eval(wo_l, sp.frame.to_local(wi)),
+                    &mut scratch.buf,
+                );
+        }
+        // Final gathering.
+        for _ in 0..s.gather_rays {
+            let Some(smp) = bsdf.sample(wo_l, rng.uniform(), rng.uniform2()) else {
+                continue;
+            };
+            let wi = sp.frame.to_world(smp.wi);
+            if wi.dot(sp.n_geo) <= 0.0 {
+                continue;
+            }
+            let gray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+            let (l, first) = trace_gather(scene, maps, s, gray, rng, scratch);
+            let w = beta * smp.weight / n_gather;
+            c.indirect += w * l;
+            // A gather ray that hits an emitter directly is the BSDF half of
+            // the direct-light MIS.
+            if let Some(h) = first
+                && h.light.is_some()
+            {
+                let le = scene.emitted(&h, -wi);
+                if le.max_element() > 0.0 {
+                    let mis = power_heuristic(n_gather * smp.pdf, light_pdf(scene, hit.p, &h));
+                    c.direct += w * le * mis;
+                }
+            }
+        }
+        break;
+    }
+    for v in [
+        &mut c.emitted,
+        &mut c.direct,
+        &mut c.caustic,
+        &mut c.indirect,
+    ] {
+        if !v.is_finite() {
+            *v = Rgb::ZERO;
+        }
+    }
+    c
+}
+
+/// Renders one pass of the photon mapper: per-pixel component sums of
+/// `spp_per_pass` samples. `None` when `stop()` turns true midway.
+pub fn render_pm_pass(
+    scene: &Scene,
+    maps: &PassMaps,
+    s: &PhotonMapperSettings,
+    size: (u32, u32),
+    seed: u64,
+    pass: u32,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Option<Vec<Components>> {
+    let (w, h) = size;
+    let mut sums = vec![Components::default(); w as usize * h as usize];
+    let stopped = std::sync::atomic::AtomicBool::new(false);
+    sums.par_chunks_mut(w as usize).enumerate().for_each_init(
+        || Scratch {
+            heap: KnnHeap::new(4),
+            buf: Vec::new(),
+        },
+        |scratch, (y, row)| {
+            if stopped.load(std::sync::atomic::Ordering::Relaxed) || stop() {
+                stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+                return;
+            }
+            for (x, sum) in row.iter_mut().enumerate() {
+                let pixel = y as u64 * w as u64 + x as u64;
+                for k in 0..s.spp_per_pass {
+                    let sample = pass as u64 * s.spp_per_pass as u64 + k as u64;
+                    let mut rng = Rng::for_key(seed ^ 0x0970_0000, pixel, sample);
+                    let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
+                    let ray = scene.camera.generate_ray(film, size);
+                    let c = camera_sample(scene, maps, s, ray, &mut rng, scratch);
+                    sum.emitted += c.emitted;
+                    sum.direct += c.direct;
+                    sum.caustic += c.caustic;
+                    sum.indirect += c.indirect;
+                }
+            }
+        },
+    );
+    (!stopped.load(std::sync::atomic::Ordering::Relaxed)).then_some(sums)
+}
