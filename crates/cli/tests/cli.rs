@@ -34,11 +34,7 @@ fn render_then_compare_prints_relmse_and_rmse() {
         .arg(&exr)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let out = bin()
         .arg("compare")
         .arg(&exr)
@@ -47,11 +43,7 @@ fn render_then_compare_prints_relmse_and_rmse() {
         .arg(dir.path().join("d.png"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let value = |key: &str| -> f64 {
         text.lines()
@@ -69,11 +61,7 @@ fn render_then_compare_prints_relmse_and_rmse() {
     assert!(dir.path().join("d.png").exists());
     // An image compared with itself has zero error.
     let out = bin().arg("compare").arg(&exr).arg(&exr).output().unwrap();
-    assert!(
-        String::from_utf8(out.stdout)
-            .unwrap()
-            .contains("relmse: 0\n")
-    );
+    assert!(String::from_utf8(out.stdout).unwrap().contains("relmse: 0\n"));
 }
 
 #[test]
@@ -81,17 +69,11 @@ fn png_output_and_time_budget() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("default.png");
     let out = bin()
-        .args([
-            "render", "--time", "0.5", "--width", "64", "--height", "48", "-o",
-        ])
+        .args(["render", "--time", "0.5", "--width", "64", "--height", "48", "-o"])
         .arg(&png)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
@@ -99,14 +81,8 @@ fn png_output_and_time_budget() {
 fn assert_clean_error(out: std::process::Output, must_contain: &str) {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(must_contain),
-        "stderr lacks {must_contain:?}: {err}"
-    );
-    assert!(
-        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
-        "{err}"
-    );
+    assert!(err.contains(must_contain), "stderr lacks {must_contain:?}: {err}");
+    assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{err}");
 }
 
 #[test]
@@ -122,11 +98,7 @@ fn bad_input_gives_a_clear_error_and_nonzero_exit() {
         .output()
         .unwrap();
     assert_clean_error(out, "bad.gltf");
-    let out = bin()
-        .arg("info")
-        .arg(dir.path().join("missing.glb"))
-        .output()
-        .unwrap();
+    let out = bin().arg("info").arg(dir.path().join("missing.glb")).output().unwrap();
     assert_clean_error(out, "missing.glb");
     let out = bin().arg("render").args(["-o", "x.bmp"]).output().unwrap();
     assert_clean_error(out, "x.bmp");
@@ -169,15 +141,7 @@ fn bench_csv_relmse_equals_compare() {
         .arg(scenes().join("cornell-diffuse.gltf"))
         .arg("--reference")
         .arg(scenes().join("cornell-diffuse.ref.exr"))
-        .args([
-            "--budgets",
-            "0.3",
-            "--width",
-            "80",
-            "--height",
-            "60",
-            "--csv",
-        ])
+        .args(["--budgets", "0.3", "--width", "80", "--height", "60", "--csv"])
         .arg(&csv)
         .arg("--plot")
         .arg(&plot)
@@ -187,11 +151,7 @@ fn bench_csv_relmse_equals_compare() {
         .arg(dir.path())
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -208,11 +168,7 @@ fn bench_csv_relmse_equals_compare() {
             "rmse"
         ]
     );
-    assert!(
-        header.contains(&"load_s")
-            && header.contains(&"render_s")
-            && header.contains(&"photon_trace_s")
-    );
+    assert!(header.contains(&"load_s") && header.contains(&"render_s") && header.contains(&"photon_trace_s"));
     let row: Vec<&str> = lines.next().unwrap().split(',').collect();
     let csv_relmse: f64 = row[6].parse().unwrap();
     // The same image through `compare`, against the same (downsampled) reference.

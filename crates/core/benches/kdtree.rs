@@ -46,9 +46,7 @@ fn side_by_side(fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
 
 fn uniform_points(n: usize, seed: u64) -> Vec<[f32; 3]> {
     let mut rng = Rng::for_key(seed, 0, 0);
-    (0..n)
-        .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
-        .collect()
+    (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect()
 }
 
 /// Photons of the global map of `cornell-glass` (a real, clustered set on
@@ -84,10 +82,7 @@ fn queries(points: &[[f32; 3]], scale: f32) -> Vec<[f32; 3]> {
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
 }
 
 fn main() {
@@ -98,11 +93,7 @@ fn main() {
         ("uniform1e6".to_string(), uniform_points(1_000_000, 1), 1e-3),
     ];
     if !quick {
-        sets.push((
-            "uniform1e7".to_string(),
-            uniform_points(10_000_000, 2),
-            5e-4,
-        ));
+        sets.push(("uniform1e7".to_string(), uniform_points(10_000_000, 2), 5e-4));
     }
     let mut summary = Vec::new();
     for (name, points, jitter) in &sets {
@@ -160,8 +151,7 @@ fn main() {
                         let s: f32 = p.install(|| {
                             qs.par_iter()
                                 .map(|q| {
-                                    let r = kiddo_tree
-                                        .nearest_n::<SquaredEuclidean>(q, NonZero::new(k).unwrap());
+                                    let r = kiddo_tree.nearest_n::<SquaredEuclidean>(q, NonZero::new(k).unwrap());
                                     r.last().map_or(0.0, |n| n.distance)
                                 })
                                 .sum()

@@ -37,8 +37,7 @@ fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
     let mut summary = Vec::new();
     for name in ["cornell-diffuse", "cornell-glass", "point-caustic", "sds"] {
-        let scene =
-            photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
+        let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
         let mut g = c.benchmark_group(format!("photons/{name}"));
         g.throughput(Throughput::Elements(EMITTED));
         for kind in [MapKind::Global, MapKind::Caustic] {
@@ -50,9 +49,7 @@ fn main() {
             let label = format!("{kind:?}").to_lowercase();
             let out = trace_photons(&scene, kind, &s);
             if out.emitted == 0 {
-                summary.push(format!(
-                    "photons {name} {label} skipped (no specular surfaces)"
-                ));
+                summary.push(format!("photons {name} {label} skipped (no specular surfaces)"));
                 continue;
             }
             g.bench_function(format!("trace-{label}"), |b| {

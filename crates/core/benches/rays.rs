@@ -45,11 +45,7 @@ fn incoherent_rays(scene: &Scene) -> Vec<Ray> {
             if d.dot(hit.n_geo) * r.dir.dot(hit.n_geo) > 0.0 {
                 d = -d; // leave on the side the camera ray came from
             }
-            let n = if d.dot(hit.n_geo) > 0.0 {
-                hit.n_geo
-            } else {
-                -hit.n_geo
-            };
+            let n = if d.dot(hit.n_geo) > 0.0 { hit.n_geo } else { -hit.n_geo };
             out.push(Ray::new(offset_ray_origin(hit.p, n), d));
         }
     }
@@ -61,9 +57,7 @@ fn closest(scene: &Scene, rays: &[Ray]) -> usize {
 }
 
 fn occlusion(scene: &Scene, rays: &[Ray]) -> usize {
-    rays.iter()
-        .filter(|r| scene.occluded(r.origin, r.dir, 10.0))
-        .count()
+    rays.iter().filter(|r| scene.occluded(r.origin, r.dir, 10.0)).count()
 }
 
 fn mrays_per_s(f: impl Fn() -> usize, n: usize) -> f64 {
@@ -86,21 +80,13 @@ fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
     let mut summary = Vec::new();
     for name in ["cornell-diffuse", "cornell-glass", "point-caustic", "sds"] {
-        let scene =
-            photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
-        let sets = [
-            ("camera", camera_rays(&scene)),
-            ("incoherent", incoherent_rays(&scene)),
-        ];
+        let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
+        let sets = [("camera", camera_rays(&scene)), ("incoherent", incoherent_rays(&scene))];
         let mut g = c.benchmark_group(format!("rays/{name}"));
         for (kind, rays) in &sets {
             g.throughput(Throughput::Elements(rays.len() as u64));
-            g.bench_function(format!("{kind}-closest"), |b| {
-                b.iter(|| closest(&scene, rays))
-            });
-            g.bench_function(format!("{kind}-occlusion"), |b| {
-                b.iter(|| occlusion(&scene, rays))
-            });
+            g.bench_function(format!("{kind}-closest"), |b| b.iter(|| closest(&scene, rays)));
+            g.bench_function(format!("{kind}-occlusion"), |b| b.iter(|| occlusion(&scene, rays)));
             summary.push((
                 name,
                 format!("{kind}-closest"),

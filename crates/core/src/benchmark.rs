@@ -5,9 +5,7 @@
 
 use crate::LoadError;
 use crate::film::Image;
-use crate::integrator::{
-    Budget, Method, PathTracerSettings, RenderControl, RenderSettings, render,
-};
+use crate::integrator::{Budget, Method, PathTracerSettings, RenderControl, RenderSettings, render};
 use crate::metrics::{ErrorMetrics, compare};
 use crate::scene::{Scene, load_gltf};
 use std::path::Path;
@@ -56,11 +54,7 @@ pub fn timed_run(
     let scene = Scene::build(desc);
     let accel_s = t.elapsed().as_secs_f64();
     let render_budget = match budget {
-        Budget::Time(total) => Budget::Time(
-            total
-                .saturating_sub(start.elapsed())
-                .max(Duration::from_millis(1)),
-        ),
+        Budget::Time(total) => Budget::Time(total.saturating_sub(start.elapsed()).max(Duration::from_millis(1))),
         b => b,
     };
     let settings = RenderSettings {
@@ -77,10 +71,7 @@ pub fn timed_run(
     let render_total_s = t.elapsed().as_secs_f64();
     // The photon mapper reports its photon time; the rest is rendering.
     let (photon_trace_s, render_s) = match &out.pm_stats {
-        Some(st) => (
-            st.photon_trace_s,
-            (render_total_s - st.photon_trace_s).max(0.0),
-        ),
+        Some(st) => (st.photon_trace_s, (render_total_s - st.photon_trace_s).max(0.0)),
         None => (0.0, render_total_s),
     };
     let image = out.film.image();

@@ -21,11 +21,7 @@ pub fn srgb_to_linear(v: f32) -> f32 {
 /// Linear → sRGB-encoded `[0,1]` (input clamped).
 #[inline]
 pub fn linear_to_srgb(v: f32) -> f32 {
-    let v = if v.is_finite() {
-        v.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
     if v <= 0.003_130_8 {
         12.92 * v
     } else {

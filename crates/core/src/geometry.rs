@@ -76,17 +76,9 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     };
     let p_i = Vec3::new(bump(p.x, of_i.x), bump(p.y, of_i.y), bump(p.z, of_i.z));
     let pick = |x: f32, xi: f32, nx: f32| {
-        if x.abs() < ORIGIN {
-            x + FLOAT_SCALE * nx
-        } else {
-            xi
-        }
+        if x.abs() < ORIGIN { x + FLOAT_SCALE * nx } else { xi }
     };
-    Vec3::new(
-        pick(p.x, p_i.x, n.x),
-        pick(p.y, p_i.y, n.y),
-        pick(p.z, p_i.z, n.z),
-    )
+    Vec3::new(pick(p.x, p_i.x, n.x), pick(p.y, p_i.y, n.y), pick(p.z, p_i.z, n.z))
 }
 
 /// Reflection of `wo` about `n` (both pointing away from the surface).
@@ -116,9 +108,7 @@ mod tests {
             let f = Frame::from_normal(n);
             assert!((f.s.length() - 1.0).abs() < 1e-5);
             assert!((f.t.length() - 1.0).abs() < 1e-5);
-            assert!(
-                f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5
-            );
+            assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5);
             let v = Vec3::new(0.2, 0.5, -0.7);
             assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
         }
@@ -132,10 +122,7 @@ mod tests {
             let q = offset_ray_origin(p, n);
             assert!(q.y > p.y, "scale {scale}");
             // Offset is tiny relative to the coordinate magnitude.
-            assert!(
-                (q - p).length() <= 1e-3 * p.length().max(1.0),
-                "scale {scale}"
-            );
+            assert!((q - p).length() <= 1e-3 * p.length().max(1.0), "scale {scale}");
             let q2 = offset_ray_origin(p, -n);
             assert!(q2.y < p.y);
         }

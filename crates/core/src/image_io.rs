@@ -110,11 +110,7 @@ pub fn read_image(path: &Path) -> Result<Image, ImageError> {
             })
             .collect(),
     };
-    Ok(Image {
-        width,
-        height,
-        pixels,
-    })
+    Ok(Image { width, height, pixels })
 }
 
 #[cfg(test)]
@@ -150,16 +146,13 @@ mod tests {
 
     #[test]
     fn reads_the_kit_reference() {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../tests/scenes/cornell-diffuse.ref.exr");
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-diffuse.ref.exr");
         let img = read_image(&p).unwrap();
         assert_eq!((img.width, img.height), (320, 240));
         let m = img.mean();
         // The sidecar's image_mean_rgb.
         assert!(
-            (m.x - 0.308358).abs() < 1e-4
-                && (m.y - 0.202416).abs() < 1e-4
-                && (m.z - 0.058242).abs() < 1e-4,
+            (m.x - 0.308358).abs() < 1e-4 && (m.y - 0.202416).abs() < 1e-4 && (m.z - 0.058242).abs() < 1e-4,
             "{m:?}"
         );
     }

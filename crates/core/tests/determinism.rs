@@ -3,12 +3,7 @@
 use photonmap::integrator::PathTracerSettings;
 use photonmap::{Budget, RenderControl, RenderSettings, Scene};
 
-fn render_with_threads(
-    scene: &Scene,
-    threads: usize,
-    budget: Budget,
-    seed: u64,
-) -> photonmap::Image {
+fn render_with_threads(scene: &Scene, threads: usize, budget: Budget, seed: u64) -> photonmap::Image {
     let settings = RenderSettings {
         width: 64,
         height: 48,
@@ -18,10 +13,7 @@ fn render_with_threads(
         method: photonmap::Method::PathTracer,
         photon_mapper: None,
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
         .film
         .image()
@@ -48,9 +40,7 @@ fn same_seed_same_image_on_one_and_two_threads() {
 fn cancelled_render_keeps_finished_passes_only() {
     let scene = Scene::build(photonmap::scene::default_scene::description());
     let control = RenderControl::default();
-    control
-        .cancel
-        .store(true, std::sync::atomic::Ordering::Relaxed);
+    control.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
     let settings = RenderSettings {
         width: 16,
         height: 16,

@@ -47,10 +47,7 @@ fn kit_conventions_are_followed() {
         (le.x - 17.0).abs() < 1e-5 && (le.y - 12.0).abs() < 1e-4 && (le.z - 4.0).abs() < 1e-4,
         "{le:?}"
     );
-    assert!(
-        scene.accel.geometric_normal(prim).y < -0.999,
-        "emitter must face down"
-    );
+    assert!(scene.accel.geometric_normal(prim).y < -0.999, "emitter must face down");
     let total_area: f32 = scene
         .lights
         .iter()
@@ -59,10 +56,7 @@ fn kit_conventions_are_followed() {
             _ => 0.0,
         })
         .sum();
-    assert!(
-        (total_area - 0.64 * 0.52).abs() < 1e-5,
-        "{total_area} {area}"
-    );
+    assert!((total_area - 0.64 * 0.52).abs() < 1e-5, "{total_area} {area}");
     // Glass IOR from the file; the mirror is ideal specular.
     let glass = scene.materials.iter().find(|m| m.name == "glass").unwrap();
     assert!(glass.is_transmissive() && (glass.ior - 1.5).abs() < 1e-6);
@@ -82,11 +76,7 @@ fn kit_conventions_are_followed() {
 #[test]
 fn point_light_is_radiant_intensity() {
     let scene = photonmap::load_scene(&scenes_dir().join("point-caustic.gltf")).unwrap();
-    let Some(Light::Point {
-        position,
-        intensity,
-    }) = scene.lights.first().copied()
-    else {
+    let Some(Light::Point { position, intensity }) = scene.lights.first().copied() else {
         panic!("no point light")
     };
     assert!((position - photonmap::glam::Vec3::new(-1.45, 0.95, 0.35)).length() < 1e-6);
@@ -205,9 +195,7 @@ fn malformed_files_give_clear_errors() {
     });
     let desc = load_gltf(&p).unwrap();
     assert!(
-        desc.warnings
-            .iter()
-            .any(|w| w.contains("EXT_unknown_thing")),
+        desc.warnings.iter().any(|w| w.contains("EXT_unknown_thing")),
         "{:?}",
         desc.warnings
     );
@@ -223,10 +211,7 @@ fn missing_normals_are_computed_and_no_camera_gets_a_default() {
                 .unwrap()
                 .remove("NORMAL");
         }
-        j["nodes"]
-            .as_array_mut()
-            .unwrap()
-            .retain(|n| n.get("camera").is_none());
+        j["nodes"].as_array_mut().unwrap().retain(|n| n.get("camera").is_none());
         let n = j["nodes"].as_array().unwrap().len();
         j["scenes"][0]["nodes"] = (0..n).collect::<Vec<_>>().into();
     });

@@ -85,11 +85,7 @@ fn direct_photon_flux_equals_emitted_power_and_never_grows() {
         },
     );
     let rel = ((out.direct_flux - power) / power).abs().max_element();
-    assert!(
-        rel < 1e-3,
-        "direct flux {:?} vs power {power:?}",
-        out.direct_flux
-    );
+    assert!(rel < 1e-3, "direct flux {:?} vs power {power:?}", out.direct_flux);
     assert_eq!(out.flux_increases, 0);
     // Every photon carries the same flux luminance at emission (equal-flux emission).
     let first = out.photons[0].payload.flux();
@@ -102,10 +98,7 @@ fn direct_photon_flux_equals_emitted_power_and_never_grows() {
     // other surface is the small black emitter: below Φ/(1−ρ), above Φ.
     let stored: Rgb = out.photons.iter().map(|p| p.payload.flux()).sum();
     let s = luminance(stored) / luminance(power);
-    assert!(
-        s > 1.5 && s < 1.0 / (1.0 - 0.6) * 1.02,
-        "stored/emitted {s}"
-    );
+    assert!(s > 1.5 && s < 1.0 / (1.0 - 0.6) * 1.02, "stored/emitted {s}");
     // No caustic map without specular surfaces, and no photon traced for it.
     let c = trace_photons(
         &scene,
@@ -120,10 +113,8 @@ fn direct_photon_flux_equals_emitted_power_and_never_grows() {
 }
 
 fn kit_scene(name: &str) -> Scene {
-    photonmap::load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../tests/scenes/{name}.gltf")),
-    )
-    .unwrap()
+    photonmap::load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../tests/scenes/{name}.gltf")))
+        .unwrap()
 }
 
 #[test]
@@ -176,11 +167,7 @@ fn caustic_map_classification_on_kit_scenes() {
     let under_glass = c
         .photons
         .iter()
-        .filter(|p| {
-            p.position[1] < 0.01
-                && (p.position[0] - 0.55).abs() < 0.3
-                && (p.position[2] - 0.3).abs() < 0.3
-        })
+        .filter(|p| p.position[1] < 0.01 && (p.position[0] - 0.55).abs() < 0.3 && (p.position[2] - 0.3).abs() < 0.3)
         .count();
     assert!(
         under_glass > c.photons.len() / 10,
@@ -209,10 +196,7 @@ fn tracing_is_deterministic_across_thread_counts() {
         seed: 5,
     };
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| trace_photons(&scene, MapKind::Caustic, &s).photons)
     };
     assert_eq!(run(1), run(2));
@@ -272,33 +256,15 @@ fn radiance_estimate_matches_point_light_over_plane_for_every_filter() {
             let p = Vec3::new(x, 0.0, z);
             let d2 = x * x + z * z + h * h;
             let want = 0.5 / PI * intensity * (h / d2.sqrt()) / d2;
-            let e = radiance_estimate(
-                &map,
-                p,
-                Vec3::Y,
-                |_| Rgb::splat(0.5 / PI),
-                &settings,
-                &mut heap,
-            );
+            let e = radiance_estimate(&map, p, Vec3::Y, |_| Rgb::splat(0.5 / PI), &settings, &mut heap);
             let rel = (e.radiance.x - want) / want;
-            assert!(
-                rel.abs() < 0.25,
-                "{filter:?} at {p:?}: {} vs {want}",
-                e.radiance.x
-            );
+            assert!(rel.abs() < 0.25, "{filter:?} at {p:?}: {} vs {want}", e.radiance.x);
             errs.push(rel);
         }
         let mean = errs.iter().sum::<f32>() / errs.len() as f32;
         assert!(mean.abs() < 0.04, "{filter:?}: mean relative error {mean}");
         // Photons from below the surface are rejected: the back side sees nothing.
-        let e = radiance_estimate(
-            &map,
-            Vec3::ZERO,
-            -Vec3::Y,
-            |_| Rgb::ONE,
-            &settings,
-            &mut heap,
-        );
+        let e = radiance_estimate(&map, Vec3::ZERO, -Vec3::Y, |_| Rgb::ONE, &settings, &mut heap);
         assert_eq!(e.radiance, Rgb::ZERO);
     }
     // Fewer than 5 photons: zero.

@@ -69,20 +69,11 @@ fn check_scene(name: &str, spp: u64, reference_floor: f64) {
         let dir = evidence_dir();
         std::fs::create_dir_all(&dir).unwrap();
         let mut diff = Image::new(image.width, image.height);
-        for (d, (a, b)) in diff
-            .pixels
-            .iter_mut()
-            .zip(image.pixels.iter().zip(&reference.pixels))
-        {
+        for (d, (a, b)) in diff.pixels.iter_mut().zip(image.pixels.iter().zip(&reference.pixels)) {
             *d = (*a - *b).abs() * 4.0;
         }
-        for (suffix, img) in [
-            ("actual", &image),
-            ("reference", &reference),
-            ("diff", &diff),
-        ] {
-            photonmap::image_io::write_image(&dir.join(format!("{name}.{suffix}.png")), img, 0.0)
-                .unwrap();
+        for (suffix, img) in [("actual", &image), ("reference", &reference), ("diff", &diff)] {
+            photonmap::image_io::write_image(&dir.join(format!("{name}.{suffix}.png")), img, 0.0).unwrap();
         }
     }
     assert!(

@@ -120,10 +120,9 @@ fn load_reference(path: &Path, width: Option<u32>, height: Option<u32>) -> Resul
 /// box-filtered down by `factor` (averaging factor² pixels divides the noise
 /// variance by about factor²).
 fn noise_floor(sidecar: &Path, factor: u32) -> Result<f64> {
-    let text = std::fs::read_to_string(sidecar)
-        .with_context(|| format!("reading sidecar {}", sidecar.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("parsing sidecar {}", sidecar.display()))?;
+    let text = std::fs::read_to_string(sidecar).with_context(|| format!("reading sidecar {}", sidecar.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing sidecar {}", sidecar.display()))?;
     let f = v["reference"]["noise_floor"]["expected_relmse_of_reference"]
         .as_f64()
         .with_context(|| {
@@ -145,11 +144,7 @@ struct Job {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    let methods: Vec<Method> = args
-        .methods
-        .iter()
-        .map(|m| parse_method(m))
-        .collect::<Result<_>>()?;
+    let methods: Vec<Method> = args.methods.iter().map(|m| parse_method(m)).collect::<Result<_>>()?;
     if args.budgets.is_empty() || args.budgets.iter().any(|b| !(b.is_finite() && *b > 0.0)) {
         bail!("--budgets must be positive numbers of seconds");
     }
@@ -159,10 +154,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let jobs = match &args.suite {
         Some(dir) => suite_jobs(dir, &args.out_dir)?,
         None => {
-            let scene = args
-                .scene
-                .clone()
-                .expect("clap requires SCENE without --suite");
+            let scene = args.scene.clone().expect("clap requires SCENE without --suite");
             vec![Job {
                 name: scene
                     .file_stem()
@@ -188,19 +180,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let total_runs = jobs.len() * methods.len() * args.budgets.len() * args.repeat as usize;
     let bar = ProgressBar::new(total_runs as u64).with_style(
-        ProgressStyle::with_template(
-            "{spinner} bench [{bar:30}] {pos}/{len} runs, elapsed {elapsed} {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{spinner} bench [{bar:30}] {pos}/{len} runs, elapsed {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut all_rows: Vec<Row> = Vec::new();
     for job in &jobs {
         let (reference, factor) = load_reference(&job.reference, args.width, args.height)?;
-        let floor = job
-            .sidecar
-            .as_deref()
-            .map(|s| noise_floor(s, factor))
-            .transpose()?;
+        let floor = job.sidecar.as_deref().map(|s| noise_floor(s, factor)).transpose()?;
         say(
             &bar,
             format!(
@@ -208,9 +194,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 job.name,
                 reference.width,
                 reference.height,
-                floor.map_or(String::new(), |f| format!(
-                    ", reference noise floor {f:.2e}"
-                ))
+                floor.map_or(String::new(), |f| format!(", reference noise floor {f:.2e}"))
             ),
         );
         say(
@@ -238,11 +222,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         })
                         .with_context(|| format!("loading scene {}", job.scene.display()))?;
                     if let Some(dir) = &args.save_images {
-                        std::fs::create_dir_all(dir)
-                            .with_context(|| format!("creating {}", dir.display()))?;
+                        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
                         let p = dir.join(format!("{}-{}-{b}s-{rep}.exr", job.name, method_name(m)));
-                        photonmap::image_io::write_image(&p, &run.image, 0.0)
-                            .context("saving a run's image")?;
+                        photonmap::image_io::write_image(&p, &run.image, 0.0).context("saving a run's image")?;
                     }
                     runs.push(run);
                     bar.inc(1);
@@ -295,10 +277,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         .collect(),
                 })
                 .collect();
-            let title = format!(
-                "{}: relMSE vs time ({threads} threads, {cores} cores)",
-                job.name
-            );
+            let title = format!("{}: relMSE vs time ({threads} threads, {cores} cores)", job.name);
             write_convergence_plot(plot, &title, &series, floor)?;
             say(&bar, format!("plot -> {}", plot.display()));
         }
@@ -317,8 +296,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
 
 fn suite_jobs(dir: &Path, out_dir: &Path) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
-    let entries = std::fs::read_dir(dir)
-        .with_context(|| format!("reading suite folder {}", dir.display()))?;
+    let entries = std::fs::read_dir(dir).with_context(|| format!("reading suite folder {}", dir.display()))?;
     let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
     paths.sort();
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -351,8 +329,7 @@ fn suite_jobs(dir: &Path, out_dir: &Path) -> Result<Vec<Job>> {
 }
 
 fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    let mut w = csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
     w.write_record([
         "scene",
         "method",
@@ -393,8 +370,7 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
         ];
         w.write_record(&fields)?;
     }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
+    w.flush().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -411,11 +387,7 @@ fn summary_table(rows: &[Row], methods: &[Method], budgets: &[f64]) -> String {
         let _ = write!(header, " {n}/{} |", names[0]);
     }
     let _ = writeln!(s, "{header}");
-    let _ = writeln!(
-        s,
-        "|{}",
-        "---|".repeat(2 + names.len() + names.len().saturating_sub(1))
-    );
+    let _ = writeln!(s, "|{}", "---|".repeat(2 + names.len() + names.len().saturating_sub(1)));
     let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
     scenes.dedup();
     for sc in scenes {
@@ -427,19 +399,11 @@ fn summary_table(rows: &[Row], methods: &[Method], budgets: &[f64]) -> String {
             };
             let mut line = format!("| {sc} | {b} |");
             for n in &names {
-                let _ = write!(
-                    line,
-                    " {} |",
-                    get(n).map_or("-".into(), |v| format!("{v:.3e}"))
-                );
+                let _ = write!(line, " {} |", get(n).map_or("-".into(), |v| format!("{v:.3e}")));
             }
             for n in names.iter().skip(1) {
                 let ratio = get(n).zip(get(names[0])).map(|(a, z)| a / z);
-                let _ = write!(
-                    line,
-                    " {} |",
-                    ratio.map_or("-".into(), |v| format!("{v:.2}"))
-                );
+                let _ = write!(line, " {} |", ratio.map_or("-".into(), |v| format!("{v:.2}")));
             }
             let _ = writeln!(s, "{line}");
         }

@@ -25,8 +25,7 @@ fn glam_floor() -> photonmap::glam::DVec3 {
 
 pub fn run(args: CompareArgs) -> Result<()> {
     let image = photonmap::image_io::read_image(&args.image).context("reading the image")?;
-    let reference =
-        photonmap::image_io::read_image(&args.reference).context("reading the reference")?;
+    let reference = photonmap::image_io::read_image(&args.reference).context("reading the reference")?;
     if (image.width, image.height) != (reference.width, reference.height) {
         bail!(
             "{} is {}x{} but the reference {} is {}x{}",
@@ -53,11 +52,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
     );
     if let Some(path) = args.diff {
         let mut diff = Image::new(image.width, image.height);
-        for (d, (a, b)) in diff
-            .pixels
-            .iter_mut()
-            .zip(image.pixels.iter().zip(&reference.pixels))
-        {
+        for (d, (a, b)) in diff.pixels.iter_mut().zip(image.pixels.iter().zip(&reference.pixels)) {
             *d = (*a - *b).abs();
         }
         let mut mags: Vec<f32> = diff
@@ -67,20 +62,12 @@ pub fn run(args: CompareArgs) -> Result<()> {
             .filter(|v| v.is_finite())
             .collect();
         mags.sort_by(f32::total_cmp);
-        let p99 = mags
-            .get(mags.len() * 99 / 100)
-            .copied()
-            .unwrap_or(1.0)
-            .max(1e-6);
+        let p99 = mags.get(mags.len() * 99 / 100).copied().unwrap_or(1.0).max(1e-6);
         for d in &mut diff.pixels {
             *d = (*d / p99).min(Rgb::ONE);
         }
-        photonmap::image_io::write_image(&path, &diff, 0.0)
-            .context("writing the difference image")?;
-        eprintln!(
-            "difference image (white = {p99:.4} or more) -> {}",
-            path.display()
-        );
+        photonmap::image_io::write_image(&path, &diff, 0.0).context("writing the difference image")?;
+        eprintln!("difference image (white = {p99:.4} or more) -> {}", path.display());
     }
     Ok(())
 }

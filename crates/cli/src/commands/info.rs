@@ -45,12 +45,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
         s.spot_lights,
         s.directional_lights
     );
-    let total = scene
-        .lights
-        .iter()
-        .map(|l| l.power(&scene.bounds))
-        .sum::<f32>()
-        + 0.0;
+    let total = scene.lights.iter().map(|l| l.power(&scene.bounds)).sum::<f32>() + 0.0;
     let emissive_power = scene
         .lights
         .iter()
@@ -63,11 +58,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
     if b.is_empty() {
         println!("bounds: empty");
     } else {
-        println!(
-            "bounds: min {:.4?} max {:.4?}",
-            b.min.to_array(),
-            b.max.to_array()
-        );
+        println!("bounds: min {:.4?} max {:.4?}", b.min.to_array(), b.max.to_array());
     }
     let c = &scene.camera;
     println!(

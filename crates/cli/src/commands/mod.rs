@@ -14,8 +14,7 @@ use std::path::Path;
 /// loader's warnings to stderr.
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     let desc = match path {
-        Some(p) => photonmap::scene::load_gltf(p)
-            .with_context(|| format!("loading scene {}", p.display()))?,
+        Some(p) => photonmap::scene::load_gltf(p).with_context(|| format!("loading scene {}", p.display()))?,
         None => photonmap::scene::default_scene::description(),
     };
     let scene = Scene::build(desc);

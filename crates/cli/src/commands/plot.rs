@@ -34,12 +34,7 @@ const COLORS: [RGBColor; 5] = [
     RGBColor(255, 127, 14),
 ];
 
-pub fn write_convergence_plot(
-    path: &Path,
-    title: &str,
-    series: &[Series],
-    floor: Option<f64>,
-) -> Result<()> {
+pub fn write_convergence_plot(path: &Path, title: &str, series: &[Series], floor: Option<f64>) -> Result<()> {
     register_font();
     let (w, h) = (900u32, 600u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -52,12 +47,12 @@ pub fn write_convergence_plot(
         if all.is_empty() {
             return Err(anyhow!("nothing to plot"));
         }
-        let (mut x0, mut x1) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
-        let (mut y0, mut y1) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
-            (a.min(p.1), b.max(p.1))
-        });
+        let (mut x0, mut x1) = all
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (mut y0, mut y1) = all
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if let Some(f) = floor {
             y0 = y0.min(f);
             y1 = y1.max(f);
@@ -86,19 +81,12 @@ pub fn write_convergence_plot(
             .map_err(|e| anyhow!("{e}"))?;
         for (i, s) in series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
-            let pts: Vec<(f64, f64)> = s
-                .points
-                .iter()
-                .copied()
-                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-                .collect();
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0 > 0.0 && p.1 > 0.0).collect();
             chart
                 .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(|e| anyhow!("{e}"))?
                 .label(s.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(|e| anyhow!("{e}"))?;
@@ -114,9 +102,7 @@ pub fn write_convergence_plot(
                 ))
                 .map_err(|e| anyhow!("{e}"))?
                 .label("reference noise floor")
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2))
-                });
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
         }
         chart
             .configure_series_labels()

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use photonmap::integrator::PathTracerSettings;
+use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
 use photonmap::{Budget, Method, RenderControl, RenderSettings};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -51,6 +51,30 @@ pub struct RenderArgs {
     /// Russian roulette starts after this many scattering events.
     #[arg(long, default_value_t = PathTracerSettings::default().rr_start)]
     pub rr_start: u32,
+    /// pm: number of progressive passes (instead of --spp/--time).
+    #[arg(long, conflicts_with_all = ["spp", "time"])]
+    pub passes: Option<u64>,
+    /// pm: global-map photon paths per pass [default: from the scene, see `info`].
+    #[arg(long)]
+    pub global_photons: Option<u64>,
+    /// pm: caustic-map photon paths per pass [default: from the scene; 0 without specular surfaces].
+    #[arg(long)]
+    pub caustic_photons: Option<u64>,
+    /// pm: final-gather rays per camera sample.
+    #[arg(long)]
+    pub gather_rays: Option<u32>,
+    /// pm: first-pass gather lookup radius in scene units [default: auto from photon density].
+    #[arg(long)]
+    pub global_radius: Option<f32>,
+    /// pm: first-pass caustic lookup radius in scene units [default: auto].
+    #[arg(long)]
+    pub caustic_radius: Option<f32>,
+    /// pm: radius shrink rate α of progressive photon mapping, in (0, 1).
+    #[arg(long)]
+    pub alpha: Option<f32>,
+    /// pm: also write the components (emitted, direct, caustic, indirect) as EXR into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub aov: Option<PathBuf>,
     /// Output image: .exr (linear float) or .png (sRGB, 8 bit).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -75,6 +99,14 @@ pub fn run_default() -> Result<()> {
         exposure: 0.0,
         max_bounces: PathTracerSettings::default().max_bounces,
         rr_start: PathTracerSettings::default().rr_start,
+        passes: None,
+        global_photons: None,
+        caustic_photons: None,
+        gather_rays: None,
+        global_radius: None,
+        caustic_radius: None,
+        alpha: None,
+        aov: None,
         output: out,
     })
 }
@@ -87,21 +119,49 @@ fn check_output_path(p: &Path) -> Result<()> {
         .as_deref()
     {
         Some("exr" | "png") => Ok(()),
-        _ => bail!(
-            "output {}: unsupported image format (use .exr or .png)",
-            p.display()
-        ),
+        _ => bail!("output {}: unsupported image format (use .exr or .png)", p.display()),
     }
+}
+
+fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperSettings> {
+    let mut s = PhotonMapperSettings::for_scene(scene);
+    if let Some(n) = a.global_photons {
+        s.photons.global_photons = n;
+    }
+    if let Some(n) = a.caustic_photons {
+        s.photons.caustic_photons = if scene.caustics_possible() { n } else { 0 };
+    }
+    if let Some(g) = a.gather_rays {
+        s.gather_rays = g;
+    }
+    for (r, name) in [
+        (a.global_radius, "--global-radius"),
+        (a.caustic_radius, "--caustic-radius"),
+    ] {
+        if r.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
+            bail!("{name} must be a positive length");
+        }
+    }
+    s.global_radius = a.global_radius.or(s.global_radius);
+    s.caustic_radius = a.caustic_radius.or(s.caustic_radius);
+    if let Some(al) = a.alpha {
+        if !(al > 0.0 && al < 1.0) {
+            bail!("--alpha must be in (0, 1)");
+        }
+        s.alpha = al;
+    }
+    s.photons.seed = a.seed;
+    Ok(s)
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
-    let budget = match (args.spp, args.time) {
+    let budget = match (args.passes.or(args.spp), args.time) {
         (_, Some(t)) if !(t.is_finite() && t > 0.0) => {
             bail!("--time must be a positive number of seconds")
         }
         (_, Some(t)) => Budget::Time(Duration::from_secs_f64(t)),
-        (Some(0), _) => bail!("--spp must be at least 1"),
+        (Some(0), _) => bail!("--spp and --passes must be at least 1"),
         (Some(n), _) => Budget::Samples(n),
         (None, None) => Budget::Samples(64),
     };
@@ -116,6 +176,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let scene = super::load_scene(args.scene.as_deref())?;
     let (dw, dh) = scene.default_image_size();
     let (width, height) = (args.width.unwrap_or(dw), args.height.unwrap_or(dh));
+    if args.aov.is_some() && args.method != MethodArg::Pm {
+        bail!("--aov needs --method pm");
+    }
     if width == 0 || height == 0 || width as u64 * height as u64 > 1 << 28 {
         bail!("image size {width}x{height} is out of range");
     }
@@ -132,7 +195,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
             MethodArg::Pt => Method::PathTracer,
             MethodArg::Pm => Method::PhotonMapper,
         },
-        photon_mapper: None,
+        photon_mapper: (args.method == MethodArg::Pm)
+            .then(|| pm_settings(&scene, &args))
+            .transpose()?,
     };
     let control = RenderControl::default();
     let bar = match budget {
@@ -141,10 +206,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         ),
         Budget::Time(t) => ProgressBar::new(t.as_millis() as u64).with_style(
-            ProgressStyle::with_template(
-                "{spinner} rendering [{bar:40}] {elapsed} of the time budget",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {elapsed} of the time budget")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
         ),
     };
     let output = std::thread::scope(|s| {
@@ -152,22 +215,30 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let start = std::time::Instant::now();
         while !worker.is_finished() {
             match budget {
-                Budget::Samples(_) => {
-                    bar.set_position(control.samples_done.load(Ordering::Relaxed))
-                }
+                Budget::Samples(_) => bar.set_position(control.samples_done.load(Ordering::Relaxed)),
                 Budget::Time(t) => bar.set_position(start.elapsed().min(t).as_millis() as u64),
             }
             std::thread::sleep(Duration::from_millis(100));
         }
         worker.join()
     })
-    .map_err(|_| {
-        anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)")
-    })?;
+    .map_err(|_| anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)"))?;
     bar.finish_and_clear();
     let image = output.film.image();
-    photonmap::image_io::write_image(&args.output, &image, args.exposure)
-        .context("writing the image")?;
+    if let (Some(dir), Some(c)) = (&args.aov, &output.components) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (name, film) in [
+            ("emitted", &c.emitted),
+            ("direct", &c.direct),
+            ("caustic", &c.caustic),
+            ("indirect", &c.indirect),
+        ] {
+            let p = dir.join(format!("{name}.exr"));
+            photonmap::image_io::write_image(&p, &film.image(), 0.0).context("writing a component image")?;
+        }
+        eprintln!("components (they sum to the image) -> {}", dir.display());
+    }
+    photonmap::image_io::write_image(&args.output, &image, args.exposure).context("writing the image")?;
     if let Some(st) = &output.pm_stats {
         eprintln!(
             "photon mapper: {} passes, {} global + {} caustic photon paths{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",

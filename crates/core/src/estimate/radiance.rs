@@ -75,11 +75,7 @@ pub fn radiance_estimate(
     if found < MIN_PHOTONS {
         return Estimate { found, ..none };
     }
-    let r2 = if heap.is_full() {
-        heap.max_dist2()
-    } else {
-        max_r2
-    };
+    let r2 = if heap.is_full() { heap.max_dist2() } else { max_r2 };
     if !(r2 > 0.0 && r2.is_finite()) {
         return Estimate { found, ..none };
     }

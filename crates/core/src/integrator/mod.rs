@@ -7,8 +7,8 @@ mod progressive;
 pub use path_tracer::{PathTracerSettings, radiance as path_radiance};
 pub(crate) use path_tracer::{shading_point, spawn_origin};
 pub use photon_mapper::{
-    Components, PassMaps, PhotonMapperSettings, build_pass, initial_radii, pass_seed,
-    render_pm_pass,
+    Components, PassMaps, PhotonMapperSettings, TracedMaps, build_pass, initial_radii, pass_seed, render_pm_pass,
+    trace_pass_maps,
 };
 pub use progressive::radius2_scale;
 
@@ -76,33 +76,27 @@ pub fn render_pass(
     let (w, h) = (settings.width, settings.height);
     let mut sums = vec![DVec3::ZERO; w as usize * h as usize];
     let stopped = AtomicBool::new(false);
-    sums.par_chunks_mut(w as usize)
-        .enumerate()
-        .for_each(|(y, row)| {
-            if stopped.load(Ordering::Relaxed) {
-                return;
+    sums.par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
+        if stopped.load(Ordering::Relaxed) {
+            return;
+        }
+        if control.cancel.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() > d) {
+            stopped.store(true, Ordering::Relaxed);
+            return;
+        }
+        for (x, sum) in row.iter_mut().enumerate() {
+            let pixel = y as u64 * w as u64 + x as u64;
+            for s in first..first + spp {
+                let mut rng = Rng::for_key(settings.seed, pixel, s);
+                let jitter = rng.uniform2();
+                let film = Vec2::new(x as f32, y as f32) + jitter;
+                let ray = scene.camera.generate_ray(film, (w, h));
+                let l = path_radiance(scene, ray, &settings.path_tracer, &mut rng);
+                *sum += l.as_dvec3();
             }
-            if control.cancel.load(Ordering::Relaxed)
-                || deadline.is_some_and(|d| Instant::now() > d)
-            {
-                stopped.store(true, Ordering::Relaxed);
-                return;
-            }
-            for (x, sum) in row.iter_mut().enumerate() {
-                let pixel = y as u64 * w as u64 + x as u64;
-                for s in first..first + spp {
-                    let mut rng = Rng::for_key(settings.seed, pixel, s);
-                    let jitter = rng.uniform2();
-                    let film = Vec2::new(x as f32, y as f32) + jitter;
-                    let ray = scene.camera.generate_ray(film, (w, h));
-                    let l = path_radiance(scene, ray, &settings.path_tracer, &mut rng);
-                    *sum += l.as_dvec3();
-                }
-            }
-            control
-                .samples_done
-                .fetch_add(spp * w as u64, Ordering::Relaxed);
-        });
+        }
+        control.samples_done.fetch_add(spp * w as u64, Ordering::Relaxed);
+    });
     (!stopped.load(Ordering::Relaxed)).then_some(sums)
 }
 
@@ -192,9 +186,7 @@ fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
                 done += spp;
                 passes += 1;
                 let pass_time = pass_start.elapsed().as_secs_f64() / spp as f64;
-                let left = deadline
-                    .saturating_duration_since(Instant::now())
-                    .as_secs_f64();
+                let left = deadline.saturating_duration_since(Instant::now()).as_secs_f64();
                 if left <= 0.0 {
                     break;
                 }
@@ -230,20 +222,20 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         indirect: Film::new(w, h),
     };
     let mut film = Film::new(w, h);
+    // Pass 0's photons also set the automatic radii.
     let t = Instant::now();
-    let radii = initial_radii(scene, &s, settings.seed, size);
-    let pilot = s.global_radius.is_none() || s.caustic_radius.is_none();
+    let mut first_maps = Some(trace_pass_maps(scene, &s, settings.seed, 0));
+    let radii = initial_radii(
+        scene,
+        &s,
+        settings.seed,
+        size,
+        first_maps.as_ref().expect("just traced"),
+    );
     let mut stats = PhotonMapperStats {
         initial_global_radius: radii.0,
         initial_caustic_radius: radii.1,
         caustics_skipped: !scene.caustics_possible(),
-        // The pilot pass behind automatic radii (see `initial_radii`).
-        photons_global: if pilot { s.photons.global_photons } else { 0 },
-        photons_caustic: if pilot && scene.caustics_possible() {
-            s.photons.caustic_photons
-        } else {
-            0
-        },
         ..Default::default()
     };
     stats.photon_trace_s += t.elapsed().as_secs_f64();
@@ -271,18 +263,19 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
             break;
         }
         let pass_start = Instant::now();
-        let maps = build_pass(scene, &s, settings.seed, passes, radii);
+        let traced = match first_maps.take() {
+            Some(m) if passes == 0 => m,
+            _ => trace_pass_maps(scene, &s, settings.seed, passes),
+        };
+        let maps = build_pass(&s, traced, passes, radii);
         stats.photon_trace_s += pass_start.elapsed().as_secs_f64();
         stats.photons_global += maps.traced_global;
         stats.photons_caustic += maps.traced_caustic;
         let t = Instant::now();
         let first = passes == 0;
-        let stop = || {
-            control.cancel.load(Ordering::Relaxed)
-                || (!first && deadline.is_some_and(|d| Instant::now() > d))
-        };
-        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, passes, &stop)
-        else {
+        let stop =
+            || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
+        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, passes, &stop) else {
             cancelled = control.cancel.load(Ordering::Relaxed);
             break;
         };
@@ -290,9 +283,7 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         stats.final_global_radius = maps.global_radius;
         stats.final_caustic_radius = maps.caustic_radius;
         let spp = s.spp_per_pass as u64;
-        let pick = |f: fn(&Components) -> crate::Rgb| {
-            sums.iter().map(|c| f(c).as_dvec3()).collect::<Vec<DVec3>>()
-        };
+        let pick = |f: fn(&Components) -> crate::Rgb| sums.iter().map(|c| f(c).as_dvec3()).collect::<Vec<DVec3>>();
         films.emitted.add_pass(&pick(|c| c.emitted), spp);
         films.direct.add_pass(&pick(|c| c.direct), spp);
         films.caustic.add_pass(&pick(|c| c.caustic), spp);

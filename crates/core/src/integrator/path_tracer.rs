@@ -94,13 +94,9 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
                         Light::Triangle { area, .. } => area,
                         _ => 0.0,
                     };
-                    let light_pdf = scene.light_sampler.pdf_triangle(
-                        light as usize,
-                        area,
-                        prev_p,
-                        hit.p,
-                        hit.n_geo,
-                    );
+                    let light_pdf = scene
+                        .light_sampler
+                        .pdf_triangle(light as usize, area, prev_p, hit.p, hit.n_geo);
                     power_heuristic(prev_pdf, light_pdf)
                 };
                 l += beta * le * w;
@@ -116,19 +112,15 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         if !bsdf.is_delta() {
             let u_light = rng.uniform();
             let u = rng.uniform2();
-            if let Some(ls) =
-                scene
-                    .light_sampler
-                    .sample_li(&scene.lights, &scene.accel, hit.p, u_light, u)
+            if let Some(ls) = scene
+                .light_sampler
+                .sample_li(&scene.lights, &scene.accel, hit.p, u_light, u)
             {
                 let wi_l = sp.frame.to_local(ls.wi);
                 // Reflection only: light must arrive on wo's geometric side.
                 let same_side = ls.wi.dot(sp.n_geo) > 0.0;
                 let f = bsdf.eval(wo_l, wi_l);
-                if same_side
-                    && f.max_element() > 0.0
-                    && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light)
-                {
+                if same_side && f.max_element() > 0.0 && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light) {
                     let w = if ls.is_delta {
                         1.0
                     } else {

@@ -122,11 +122,27 @@ pub fn pass_seed(seed: u64, pass: u32) -> u64 {
     mix64(seed ^ mix64(0x5eed_0000_0000 + pass as u64))
 }
 
-fn trace_maps(
-    scene: &Scene,
-    s: &PhotonMapperSettings,
-    seed: u64,
-) -> (PhotonMap, PhotonMap, u64, u64) {
+/// A pass's traced photons: global and caustic maps with the photon paths
+/// emitted for each.
+pub struct TracedMaps {
+    global: PhotonMap,
+    caustic: PhotonMap,
+    traced_global: u64,
+    traced_caustic: u64,
+}
+
+/// Traces pass `pass`'s photon batches and builds the two maps.
+pub fn trace_pass_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64, pass: u32) -> TracedMaps {
+    let (global, caustic, traced_global, traced_caustic) = trace_maps(scene, s, pass_seed(seed, pass));
+    TracedMaps {
+        global,
+        caustic,
+        traced_global,
+        traced_caustic,
+    }
+}
+
+fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap, PhotonMap, u64, u64) {
     let g = trace_photons(
         scene,
         MapKind::Global,
@@ -155,12 +171,7 @@ fn trace_maps(
 
 /// First non-specular hit along a camera ray (following mirrors and glass
 /// with Fresnel sampling), for radius estimation.
-fn first_diffuse_hit(
-    scene: &Scene,
-    mut ray: Ray,
-    rng: &mut Rng,
-    max_depth: u32,
-) -> Option<SurfaceHit> {
+fn first_diffuse_hit(scene: &Scene, mut ray: Ray, rng: &mut Rng, max_depth: u32) -> Option<SurfaceHit> {
     for _ in 0..=max_depth {
         let hit = scene.intersect(&ray)?;
         let bsdf = scene.bsdf(&hit);
@@ -197,8 +208,7 @@ fn median_knn_radius(
         let film = Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
         let ray = scene.camera.generate_ray(film, size);
         if let Some(hit) = first_diffuse_hit(scene, ray, &mut rng, max_depth) {
-            map.tree
-                .nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
+            map.tree.nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
             if heap.is_full() {
                 radii.push(heap.max_dist2().sqrt());
             }
@@ -211,49 +221,36 @@ fn median_knn_radius(
     Some(radii[radii.len() / 2])
 }
 
-/// The first-pass radii: the given ones, or from the photon density of a
-/// pilot pass (pass 0's photons) at the visible surfaces.
+/// The first-pass radii: the given ones, or from the photon density of
+/// pass 0's maps at the visible surfaces (`pilot`).
 pub fn initial_radii(
     scene: &Scene,
     s: &PhotonMapperSettings,
     seed: u64,
     size: (u32, u32),
+    pilot: &TracedMaps,
 ) -> (f32, f32) {
     let fallback = scene.bounds.radius().max(1e-6) * 0.02;
-    if let (Some(g), Some(c)) = (s.global_radius, s.caustic_radius) {
-        return (g, c);
-    }
-    let (global, caustic, _, _) = trace_maps(scene, s, pass_seed(seed, 0));
     let g = s
         .global_radius
-        .or_else(|| median_knn_radius(scene, &global, s.k_global, size, seed, s.max_specular_depth))
+        .or_else(|| median_knn_radius(scene, &pilot.global, s.k_global, size, seed, s.max_specular_depth))
         .unwrap_or(fallback);
     let c = s
         .caustic_radius
-        .or_else(|| {
-            median_knn_radius(
-                scene,
-                &caustic,
-                s.k_caustic,
-                size,
-                seed,
-                s.max_specular_depth,
-            )
-        })
+        .or_else(|| median_knn_radius(scene, &pilot.caustic, s.k_caustic, size, seed, s.max_specular_depth))
         .unwrap_or(fallback * 0.5);
     (g, c)
 }
 
-/// Traces pass `pass`'s photons and builds its maps and irradiance cache.
-pub fn build_pass(
-    scene: &Scene,
-    s: &PhotonMapperSettings,
-    seed: u64,
-    pass: u32,
-    radii: (f32, f32),
-) -> PassMaps {
-    let (global, caustic, traced_global, traced_caustic) =
-        trace_maps(scene, s, pass_seed(seed, pass));
+/// Pass `pass`'s maps, radii (scaled by the schedule) and irradiance cache.
+/// `traced` must be `trace_pass_maps(…, pass)`.
+pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii: (f32, f32)) -> PassMaps {
+    let TracedMaps {
+        global,
+        caustic,
+        traced_global,
+        traced_caustic,
+    } = traced;
     let scale = radius2_scale(pass, s.alpha).sqrt();
     let (global_radius, caustic_radius) = (radii.0 * scale, radii.1 * scale);
     let irradiance = (s.irradiance_stride > 0 && !global.is_empty())
@@ -347,9 +344,7 @@ fn gather_radiance(
     let n = sp.n_geo;
     if let (Bsdf::Lambertian(l), Some(cache)) = (bsdf, &maps.irradiance) {
         let r = maps.global_radius;
-        cache
-            .tree
-            .nearest_k(hit.p.to_array(), 4, r * r, &mut scratch.heap);
+        cache.tree.nearest_k(hit.p.to_array(), 4, r * r, &mut scratch.heap);
         let best = scratch
             .heap
             .as_slice_unsorted()
@@ -392,10 +387,7 @@ fn trace_gather(
         let wo = -ray.dir;
         if !bsdf.is_delta() {
             let first = (depth == 0).then_some(hit);
-            return (
-                beta * gather_radiance(scene, maps, &hit, &bsdf, wo, scratch),
-                first,
-            );
+            return (beta * gather_radiance(scene, maps, &hit, &bsdf, wo, scratch), first);
         }
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         let Some(smp) = bsdf.sample(sp.frame.to_local(wo), rng.uniform(), rng.uniform2()) else {
@@ -411,9 +403,9 @@ fn trace_gather(
 /// Light-sampling pdf of the emitter point `hit` as seen from `p`.
 fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
     match hit.light.map(|l| (l, scene.lights[l as usize])) {
-        Some((l, Light::Triangle { area, .. })) => scene
-            .light_sampler
-            .pdf_triangle(l as usize, area, p, hit.p, hit.n_geo),
+        Some((l, Light::Triangle { area, .. })) => {
+            scene.light_sampler.pdf_triangle(l as usize, area, p, hit.p, hit.n_geo)
+        }
         _ => 0.0,
     }
 }
@@ -450,13 +442,11 @@ fn camera_sample(
         }
         let n_gather = s.gather_rays.max(1) as f32;
         // Direct light: one light sample, MIS against the gather rays.
-        if let Some(ls) = scene.light_sampler.sample_li(
-            &scene.lights,
-            &scene.accel,
-            hit.p,
-            rng.uniform(),
-            rng.uniform2(),
-        ) {
+        if let Some(ls) =
+            scene
+                .light_sampler
+                .sample_li(&scene.lights, &scene.accel, hit.p, rng.uniform(), rng.uniform2())
+        {
             let wi_l = sp.frame.to_local(ls.wi);
             let f = bsdf.eval(wo_l, wi_l);
             if ls.wi.dot(sp.n_geo) > 0.0
@@ -510,12 +500,7 @@ fn camera_sample(
         }
         break;
     }
-    for v in [
-        &mut c.emitted,
-        &mut c.direct,
-        &mut c.caustic,
-        &mut c.indirect,
-    ] {
+    for v in [&mut c.emitted, &mut c.direct, &mut c.caustic, &mut c.indirect] {
         if !v.is_finite() {
             *v = Rgb::ZERO;
         }

@@ -34,11 +34,7 @@ pub struct Dielectric {
 impl Dielectric {
     pub fn new(ior: f32) -> Self {
         // An IOR of exactly 1 is an invisible interface; keep it well defined.
-        let ior = if ior.is_finite() && ior > 0.0 {
-            ior
-        } else {
-            1.5
-        };
+        let ior = if ior.is_finite() && ior > 0.0 { ior } else { 1.5 };
         Dielectric { ior }
     }
 

@@ -118,9 +118,7 @@ impl Material {
             return Bsdf::Mirror(Mirror { f0: p.base_color });
         }
         if metallic <= 0.0 && self.specular <= 0.0 {
-            return Bsdf::Lambertian(Lambertian {
-                albedo: p.base_color,
-            });
+            return Bsdf::Lambertian(Lambertian { albedo: p.base_color });
         }
         Bsdf::MetallicRoughness(MetallicRoughness::new(
             p.base_color,

@@ -31,14 +31,7 @@ pub struct MetallicRoughness {
 }
 
 impl MetallicRoughness {
-    pub fn new(
-        base: Rgb,
-        metallic: f32,
-        roughness: f32,
-        ior: f32,
-        specular: f32,
-        specular_color: Rgb,
-    ) -> Self {
+    pub fn new(base: Rgb, metallic: f32, roughness: f32, ior: f32, specular: f32, specular_color: Rgb) -> Self {
         let r = ((ior - 1.0) / (ior + 1.0)).powi(2);
         MetallicRoughness {
             base: base.clamp(Rgb::ZERO, Rgb::ONE),

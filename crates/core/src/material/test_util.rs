@@ -165,10 +165,7 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf)> {
 }
 
 fn outgoing_dirs() -> Vec<Vec3> {
-    [0.95f32, 0.6, 0.25, 0.05]
-        .iter()
-        .map(|&c| dir(c, 0.7))
-        .collect()
+    [0.95f32, 0.6, 0.25, 0.05].iter().map(|&c| dir(c, 0.7)).collect()
 }
 
 #[test]
@@ -211,19 +208,9 @@ fn white_furnace_energy_conservation() {
     let a = albedo_sampled(&l, dir(0.5, 0.1), 10_000, 1);
     assert!((a - Rgb::splat(0.8)).abs().max_element() < 1e-4, "{a:?}");
     // A white metal with α→0 loses energy only to single-scattering shadowing, never gains.
-    let white = Bsdf::MetallicRoughness(MetallicRoughness::new(
-        Rgb::ONE,
-        1.0,
-        0.05,
-        1.5,
-        1.0,
-        Rgb::ONE,
-    ));
+    let white = Bsdf::MetallicRoughness(MetallicRoughness::new(Rgb::ONE, 1.0, 0.05, 1.5, 1.0, Rgb::ONE));
     let a = albedo_sampled(&white, dir(0.9, 0.0), 100_000, 2);
-    assert!(
-        a.x > 0.97 && a.x <= 1.001,
-        "smooth white metal albedo {a:?}"
-    );
+    assert!(a.x > 0.97 && a.x <= 1.001, "smooth white metal albedo {a:?}");
 }
 
 #[test]
@@ -241,10 +228,7 @@ fn ideal_specular_conserves_energy() {
         for side in [1.0f32, -1.0] {
             let w = Vec3::new(wo.x, wo.y, side * wo.z);
             let a = albedo_sampled(&d, w, 20_000, 3);
-            assert!(
-                (a - Rgb::ONE).abs().max_element() < 1e-5,
-                "dielectric albedo {a:?}"
-            );
+            assert!((a - Rgb::ONE).abs().max_element() < 1e-5, "dielectric albedo {a:?}");
         }
     }
 }

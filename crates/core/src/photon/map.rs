@@ -19,11 +19,7 @@ impl PhotonMap {
         let positions: Vec<[f32; 3]> = photons.iter().map(|p| p.position).collect();
         let (tree, order) = BucketKdTree::build(&positions);
         let payload = order.iter().map(|&i| photons[i as usize].payload).collect();
-        PhotonMap {
-            tree,
-            payload,
-            emitted,
-        }
+        PhotonMap { tree, payload, emitted }
     }
 
     pub fn len(&self) -> usize {

@@ -144,10 +144,7 @@ mod tests {
             Rgb::splat(0.999_999),
         ] {
             let d = decode_rgbe(encode_rgbe(c));
-            assert!(
-                (d - c).abs().max_element() <= 0.01 * c.max_element(),
-                "{c:?} -> {d:?}"
-            );
+            assert!((d - c).abs().max_element() <= 0.01 * c.max_element(), "{c:?} -> {d:?}");
         }
         assert_eq!(decode_rgbe(encode_rgbe(Rgb::ZERO)), Rgb::ZERO);
         assert_eq!(decode_rgbe(encode_rgbe(Rgb::splat(f32::NAN))), Rgb::ZERO);

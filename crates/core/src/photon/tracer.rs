@@ -23,8 +23,8 @@ use crate::geometry::{Frame, Ray};
 use crate::integrator::{shading_point, spawn_origin};
 use crate::rng::Rng;
 use crate::sampling::{
-    UNIFORM_SPHERE_PDF, concentric_disc, cosine_hemisphere, cosine_hemisphere_pdf, uniform_cone,
-    uniform_cone_pdf, uniform_sphere, uniform_triangle,
+    UNIFORM_SPHERE_PDF, concentric_disc, cosine_hemisphere, cosine_hemisphere_pdf, uniform_cone, uniform_cone_pdf,
+    uniform_sphere, uniform_triangle,
 };
 use crate::scene::{Light, Scene, Sphere};
 use glam::{Vec2, Vec3};
@@ -131,14 +131,8 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
             let b = uniform_triangle(rng.uniform2());
             let x = scene.accel.point(prim, b.x, b.y);
             let n = scene.accel.geometric_normal(prim);
-            let emitted = scene
-                .emitted(&scene.surface_at(prim, b.x, b.y), n)
-                .max(Rgb::ZERO);
-            let le = if emitted.max_element() > 0.0 {
-                emitted
-            } else {
-                le
-            };
+            let emitted = scene.emitted(&scene.surface_at(prim, b.x, b.y), n).max(Rgb::ZERO);
+            let le = if emitted.max_element() > 0.0 { emitted } else { le };
             let (u_pick, u) = (rng.uniform(), rng.uniform2());
             let cones = if aim { aim_cones(x, spheres) } else { None };
             let (dir, pdf_dir) = match cones {
@@ -159,16 +153,9 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
                 flux: le * (cos * area / pdf_dir * scale),
             })
         }
-        Light::Point {
-            position,
-            intensity,
-        } => {
+        Light::Point { position, intensity } => {
             let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let (dir, pdf) = match if aim {
-                aim_cones(position, spheres)
-            } else {
-                None
-            } {
+            let (dir, pdf) = match if aim { aim_cones(position, spheres) } else { None } {
                 Some(c) => sample_cones(&c, u_pick, u)?,
                 None => (uniform_sphere(u), UNIFORM_SPHERE_PDF),
             };
@@ -187,11 +174,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
             cos_outer,
         } => {
             let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let (dir, pdf) = match if aim {
-                aim_cones(position, spheres)
-            } else {
-                None
-            } {
+            let (dir, pdf) = match if aim { aim_cones(position, spheres) } else { None } {
                 Some(c) => sample_cones(&c, u_pick, u)?,
                 None => (
                     Frame::from_normal(direction).to_world(uniform_cone(u, cos_outer)),
@@ -206,10 +189,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
                 flux: intensity * (fall * scale / pdf),
             })
         }
-        Light::Directional {
-            direction,
-            irradiance,
-        } => {
+        Light::Directional { direction, irradiance } => {
             // A disc perpendicular to the light, covering the scene (or, aimed,
             // the specular objects' projected discs), placed before it.
             let frame = Frame::from_normal(direction);
@@ -237,8 +217,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
                     .iter()
                     .filter(|t| {
                         let r = t.center - c_scene;
-                        (Vec2::new(r.dot(frame.s), r.dot(frame.t)) - q).length_squared()
-                            <= t.radius * t.radius
+                        (Vec2::new(r.dot(frame.s), r.dot(frame.t)) - q).length_squared() <= t.radius * t.radius
                     })
                     .count();
                 let pdf = covering as f32 / total;
@@ -257,13 +236,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
 }
 
 /// Traces one photon path; stored photons go to `out`.
-fn trace_photon(
-    scene: &Scene,
-    kind: MapKind,
-    settings: &TraceSettings,
-    index: u64,
-    out: &mut TraceOutput,
-) {
+fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u64, out: &mut TraceOutput) {
     let tag = match kind {
         MapKind::Global => 0x009a_0ba1,
         MapKind::Caustic => 0x0ca0_571c,

@@ -17,13 +17,7 @@ impl AliasTable {
     pub fn new(weights: &[f32]) -> Self {
         let clean: Vec<f64> = weights
             .iter()
-            .map(|&w| {
-                if w.is_finite() && w > 0.0 {
-                    w as f64
-                } else {
-                    0.0
-                }
-            })
+            .map(|&w| if w.is_finite() && w > 0.0 { w as f64 } else { 0.0 })
             .collect();
         let total: f64 = clean.iter().sum();
         let n = clean.len();
@@ -34,8 +28,7 @@ impl AliasTable {
         let mut scaled: Vec<f64> = clean.iter().map(|w| w / total * n as f64).collect();
         let mut prob = vec![1.0f32; n];
         let mut alias: Vec<u32> = (0..n as u32).collect();
-        let (mut small, mut large): (Vec<usize>, Vec<usize>) =
-            (0..n).partition(|&i| scaled[i] < 1.0);
+        let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| scaled[i] < 1.0);
         while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
             small.pop();
             prob[s] = scaled[s] as f32;
@@ -90,8 +83,7 @@ impl AliasTable {
             (i, (frac / self.prob[i]).min(1.0 - f32::EPSILON))
         } else {
             let j = self.alias[i] as usize;
-            let rest =
-                ((frac - self.prob[i]) / (1.0 - self.prob[i])).clamp(0.0, 1.0 - f32::EPSILON);
+            let rest = ((frac - self.prob[i]) / (1.0 - self.prob[i])).clamp(0.0, 1.0 - f32::EPSILON);
             (j, rest)
         }
     }
@@ -115,10 +107,7 @@ mod tests {
         for (i, &count) in counts.iter().enumerate() {
             let expected = t.pmf(i) as f64;
             let got = count as f64 / n as f64;
-            assert!(
-                (got - expected).abs() < 0.003,
-                "bin {i}: {got} vs {expected}"
-            );
+            assert!((got - expected).abs() < 0.003, "bin {i}: {got} vs {expected}");
         }
         assert_eq!(counts[1], 0);
         assert_eq!(counts[5], 0);

@@ -3,10 +3,7 @@
 //! id indexes them directly (no `primitive_indices` indirection per test).
 
 use glam::{Vec3, Vec3A};
-use obvhs::{
-    BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh_from_tris, ray::RayHit,
-    triangle::Triangle,
-};
+use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh_from_tris, ray::RayHit, triangle::Triangle};
 use std::time::Duration;
 
 use crate::geometry::Ray;
@@ -70,13 +67,7 @@ impl Accel {
                 }
             })
             .collect();
-        (
-            Accel {
-                bvh: Some(bvh),
-                tris,
-            },
-            order,
-        )
+        (Accel { bvh: Some(bvh), tris }, order)
     }
 
     pub fn len(&self) -> usize {
@@ -89,12 +80,7 @@ impl Accel {
 
     /// Möller–Trumbore; returns `(t, b1, b2)` for `t` in `(t_min, t_max)`.
     #[inline(always)]
-    fn intersect_tri(
-        tri: &TriAccel,
-        origin: Vec3A,
-        dir: Vec3A,
-        t_max: f32,
-    ) -> Option<(f32, f32, f32)> {
+    fn intersect_tri(tri: &TriAccel, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<(f32, f32, f32)> {
         let p = dir.cross(tri.e2);
         let det = tri.e1.dot(p);
         if det == 0.0 || !det.is_finite() {
@@ -171,9 +157,7 @@ impl Accel {
     /// Unit geometric normal `(v1−v0)×(v2−v0)`.
     pub fn geometric_normal(&self, prim: u32) -> Vec3 {
         let t = &self.tris[prim as usize];
-        Vec3::from(t.e1.cross(t.e2))
-            .try_normalize()
-            .unwrap_or(Vec3::Z)
+        Vec3::from(t.e1.cross(t.e2)).try_normalize().unwrap_or(Vec3::Z)
     }
 
     pub fn area(&self, prim: u32) -> f32 {

@@ -93,12 +93,7 @@ mod tests {
 
     #[test]
     fn centre_ray_is_forward_and_corners_match_fov() {
-        let c = Camera::look_at(
-            Vec3::new(0.0, 1.0, 4.0),
-            Vec3::new(0.0, 1.0, 0.0),
-            Vec3::Y,
-            0.6,
-        );
+        let c = Camera::look_at(Vec3::new(0.0, 1.0, 4.0), Vec3::new(0.0, 1.0, 0.0), Vec3::Y, 0.6);
         let r = c.generate_ray(Vec2::new(160.0, 120.0), (320, 240));
         assert!((r.dir - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
         let top = c.generate_ray(Vec2::new(160.0, 0.0), (320, 240));

@@ -33,13 +33,9 @@ pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let base = path.parent().map(|p| {
-        if p.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            p
-        }
-    });
+    let base = path
+        .parent()
+        .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -63,8 +59,7 @@ pub fn load_gltf_slice(
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
     let mut root = document.into_json();
     let unsupported: Vec<&str> = root
         .extensions_required
@@ -130,16 +125,15 @@ fn load_buffers(
     for buffer in document.buffers() {
         let what = match buffer.source() {
             gltf::buffer::Source::Bin => "the GLB binary chunk".to_string(),
-            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => {
-                "an embedded data URI".to_string()
-            }
+            gltf::buffer::Source::Uri(u) if u.starts_with("data:") => "an embedded data URI".to_string(),
             gltf::buffer::Source::Uri(u) => format!("{u:?}"),
         };
-        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob)
-            .map_err(|e| LoadError::Invalid {
+        let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob).map_err(|e| {
+            LoadError::Invalid {
                 path: path.to_path_buf(),
                 reason: format!("buffer {} ({what}): {e}", buffer.index()),
-            })?;
+            }
+        })?;
         if data.len() < buffer.length() {
             return Err(LoadError::Invalid {
                 path: path.to_path_buf(),
@@ -200,8 +194,7 @@ impl Loader<'_> {
             ..Material::default()
         };
         mat.base_color_texture = self.texture_ref(pbr.base_color_texture(), &label)?;
-        mat.metallic_roughness_texture =
-            self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
+        mat.metallic_roughness_texture = self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
             if t.transmission_texture().is_some() {
@@ -211,11 +204,7 @@ impl Loader<'_> {
             }
         }
         if let Some(ior) = m.ior() {
-            mat.ior = if ior.is_finite() && ior >= 1.0 {
-                ior
-            } else {
-                1.5
-            };
+            mat.ior = if ior.is_finite() && ior >= 1.0 { ior } else { 1.5 };
         }
         if let Some(s) = m.specular() {
             mat.specular = s.specular_factor();
@@ -225,18 +214,17 @@ impl Loader<'_> {
         if let Some(v) = m.volume()
             && v.attenuation_distance().is_finite()
         {
-            self.desc.warnings.push(format!(
-                "{label}: volume attenuation ignored (glass is clear)"
-            ));
+            self.desc
+                .warnings
+                .push(format!("{label}: volume attenuation ignored (glass is clear)"));
         }
         let e = m.emissive_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
         mat.emission = Rgb::new(e[0], e[1], e[2]) * strength;
         if !mat.emission.is_finite() || mat.emission.min_element() < 0.0 {
-            self.desc.warnings.push(format!(
-                "{label}: invalid emission {:?} set to black",
-                mat.emission
-            ));
+            self.desc
+                .warnings
+                .push(format!("{label}: invalid emission {:?} set to black", mat.emission));
             mat.emission = Rgb::ZERO;
         }
         mat.emissive_texture = self.texture_ref(m.emissive_texture(), &label)?;
@@ -244,17 +232,13 @@ impl Loader<'_> {
             self.desc.warnings.push(format!(
                 "{label}: partial transmission {} rendered as {}",
                 mat.transmission,
-                if mat.is_transmissive() {
-                    "clear glass"
-                } else {
-                    "opaque"
-                }
+                if mat.is_transmissive() { "clear glass" } else { "opaque" }
             ));
         }
         if mat.is_transmissive() && mat.roughness > 0.0 {
-            self.desc.warnings.push(format!(
-                "{label}: rough transmission rendered as smooth glass"
-            ));
+            self.desc
+                .warnings
+                .push(format!("{label}: rough transmission rendered as smooth glass"));
         }
         if !mat.base_color.is_finite() {
             mat.base_color = Rgb::splat(0.5);
@@ -262,11 +246,7 @@ impl Loader<'_> {
         Ok(mat)
     }
 
-    fn texture_ref(
-        &mut self,
-        info: Option<gltf::texture::Info>,
-        label: &str,
-    ) -> Result<Option<TextureRef>, LoadError> {
+    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, label: &str) -> Result<Option<TextureRef>, LoadError> {
         let Some(info) = info else {
             return Ok(None);
         };
@@ -309,12 +289,7 @@ impl Loader<'_> {
         let get8 = |i: usize| px.get(i).copied().unwrap_or(0);
         let get16 = |i: usize| (u16::from_le_bytes([get8(2 * i), get8(2 * i + 1)]) >> 8) as u8;
         let getf = |i: usize| {
-            let b = [
-                get8(4 * i),
-                get8(4 * i + 1),
-                get8(4 * i + 2),
-                get8(4 * i + 3),
-            ];
+            let b = [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)];
             (f32::from_le_bytes(b).clamp(0.0, 1.0) * 255.0 + 0.5) as u8
         };
         let texels: Vec<[u8; 4]> = (0..n)
@@ -322,28 +297,13 @@ impl Loader<'_> {
                 Format::R8 => [get8(i), get8(i), get8(i), 255],
                 Format::R8G8 => [get8(2 * i), get8(2 * i + 1), 0, 255],
                 Format::R8G8B8 => [get8(3 * i), get8(3 * i + 1), get8(3 * i + 2), 255],
-                Format::R8G8B8A8 => [
-                    get8(4 * i),
-                    get8(4 * i + 1),
-                    get8(4 * i + 2),
-                    get8(4 * i + 3),
-                ],
+                Format::R8G8B8A8 => [get8(4 * i), get8(4 * i + 1), get8(4 * i + 2), get8(4 * i + 3)],
                 Format::R16 => [get16(i), get16(i), get16(i), 255],
                 Format::R16G16 => [get16(2 * i), get16(2 * i + 1), 0, 255],
                 Format::R16G16B16 => [get16(3 * i), get16(3 * i + 1), get16(3 * i + 2), 255],
-                Format::R16G16B16A16 => [
-                    get16(4 * i),
-                    get16(4 * i + 1),
-                    get16(4 * i + 2),
-                    get16(4 * i + 3),
-                ],
+                Format::R16G16B16A16 => [get16(4 * i), get16(4 * i + 1), get16(4 * i + 2), get16(4 * i + 3)],
                 Format::R32G32B32FLOAT => [getf(3 * i), getf(3 * i + 1), getf(3 * i + 2), 255],
-                Format::R32G32B32A32FLOAT => [
-                    getf(4 * i),
-                    getf(4 * i + 1),
-                    getf(4 * i + 2),
-                    getf(4 * i + 3),
-                ],
+                Format::R32G32B32A32FLOAT => [getf(4 * i), getf(4 * i + 1), getf(4 * i + 2), getf(4 * i + 3)],
             })
             .collect();
         let wrap = |m: gltf::texture::WrappingMode| match m {
@@ -384,10 +344,9 @@ impl Loader<'_> {
         let local = Mat4::from_cols_array_2d(&node.transform().matrix());
         let world = parent * local;
         if !world.is_finite() {
-            self.desc.warnings.push(format!(
-                "node {}: non-finite transform, skipped",
-                node.index()
-            ));
+            self.desc
+                .warnings
+                .push(format!("node {}: non-finite transform, skipped", node.index()));
             return Ok(());
         }
         if let Some(mesh) = node.mesh() {
@@ -397,9 +356,7 @@ impl Loader<'_> {
             && let Some(cam) = node.camera()
         {
             match cam.projection() {
-                gltf::camera::Projection::Perspective(p) => {
-                    *camera = Some(Camera::from_world_matrix(world, p.yfov()))
-                }
+                gltf::camera::Projection::Perspective(p) => *camera = Some(Camera::from_world_matrix(world, p.yfov())),
                 gltf::camera::Projection::Orthographic(_) => self.desc.warnings.push(format!(
                     "node {}: orthographic cameras are not supported, skipped",
                     node.index()
@@ -418,10 +375,9 @@ impl Loader<'_> {
     fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world: Mat4) {
         let c = light.color();
         let value = Rgb::new(c[0], c[1], c[2]) * light.intensity();
-        let label = light.name().map_or_else(
-            || format!("light {}", light.index()),
-            |n| format!("light {n:?}"),
-        );
+        let label = light
+            .name()
+            .map_or_else(|| format!("light {}", light.index()), |n| format!("light {n:?}"));
         if !value.is_finite() || value.min_element() < 0.0 {
             self.desc
                 .warnings
@@ -429,15 +385,12 @@ impl Loader<'_> {
             return;
         }
         if light.range().is_some() {
-            self.desc.warnings.push(format!(
-                "{label}: range cut-off ignored (inverse-square fall-off only)"
-            ));
+            self.desc
+                .warnings
+                .push(format!("{label}: range cut-off ignored (inverse-square fall-off only)"));
         }
         let position = world.transform_point3(Vec3::ZERO);
-        let direction = world
-            .transform_vector3(-Vec3::Z)
-            .try_normalize()
-            .unwrap_or(-Vec3::Z);
+        let direction = world.transform_vector3(-Vec3::Z).try_normalize().unwrap_or(-Vec3::Z);
         let p = match light.kind() {
             LightKind::Point => PunctualLight::Point {
                 position,
@@ -473,10 +426,7 @@ impl Loader<'_> {
             );
             use gltf::mesh::Mode;
             let mode = prim.mode();
-            if !matches!(
-                mode,
-                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-            ) {
+            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
                 self.desc
                     .warnings
                     .push(format!("{label}: {mode:?} primitives are not rendered"));
@@ -487,29 +437,24 @@ impl Loader<'_> {
             let positions: Vec<Vec3> = match reader.read_positions() {
                 Some(it) => it.map(Vec3::from).collect(),
                 None if prim.get(&gltf::Semantic::Positions).is_some() => {
-                    return Err(self.invalid(format!(
-                        "{label}: POSITION accessor lies outside its buffer"
-                    )));
+                    return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
                 }
                 None => return Err(self.invalid(format!("{label}: has no POSITION attribute"))),
             };
-            let declared = prim
-                .get(&gltf::Semantic::Positions)
-                .map_or(0, |a| a.count());
+            let declared = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
             if positions.len() != declared {
                 return Err(self.invalid(format!(
                     "{label}: POSITION accessor declares {declared} vertices but its buffer holds {}",
                     positions.len()
                 )));
             }
-            let normals: Option<Vec<Vec3>> =
-                reader.read_normals().map(|it| it.map(Vec3::from).collect());
+            let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
             let normals = match normals {
                 Some(n) if n.len() == positions.len() => Some(n),
                 Some(_) => {
-                    self.desc.warnings.push(format!(
-                        "{label}: NORMAL count differs from POSITION, normals computed"
-                    ));
+                    self.desc
+                        .warnings
+                        .push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
                     None
                 }
                 None => None,
@@ -521,9 +466,7 @@ impl Loader<'_> {
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(it) => it.into_u32().collect(),
                 None if prim.indices().is_some() => {
-                    return Err(
-                        self.invalid(format!("{label}: index accessor lies outside its buffer"))
-                    );
+                    return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
                 }
                 None => (0..positions.len() as u32).collect(),
             };
@@ -534,10 +477,7 @@ impl Loader<'_> {
                 )));
             }
             let tris: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => indices
-                    .chunks_exact(3)
-                    .map(|c| [c[0], c[1], c[2]])
-                    .collect(),
+                Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
                 Mode::TriangleStrip => (2..indices.len())
                     .map(|i| {
                         if i % 2 == 0 {
@@ -556,15 +496,9 @@ impl Loader<'_> {
                 _ => self.default_material(),
             };
             self.instances += 1;
-            let world_pos: Vec<Vec3> = positions
-                .iter()
-                .map(|&p| world.transform_point3(p))
-                .collect();
-            let world_n: Option<Vec<Vec3>> = normals.map(|ns| {
-                ns.iter()
-                    .map(|&n| (normal_matrix * n).normalize_or_zero())
-                    .collect()
-            });
+            let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
+            let world_n: Option<Vec<Vec3>> =
+                normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
             for mut t in tris {
                 if flip {
                     t.swap(1, 2);

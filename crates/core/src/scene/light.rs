@@ -38,13 +38,7 @@ pub enum Light {
 impl Light {
     pub fn from_punctual(p: PunctualLight) -> Light {
         match p {
-            PunctualLight::Point {
-                position,
-                intensity,
-            } => Light::Point {
-                position,
-                intensity,
-            },
+            PunctualLight::Point { position, intensity } => Light::Point { position, intensity },
             PunctualLight::Spot {
                 position,
                 direction,
@@ -62,10 +56,7 @@ impl Light {
                     cos_outer: outer.cos(),
                 }
             }
-            PunctualLight::Directional {
-                direction,
-                irradiance,
-            } => Light::Directional {
+            PunctualLight::Directional { direction, irradiance } => Light::Directional {
                 direction: direction.try_normalize().unwrap_or(-Vec3::Y),
                 irradiance,
             },
@@ -139,11 +130,7 @@ impl LightSampler {
         LightSampler {
             table: AliasTable::new(&powers),
             scene_radius: bounds.radius().max(1e-3),
-            scene_center: if bounds.is_empty() {
-                Vec3::ZERO
-            } else {
-                bounds.center()
-            },
+            scene_center: if bounds.is_empty() { Vec3::ZERO } else { bounds.center() },
         }
     }
 
@@ -166,14 +153,7 @@ impl LightSampler {
     }
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
-    pub fn sample_li(
-        &self,
-        lights: &[Light],
-        accel: &Accel,
-        p: Vec3,
-        u_light: f32,
-        u: Vec2,
-    ) -> Option<LightSample> {
+    pub fn sample_li(&self, lights: &[Light], accel: &Accel, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         let (i, pmf, _) = self.choose(u_light)?;
         let s = match lights[i] {
             Light::Triangle { prim, le, area } => {
@@ -197,10 +177,7 @@ impl LightSampler {
                     is_delta: false,
                 }
             }
-            Light::Point {
-                position,
-                intensity,
-            } => {
+            Light::Point { position, intensity } => {
                 let d = position - p;
                 let wi = d.try_normalize()?;
                 LightSample {
@@ -236,10 +213,7 @@ impl LightSampler {
                     is_delta: true,
                 }
             }
-            Light::Directional {
-                direction,
-                irradiance,
-            } => {
+            Light::Directional { direction, irradiance } => {
                 let wi = -direction;
                 let far = (p - self.scene_center).length() + 2.0 * self.scene_radius;
                 LightSample {
@@ -344,10 +318,7 @@ mod tests {
             }
         }
         e_bsdf /= n as f64;
-        assert!(
-            (e_light - e_bsdf).abs() < 0.01 * e_bsdf,
-            "{e_light} vs {e_bsdf}"
-        );
+        assert!((e_light - e_bsdf).abs() < 0.01 * e_bsdf, "{e_light} vs {e_bsdf}");
     }
 
     #[test]

@@ -46,11 +46,7 @@ impl Texture {
         let y = wrap(y, self.height, self.wrap_t);
         let t = self.texels[(y * self.width + x) as usize];
         let lin = |v: u8| {
-            if srgb {
-                srgb_lut()[v as usize]
-            } else {
-                v as f32 / 255.0
-            }
+            if srgb { srgb_lut()[v as usize] } else { v as f32 / 255.0 }
         };
         Vec4::new(lin(t[0]), lin(t[1]), lin(t[2]), t[3] as f32 / 255.0)
     }

@@ -84,11 +84,7 @@ fn partition(
     let j = node - (1 << depth);
     let (_, mid_global) = range(n, depth + 1, 2 * j);
     let mid = mid_global - lo;
-    let axis = if items.len() > 1 {
-        largest_axis(items)
-    } else {
-        0
-    };
+    let axis = if items.len() > 1 { largest_axis(items) } else { 0 };
     if mid > 0 && mid < items.len() {
         items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
     }
@@ -118,15 +114,7 @@ fn partition(
         out.append(&mut out_right);
     } else {
         partition(left, lo, n, 2 * node, depth + 1, leaf_depth, out);
-        partition(
-            right,
-            mid_global,
-            n,
-            2 * node + 1,
-            depth + 1,
-            leaf_depth,
-            out,
-        );
+        partition(right, mid_global, n, 2 * node + 1, depth + 1, leaf_depth, out);
     }
 }
 

@@ -367,9 +367,7 @@ mod tests {
         let dup: Vec<[f32; 3]> = (0..500).map(|i| [0.5, 0.5, (i % 3) as f32 * 0.1]).collect();
         check(&dup, 2);
         // Coplanar and collinear.
-        let plane: Vec<[f32; 3]> = (0..1000)
-            .map(|_| [rng.uniform(), 0.25, rng.uniform()])
-            .collect();
+        let plane: Vec<[f32; 3]> = (0..1000).map(|_| [rng.uniform(), 0.25, rng.uniform()]).collect();
         check(&plane, 3);
         let line: Vec<[f32; 3]> = (0..700).map(|_| [0.3, rng.uniform(), 0.3]).collect();
         check(&line, 4);
@@ -396,11 +394,7 @@ mod tests {
 
     #[test]
     fn non_finite_points_are_skipped() {
-        let (tree, order) = KdTree::build(&[
-            [f32::NAN, 0.0, 0.0],
-            [1.0, 1.0, 1.0],
-            [f32::INFINITY, 0.0, 0.0],
-        ]);
+        let (tree, order) = KdTree::build(&[[f32::NAN, 0.0, 0.0], [1.0, 1.0, 1.0], [f32::INFINITY, 0.0, 0.0]]);
         assert_eq!(tree.len(), 1);
         assert_eq!(order, vec![1]);
     }

@@ -25,11 +25,7 @@ mod tests {
     }
 
     fn brute(points: &[[f32; 3]], q: [f32; 3], k: usize, r2: f32) -> Vec<f32> {
-        let mut d: Vec<f32> = points
-            .iter()
-            .map(|&p| dist2(p, q))
-            .filter(|&d| d < r2)
-            .collect();
+        let mut d: Vec<f32> = points.iter().map(|&p| dist2(p, q)).filter(|&d| d < r2).collect();
         d.sort_by(f32::total_cmp);
         d.truncate(k);
         d
@@ -54,12 +50,7 @@ mod tests {
                 for r2 in [f32::INFINITY, 0.01, 0.0] {
                     tree.nearest_k(q, k, r2, &mut heap);
                     let got: Vec<f32> = heap.sorted().iter().map(|n| n.dist2).collect();
-                    assert_eq!(
-                        got,
-                        brute(points, q, k, r2),
-                        "k {k} r2 {r2} n {}",
-                        points.len()
-                    );
+                    assert_eq!(got, brute(points, q, k, r2), "k {k} r2 {r2} n {}", points.len());
                     for n in heap.as_slice_unsorted() {
                         assert_eq!(dist2(tree.point(n.index as usize), q), n.dist2);
                     }
@@ -84,16 +75,12 @@ mod tests {
         check_bucket(&dup, 2);
         let all_same: Vec<[f32; 3]> = vec![[0.2, 0.2, 0.2]; 100];
         check_bucket(&all_same, 7);
-        let plane: Vec<[f32; 3]> = (0..1000)
-            .map(|_| [rng.uniform(), 0.25, rng.uniform()])
-            .collect();
+        let plane: Vec<[f32; 3]> = (0..1000).map(|_| [rng.uniform(), 0.25, rng.uniform()]).collect();
         check_bucket(&plane, 3);
         let line: Vec<[f32; 3]> = (0..700).map(|_| [0.3, rng.uniform(), 0.3]).collect();
         check_bucket(&line, 4);
         for n in [0usize, 1, 2, 15, 16, 17, 33] {
-            let pts: Vec<[f32; 3]> = (0..n)
-                .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
-                .collect();
+            let pts: Vec<[f32; 3]> = (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect();
             check_bucket(&pts, 10 + n as u64);
         }
     }

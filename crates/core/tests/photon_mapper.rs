@@ -1,0 +1,102 @@
+//! The photon mapper end to end on small images: components add up to the
+//! beauty image, results are deterministic, and the kit scenes come out
+//! with the reference's brightness and a small error.
+
+use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
+use photonmap::{Budget, Image, Method, RenderControl, RenderOutput, RenderSettings, Scene};
+use std::path::Path;
+
+fn render_pm(
+    scene: &Scene,
+    pm: PhotonMapperSettings,
+    (w, h): (u32, u32),
+    passes: u64,
+    seed: u64,
+    threads: usize,
+) -> RenderOutput {
+    let settings = RenderSettings {
+        width: w,
+        height: h,
+        seed,
+        budget: Budget::Samples(passes),
+        path_tracer: PathTracerSettings::default(),
+        method: Method::PhotonMapper,
+        photon_mapper: Some(pm),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
+}
+
+fn kit(name: &str) -> (Scene, Image) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
+    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
+    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr")))
+        .unwrap()
+        .downsample(4);
+    (scene, reference)
+}
+
+#[test]
+fn components_sum_to_beauty_and_render_is_deterministic() {
+    let scene = Scene::build(photonmap::scene::default_scene::description());
+    let mut s = PhotonMapperSettings::for_scene(&scene);
+    s.photons.global_photons = 20_000;
+    s.photons.caustic_photons = 40_000;
+    let out = render_pm(&scene, s, (48, 36), 2, 3, 2);
+    let c = out.components.as_ref().unwrap();
+    let beauty = out.film.image();
+    let parts = [
+        c.emitted.image(),
+        c.direct.image(),
+        c.caustic.image(),
+        c.indirect.image(),
+    ];
+    for i in 0..beauty.pixels.len() {
+        let sum: photonmap::Rgb = parts.iter().map(|p| p.pixels[i]).sum();
+        let b = beauty.pixels[i];
+        assert!(
+            (sum - b).abs().max_element() <= 1e-5 * b.max_element().max(1e-3),
+            "pixel {i}: {sum:?} vs {b:?}"
+        );
+    }
+    // Every component contributes somewhere in this scene.
+    for p in &parts {
+        assert!(p.mean().max_element() > 0.0);
+    }
+    assert!(beauty.pixels.iter().all(|p| p.is_finite()));
+    // Same seed, one or two threads: bit-identical.
+    let again = render_pm(&scene, s, (48, 36), 2, 3, 1).film.image();
+    assert_eq!(again, beauty);
+}
+
+/// The photon mapper is biased (it converges as the radius shrinks), so the
+/// tolerances are measured ones with a margin: at 80×60 and 8 passes the
+/// mean brightness is within 2% of the reference on every channel (energy
+/// bookkeeping of the whole pipeline), and relMSE stays below the bound
+/// given per scene (≈2× what it measures, far below the 1e-1 a missing or
+/// doubled component gives).
+fn check(name: &str, passes: u64, max_relmse: f64) {
+    let (scene, reference) = kit(name);
+    let out = render_pm(&scene, PhotonMapperSettings::for_scene(&scene), (80, 60), passes, 1, 2);
+    let image = out.film.image();
+    let m = photonmap::metrics::compare(&image, &reference);
+    let (a, b) = (image.mean(), reference.mean());
+    let off = ((a - b) / b).abs().max_element();
+    eprintln!(
+        "{name}: pm relMSE {:.3e} (bound {max_relmse:.1e}), mean off {:.2}%",
+        m.relmse,
+        100.0 * off
+    );
+    assert!(off < 0.02, "{name}: mean {a:?} vs reference {b:?}");
+    assert!(m.relmse < max_relmse, "{name}: relMSE {}", m.relmse);
+}
+
+#[test]
+fn pm_matches_cornell_glass() {
+    check("cornell-glass", 8, 4e-2);
+}
+
+#[test]
+fn pm_matches_point_caustic() {
+    check("point-caustic", 8, 1.2e-2);
+}
