@@ -1,5 +1,12 @@
 //! `photonmap`: render scenes, compare images, describe scenes.
 
+/// `writeln!` into a `String` (cannot fail).
+macro_rules! outln {
+    ($dst:expr, $($arg:tt)*) => {{
+        let _ = writeln!($dst, $($arg)*);
+    }};
+}
+
 mod commands;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +29,10 @@ enum Command {
     Compare(commands::compare::CompareArgs),
     /// Error against time: render each budget from scratch and compare with a reference.
     Bench(commands::bench::BenchArgs),
+    /// Convert between EXR (linear) and PNG (sRGB, with --exposure).
+    Convert(commands::convert::ConvertArgs),
+    /// Merge renders of disjoint pass ranges (`render --pass-range`) into one.
+    Merge(commands::merge::MergeArgs),
     /// Describe a scene: triangles, materials, lights, bounds, what it contains.
     Info(commands::info::InfoArgs),
 }
@@ -34,6 +45,8 @@ fn main() -> ExitCode {
         Some(Command::Compare(a)) => commands::compare::run(a),
         Some(Command::Info(a)) => commands::info::run(a),
         Some(Command::Bench(a)) => commands::bench::run(a),
+        Some(Command::Merge(a)) => commands::merge::run(a),
+        Some(Command::Convert(a)) => commands::convert::run(a),
         None => commands::render::run_default(),
     };
     match result {

@@ -198,3 +198,87 @@ fn bench_csv_relmse_equals_compare() {
     let png = std::fs::read(&plot).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn merged_pass_ranges_equal_a_single_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let common = [
+        "--method",
+        "pm",
+        "--width",
+        "40",
+        "--height",
+        "30",
+        "--seed",
+        "4",
+        "--global-photons",
+        "20000",
+        "--caustic-photons",
+        "20000",
+    ];
+    let render = |extra: &[&str], out: &str| {
+        let o = bin()
+            .arg("render")
+            .args(common)
+            .args(extra)
+            .arg("-o")
+            .arg(d.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    render(&["--pass-range", "0..4"], "whole.exr");
+    render(&["--pass-range", "0..2"], "a.exr");
+    render(&["--pass-range", "2..4"], "b.exr");
+    let o = bin()
+        .arg("merge")
+        .arg(d.join("a.exr"))
+        .arg(d.join("b.exr"))
+        .arg("-o")
+        .arg(d.join("merged.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let whole = photonmap::image_io::read_image(&d.join("whole.exr")).unwrap();
+    let merged = photonmap::image_io::read_image(&d.join("merged.exr")).unwrap();
+    // Equal up to float rounding of the intermediate EXRs.
+    for (a, b) in whole.pixels.iter().zip(&merged.pixels) {
+        assert!(
+            (*a - *b).abs().max_element() <= 1e-5 * a.max_element().max(1e-3),
+            "{a:?} vs {b:?}"
+        );
+    }
+    assert!(
+        std::fs::read_to_string(d.join("merged.exr.json"))
+            .unwrap()
+            .contains("\"passes\": 4")
+    );
+    // Overlapping ranges are refused.
+    let o = bin()
+        .arg("merge")
+        .arg(d.join("a.exr"))
+        .arg(d.join("whole.exr"))
+        .arg("-o")
+        .arg(d.join("bad.exr"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}
+
+#[test]
+fn closed_stdout_is_not_a_crash() {
+    use std::process::Stdio;
+    let mut child = bin()
+        .arg("info")
+        .arg(scenes().join("cornell-glass.gltf"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // like `photonmap info x | head -0`
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.status.success());
+}

@@ -81,7 +81,9 @@ impl Row {
 
 /// Prints a table line above the progress bar (and to a pipe when there is no terminal).
 fn say(bar: &ProgressBar, line: impl std::fmt::Display) {
-    bar.suspend(|| println!("{line}"));
+    bar.suspend(|| {
+        let _ = super::emit(&format!("{line}\n"));
+    });
 }
 
 fn parse_method(m: &str) -> Result<Method> {
@@ -286,10 +288,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     bar.finish_and_clear();
     if args.suite.is_some() {
         let summary = summary_table(&all_rows, &methods, &args.budgets);
-        println!("{summary}");
+        super::emit(&format!("{summary}\n"))?;
         let path = args.out_dir.join("summary.md");
         std::fs::write(&path, &summary).with_context(|| format!("writing {}", path.display()))?;
-        println!("summary -> {}", path.display());
+        super::emit(&format!("summary -> {}\n", path.display()))?;
     }
     Ok(())
 }

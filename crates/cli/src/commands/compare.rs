@@ -4,6 +4,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use photonmap::{Image, Rgb};
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -24,6 +25,7 @@ fn glam_floor() -> photonmap::glam::DVec3 {
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
+    let mut o = String::new();
     let image = photonmap::image_io::read_image(&args.image).context("reading the image")?;
     let reference = photonmap::image_io::read_image(&args.reference).context("reading the reference")?;
     if (image.width, image.height) != (reference.width, reference.height) {
@@ -38,18 +40,20 @@ pub fn run(args: CompareArgs) -> Result<()> {
         );
     }
     let m = photonmap::metrics::compare(&image, &reference);
-    println!("relmse: {}", m.relmse);
-    println!("rmse: {}", m.rmse);
+    outln!(o, "relmse: {}", m.relmse);
+    outln!(o, "rmse: {}", m.rmse);
     let (a, b) = (image.mean(), reference.mean());
-    println!("mean: {:.6} {:.6} {:.6}", a.x, a.y, a.z);
-    println!("reference mean: {:.6} {:.6} {:.6}", b.x, b.y, b.z);
+    outln!(o, "mean: {:.6} {:.6} {:.6}", a.x, a.y, a.z);
+    outln!(o, "reference mean: {:.6} {:.6} {:.6}", b.x, b.y, b.z);
     let rel = (a - b) / b.max(glam_floor());
-    println!(
+    outln!(
+        o,
         "mean difference: {:+.3}% {:+.3}% {:+.3}%",
         100.0 * rel.x,
         100.0 * rel.y,
         100.0 * rel.z
     );
+    super::emit(&o)?;
     if let Some(path) = args.diff {
         let mut diff = Image::new(image.width, image.height);
         for (d, (a, b)) in diff.pixels.iter_mut().zip(image.pixels.iter().zip(&reference.pixels)) {

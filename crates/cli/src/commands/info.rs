@@ -3,6 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 use photonmap::scene::Light;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -12,14 +13,15 @@ pub struct InfoArgs {
 }
 
 pub fn run(args: InfoArgs) -> Result<()> {
+    let mut o = String::new();
     let scene = super::load_scene(args.scene.as_deref())?;
     let s = &scene.stats;
-    println!("scene: {}", scene.name);
-    println!("triangles: {}", s.triangles);
+    outln!(o, "scene: {}", scene.name);
+    outln!(o, "triangles: {}", s.triangles);
     if s.dropped_triangles > 0 {
-        println!("dropped degenerate triangles: {}", s.dropped_triangles);
+        outln!(o, "dropped degenerate triangles: {}", s.dropped_triangles);
     }
-    println!("materials: {}", scene.materials.len());
+    outln!(o, "materials: {}", scene.materials.len());
     for m in &scene.materials {
         let kind = if m.is_transmissive() {
             format!("glass (ior {})", m.ior)
@@ -35,9 +37,10 @@ pub fn run(args: InfoArgs) -> Result<()> {
                 m.metallic, m.roughness
             )
         };
-        println!("  {}: {kind}", m.name);
+        outln!(o, "  {}: {kind}", m.name);
     }
-    println!(
+    outln!(
+        o,
         "lights: {} ({} emissive triangles, {} point, {} spot, {} directional)",
         scene.lights.len(),
         s.emissive_triangles,
@@ -53,23 +56,28 @@ pub fn run(args: InfoArgs) -> Result<()> {
         .map(|l| l.power(&scene.bounds))
         .sum::<f32>()
         + 0.0;
-    println!("total light power (luminance): {total:.4} (area lights {emissive_power:.4})");
+    outln!(
+        o,
+        "total light power (luminance): {total:.4} (area lights {emissive_power:.4})"
+    );
     let b = scene.bounds;
     if b.is_empty() {
-        println!("bounds: empty");
+        outln!(o, "bounds: empty");
     } else {
-        println!("bounds: min {:.4?} max {:.4?}", b.min.to_array(), b.max.to_array());
+        outln!(o, "bounds: min {:.4?} max {:.4?}", b.min.to_array(), b.max.to_array());
     }
     let c = &scene.camera;
-    println!(
+    outln!(
+        o,
         "camera: position {:.4?}, looking along {:.4?}, vertical fov {:.2} deg",
         c.position.to_array(),
         c.forward().to_array(),
         c.yfov.to_degrees()
     );
     let (w, h) = scene.default_image_size();
-    println!("image size: {w}x{h}");
-    println!(
+    outln!(o, "image size: {w}x{h}");
+    outln!(
+        o,
         "specular surfaces: {}",
         if scene.has_specular() {
             format!("yes ({} triangles)", s.specular_triangles)
@@ -77,7 +85,8 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "none (a caustic map would stay empty)".to_string()
         }
     );
-    println!(
+    outln!(
+        o,
         "emitters: {}",
         if scene.lights.is_empty() {
             "none (the image will be black)"
@@ -85,5 +94,5 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "yes"
         }
     );
-    Ok(())
+    super::emit(&o)
 }

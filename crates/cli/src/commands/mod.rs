@@ -2,7 +2,9 @@
 
 pub mod bench;
 pub mod compare;
+pub mod convert;
 pub mod info;
+pub mod merge;
 pub mod plot;
 pub mod render;
 
@@ -25,4 +27,15 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
         );
     }
     Ok(scene)
+}
+
+/// Writes `text` to stdout. A closed pipe (`photonmap info x | head`) is
+/// not an error: the reader has what it wanted.
+pub fn emit(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.context("writing to stdout"),
+    }
 }

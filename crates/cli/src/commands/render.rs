@@ -72,6 +72,10 @@ pub struct RenderArgs {
     /// pm: radius shrink rate α of progressive photon mapping, in (0, 1).
     #[arg(long)]
     pub alpha: Option<f32>,
+    /// pm: render only passes START..END (END exclusive) with their seeds and
+    /// radii, and record the pass count beside the output for `photonmap merge`.
+    #[arg(long, value_name = "START..END", conflicts_with_all = ["spp", "time", "passes"], value_parser = parse_range)]
+    pub pass_range: Option<(u64, u64)>,
     /// pm: also write the components (emitted, direct, caustic, indirect) as EXR into DIR.
     #[arg(long, value_name = "DIR")]
     pub aov: Option<PathBuf>,
@@ -107,6 +111,7 @@ pub fn run_default() -> Result<()> {
         caustic_radius: None,
         alpha: None,
         aov: None,
+        pass_range: None,
         output: out,
     })
 }
@@ -121,6 +126,18 @@ fn check_output_path(p: &Path) -> Result<()> {
         Some("exr" | "png") => Ok(()),
         _ => bail!("output {}: unsupported image format (use .exr or .png)", p.display()),
     }
+}
+
+fn parse_range(s: &str) -> Result<(u64, u64), String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected START..END, got {s:?}"))?;
+    let a: u64 = a.trim().parse().map_err(|_| format!("bad start in {s:?}"))?;
+    let b: u64 = b.trim().parse().map_err(|_| format!("bad end in {s:?}"))?;
+    if b <= a {
+        return Err(format!("empty pass range {s:?} (END must be greater than START)"));
+    }
+    Ok((a, b))
 }
 
 fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperSettings> {
@@ -151,12 +168,19 @@ fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperS
         s.alpha = al;
     }
     s.photons.seed = a.seed;
+    if let Some((start, _)) = a.pass_range {
+        s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
+    }
     Ok(s)
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
-    let budget = match (args.passes.or(args.spp), args.time) {
+    if args.pass_range.is_some() && args.method != MethodArg::Pm {
+        bail!("--pass-range needs --method pm");
+    }
+    let range_passes = args.pass_range.map(|(a, b)| b - a);
+    let budget = match (range_passes.or(args.passes).or(args.spp), args.time) {
         (_, Some(t)) if !(t.is_finite() && t > 0.0) => {
             bail!("--time must be a positive number of seconds")
         }
@@ -225,6 +249,18 @@ pub fn run(args: RenderArgs) -> Result<()> {
     .map_err(|_| anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)"))?;
     bar.finish_and_clear();
     let image = output.film.image();
+    if let Some(range) = args.pass_range {
+        if output.cancelled || output.passes as u64 != range.1 - range.0 {
+            bail!(
+                "the render stopped after {} of {} passes; not writing a partial pass range",
+                output.passes,
+                range.1 - range.0
+            );
+        }
+        if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+            bail!("--pass-range output must be .exr (merge needs linear values)");
+        }
+    }
     if let (Some(dir), Some(c)) = (&args.aov, &output.components) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for (name, film) in [
@@ -239,6 +275,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
         eprintln!("components (they sum to the image) -> {}", dir.display());
     }
     photonmap::image_io::write_image(&args.output, &image, args.exposure).context("writing the image")?;
+    if let Some(range) = args.pass_range {
+        super::merge::write_sidecar(&args.output, range.1 - range.0, range, args.seed)?;
+    }
     if let Some(st) = &output.pm_stats {
         eprintln!(
             "photon mapper: {} passes, {} global + {} caustic photon paths{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",

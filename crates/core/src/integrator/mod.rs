@@ -263,11 +263,12 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
             break;
         }
         let pass_start = Instant::now();
+        let pass = s.first_pass + passes;
         let traced = match first_maps.take() {
-            Some(m) if passes == 0 => m,
-            _ => trace_pass_maps(scene, &s, settings.seed, passes),
+            Some(m) if pass == 0 => m,
+            _ => trace_pass_maps(scene, &s, settings.seed, pass),
         };
-        let maps = build_pass(&s, traced, passes, radii);
+        let maps = build_pass(&s, traced, pass, radii);
         stats.photon_trace_s += pass_start.elapsed().as_secs_f64();
         stats.photons_global += maps.traced_global;
         stats.photons_caustic += maps.traced_caustic;
@@ -275,7 +276,7 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         let first = passes == 0;
         let stop =
             || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
-        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, passes, &stop) else {
+        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, pass, &stop) else {
             cancelled = control.cancel.load(Ordering::Relaxed);
             break;
         };

@@ -60,6 +60,10 @@ pub struct PhotonMapperSettings {
     /// `irradiance_stride`-th global photon (Christensen); 0 = full
     /// radiance estimate at every gather hit.
     pub irradiance_stride: u32,
+    /// Index of the first pass to render: a render of passes `a..b` has
+    /// their seeds and radii, so renders of disjoint ranges merge into the
+    /// render of the union (`photonmap merge`).
+    pub first_pass: u32,
 }
 
 impl PhotonMapperSettings {
@@ -80,6 +84,7 @@ impl PhotonMapperSettings {
             spp_per_pass: 1,
             max_specular_depth: 32,
             irradiance_stride: 4,
+            first_pass: 0,
         }
     }
 }
