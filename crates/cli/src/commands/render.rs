@@ -76,6 +76,10 @@ pub struct RenderArgs {
     /// radii, and record the pass count beside the output for `photonmap merge`.
     #[arg(long, value_name = "START..END", conflicts_with_all = ["spp", "time", "passes"], value_parser = parse_range)]
     pub pass_range: Option<(u64, u64)>,
+    /// pm: precompute irradiance at every N-th global photon for final
+    /// gathering (Christensen); 0 = full radiance estimate per gather ray.
+    #[arg(long)]
+    pub irradiance_stride: Option<u32>,
     /// pm: also write the components (emitted, direct, caustic, indirect) as EXR into DIR.
     #[arg(long, value_name = "DIR")]
     pub aov: Option<PathBuf>,
@@ -112,6 +116,7 @@ pub fn run_default() -> Result<()> {
         alpha: None,
         aov: None,
         pass_range: None,
+        irradiance_stride: None,
         output: out,
     })
 }
@@ -166,6 +171,9 @@ fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperS
             bail!("--alpha must be in (0, 1)");
         }
         s.alpha = al;
+    }
+    if let Some(n) = a.irradiance_stride {
+        s.irradiance_stride = n;
     }
     s.photons.seed = a.seed;
     if let Some((start, _)) = a.pass_range {

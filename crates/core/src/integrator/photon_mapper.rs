@@ -70,9 +70,12 @@ impl PhotonMapperSettings {
     pub fn for_scene(scene: &Scene) -> Self {
         let mut photons = PhotonSettings::for_scene(scene);
         // Per pass: progressive passes add up; smaller batches give more
-        // passes (the radius shrinks faster) for the same time.
+        // passes (the radius shrinks faster) for the same time. Caustic
+        // batches of 100k measured best over the kit scenes at 30 s
+        // (sds 2.9e-3 vs 4.0e-3 with 250k, cornell-glass equal,
+        // point-caustic 1.23e-3 vs 1.37e-3; docs/benchmarks.md).
         photons.global_photons /= 2;
-        photons.caustic_photons /= 2;
+        photons.caustic_photons /= 5;
         PhotonMapperSettings {
             photons,
             caustic_radius: None,
