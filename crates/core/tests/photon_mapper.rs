@@ -100,3 +100,53 @@ fn pm_matches_cornell_glass() {
 fn pm_matches_point_caustic() {
     check("point-caustic", 8, 1.2e-2);
 }
+
+#[test]
+fn no_final_gathering_without_indirect_light() {
+    use photonmap::Rgb;
+    use photonmap::glam::Vec3;
+    use photonmap::material::Material;
+    use photonmap::scene::{Camera, PunctualLight, SceneDescription, TriangleDesc};
+    // One diffuse plane under a point light: light bounces off and leaves.
+    let s = 5.0;
+    let (a, b, c, d) = (
+        Vec3::new(-s, 0.0, -s),
+        Vec3::new(-s, 0.0, s),
+        Vec3::new(s, 0.0, s),
+        Vec3::new(s, 0.0, -s),
+    );
+    let tri = |p: [Vec3; 3]| TriangleDesc {
+        positions: p,
+        normals: None,
+        uvs: None,
+        material: 0,
+        instance: 0,
+    };
+    let scene = Scene::build(SceneDescription {
+        triangles: vec![tri([a, b, c]), tri([a, c, d])],
+        materials: vec![Material {
+            base_color: Rgb::splat(0.5),
+            metallic: 0.0,
+            specular: 0.0,
+            ..Material::default()
+        }],
+        lights: vec![PunctualLight::Point {
+            position: Vec3::new(0.0, 1.0, 0.0),
+            intensity: Rgb::ONE,
+        }],
+        camera: Some(Camera::look_at(Vec3::new(0.0, 2.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8)),
+        ..Default::default()
+    });
+    let out = render_pm(&scene, PhotonMapperSettings::for_scene(&scene), (32, 24), 2, 1, 2);
+    let st = out.pm_stats.unwrap();
+    assert!(st.gathering_skipped && st.caustics_skipped);
+    let c = out.components.unwrap();
+    assert_eq!(c.indirect.image().mean().max_element(), 0.0);
+    assert!(c.direct.image().mean().max_element() > 0.0);
+    // The Cornell box has indirect light: gathering stays on.
+    let (glass, _) = kit("cornell-diffuse");
+    let mut small = PhotonMapperSettings::for_scene(&glass);
+    small.photons.global_photons = 20_000;
+    let out = render_pm(&glass, small, (16, 12), 1, 1, 2);
+    assert!(!out.pm_stats.unwrap().gathering_skipped);
+}

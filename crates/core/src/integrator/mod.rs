@@ -114,6 +114,8 @@ pub struct PhotonMapperStats {
     pub render_s: f64,
     /// True when the scene needed no caustic map.
     pub caustics_skipped: bool,
+    /// True when the scene has no indirect diffuse light (no final gathering).
+    pub gathering_skipped: bool,
 }
 
 /// Component images (AOVs) of the photon mapper; they sum to the beauty film.
@@ -210,7 +212,7 @@ fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
 /// `spp_per_pass`, or time) is spent or the render is cancelled.
 fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> RenderOutput {
     let start = Instant::now();
-    let s = settings
+    let mut s = settings
         .photon_mapper
         .unwrap_or_else(|| PhotonMapperSettings::for_scene(scene));
     let size = (settings.width, settings.height);
@@ -232,7 +234,14 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         size,
         first_maps.as_ref().expect("just traced"),
     );
+    // No global photon reached a second diffuse surface: no indirect light
+    // exists, so final gathering is skipped (direct + caustics are exact).
+    let gathering_skipped = first_maps.as_ref().is_some_and(|m| m.no_indirect_light());
+    if gathering_skipped {
+        s.gather_rays = 0;
+    }
     let mut stats = PhotonMapperStats {
+        gathering_skipped,
         initial_global_radius: radii.0,
         initial_caustic_radius: radii.1,
         caustics_skipped: !scene.caustics_possible(),

@@ -137,20 +137,32 @@ pub struct TracedMaps {
     caustic: PhotonMap,
     traced_global: u64,
     traced_caustic: u64,
+    /// Global photons stored after a non-specular bounce.
+    indirect_photons: u64,
+}
+
+impl TracedMaps {
+    /// True when no global photon reached a second non-specular surface:
+    /// the scene has no indirect diffuse light to gather.
+    pub fn no_indirect_light(&self) -> bool {
+        self.traced_global > 0 && self.indirect_photons == 0
+    }
 }
 
 /// Traces pass `pass`'s photon batches and builds the two maps.
 pub fn trace_pass_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64, pass: u32) -> TracedMaps {
-    let (global, caustic, traced_global, traced_caustic) = trace_maps(scene, s, pass_seed(seed, pass));
+    let (global, caustic, traced_global, traced_caustic, indirect_photons) =
+        trace_maps(scene, s, pass_seed(seed, pass));
     TracedMaps {
         global,
         caustic,
         traced_global,
         traced_caustic,
+        indirect_photons,
     }
 }
 
-fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap, PhotonMap, u64, u64) {
+fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap, PhotonMap, u64, u64, u64) {
     let g = trace_photons(
         scene,
         MapKind::Global,
@@ -174,6 +186,7 @@ fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap,
         PhotonMap::build(&c.photons, c.emitted),
         g.emitted,
         c.emitted,
+        g.indirect_photons,
     )
 }
 
@@ -258,6 +271,7 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
         caustic,
         traced_global,
         traced_caustic,
+        ..
     } = traced;
     let scale = radius2_scale(pass, s.alpha).sqrt();
     let (global_radius, caustic_radius) = (radii.0 * scale, radii.1 * scale);
@@ -448,7 +462,8 @@ fn camera_sample(
             ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
             continue;
         }
-        let n_gather = s.gather_rays.max(1) as f32;
+        // With no gather rays (skipped), light sampling alone gets weight 1.
+        let n_gather = s.gather_rays as f32;
         // Direct light: one light sample, MIS against the gather rays.
         if let Some(ls) =
             scene

@@ -63,6 +63,9 @@ pub struct TraceOutput {
     pub caustic_misses: u64,
     /// Photons whose flux grew through a bounce (must stay 0).
     pub flux_increases: u64,
+    /// Photons stored after at least one non-specular bounce: zero means
+    /// the scene has no indirect diffuse light (final gathering can go).
+    pub indirect_photons: u64,
 }
 
 /// One emitted photon: origin, direction and flux (already divided by N).
@@ -253,6 +256,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
     let mut ray = Ray::new(origin, e.dir);
     let mut flux = e.flux;
     let mut specular_bounces = 0u32;
+    let mut diffuse_bounces = 0u32;
     for bounce in 0..=settings.max_bounces {
         let Some(hit) = scene.intersect(&ray) else {
             return;
@@ -267,6 +271,10 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
                     if bounce == 0 {
                         out.direct_flux += flux;
                     }
+                    if diffuse_bounces > 0 {
+                        out.indirect_photons += 1;
+                    }
+                    diffuse_bounces += 1;
                 }
                 MapKind::Caustic => {
                     if specular_bounces > 0 {
@@ -337,6 +345,7 @@ pub fn trace_photons(scene: &Scene, kind: MapKind, settings: &TraceSettings) -> 
         all.direct_flux += p.direct_flux;
         all.caustic_misses += p.caustic_misses;
         all.flux_increases += p.flux_increases;
+        all.indirect_photons += p.indirect_photons;
     }
     all
 }
