@@ -61,6 +61,7 @@ fn scene_photons(emitted: u64) -> Vec<[f32; 3]> {
             emitted,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     out.photons.iter().map(|p| p.position).collect()

@@ -45,6 +45,7 @@ fn main() {
                 emitted: EMITTED,
                 max_bounces: 64,
                 seed: 1,
+                glossy_threshold: 0.0,
             };
             let label = format!("{kind:?}").to_lowercase();
             let out = trace_photons(&scene, kind, &s);

@@ -82,6 +82,7 @@ fn direct_photon_flux_equals_emitted_power_and_never_grows() {
             emitted: 100_000,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     let rel = ((out.direct_flux - power) / power).abs().max_element();
@@ -107,6 +108,7 @@ fn direct_photon_flux_equals_emitted_power_and_never_grows() {
             emitted: 10_000,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     assert!(c.photons.is_empty() && c.emitted == 0);
@@ -128,6 +130,7 @@ fn caustic_map_classification_on_kit_scenes() {
             emitted: 50_000,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     assert_eq!(
@@ -146,6 +149,7 @@ fn caustic_map_classification_on_kit_scenes() {
             emitted: n,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     // Aimed emission: nearly every photon hits a specular object first
@@ -181,6 +185,7 @@ fn caustic_map_classification_on_kit_scenes() {
             emitted: 20_000,
             max_bounces: 64,
             seed: 1,
+            glossy_threshold: 0.0,
         },
     );
     assert_eq!(g.flux_increases, 0);
@@ -194,6 +199,7 @@ fn tracing_is_deterministic_across_thread_counts() {
         emitted: 20_000,
         max_bounces: 64,
         seed: 5,
+        glossy_threshold: 0.0,
     };
     let run = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -234,6 +240,7 @@ fn radiance_estimate_matches_point_light_over_plane_for_every_filter() {
             emitted: 2_000_000,
             max_bounces: 0,
             seed: 3,
+            glossy_threshold: 0.0,
         },
     );
     let map = PhotonMap::build(&out.photons, out.emitted);
@@ -278,4 +285,58 @@ fn radiance_estimate_matches_point_light_over_plane_for_every_filter() {
         &mut heap,
     );
     assert_eq!(e.radiance, Rgb::ZERO);
+}
+
+#[test]
+fn glossy_below_threshold_is_specular_for_photons() {
+    // A smooth-ish metal plane (roughness 0.05) under a point light.
+    let s = 5.0;
+    let tris = quad(
+        Vec3::new(-s, 0.0, -s),
+        Vec3::new(-s, 0.0, s),
+        Vec3::new(s, 0.0, s),
+        Vec3::new(s, 0.0, -s),
+        0,
+        0,
+    )
+    .to_vec();
+    let metal = Material {
+        base_color: Rgb::splat(0.9),
+        metallic: 1.0,
+        roughness: 0.05,
+        double_sided: true,
+        ..Material::default()
+    };
+    let scene = Scene::build(SceneDescription {
+        triangles: tris,
+        materials: vec![metal],
+        lights: vec![PunctualLight::Point {
+            position: Vec3::new(0.0, 1.0, 0.0),
+            intensity: Rgb::ONE,
+        }],
+        ..Default::default()
+    });
+    let trace = |glossy_threshold| {
+        trace_photons(
+            &scene,
+            MapKind::Global,
+            &TraceSettings {
+                emitted: 10_000,
+                max_bounces: 8,
+                seed: 1,
+                glossy_threshold,
+            },
+        )
+        .photons
+        .len()
+    };
+    assert!(
+        trace(0.0) > 4_000,
+        "rough enough to store photons when the threshold is 0"
+    );
+    assert_eq!(
+        trace(0.1),
+        0,
+        "below the threshold the plane is specular: nothing stored"
+    );
 }

@@ -76,6 +76,10 @@ pub struct RenderArgs {
     /// radii, and record the pass count beside the output for `photonmap merge`.
     #[arg(long, value_name = "START..END", conflicts_with_all = ["spp", "time", "passes"], value_parser = parse_range)]
     pub pass_range: Option<(u64, u64)>,
+    /// pm: glossy surfaces with roughness below this are followed like
+    /// mirrors (no photons stored, no density estimate); rougher ones count as diffuse.
+    #[arg(long)]
+    pub glossy_threshold: Option<f32>,
     /// pm: precompute irradiance at every N-th global photon for final
     /// gathering (Christensen); 0 = full radiance estimate per gather ray.
     #[arg(long)]
@@ -117,6 +121,7 @@ pub fn run_default() -> Result<()> {
         aov: None,
         pass_range: None,
         irradiance_stride: None,
+        glossy_threshold: None,
         output: out,
     })
 }
@@ -171,6 +176,12 @@ fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperS
             bail!("--alpha must be in (0, 1)");
         }
         s.alpha = al;
+    }
+    if let Some(g) = a.glossy_threshold {
+        if !(0.0..=1.0).contains(&g) {
+            bail!("--glossy-threshold must be a roughness in [0, 1]");
+        }
+        s.glossy_threshold = g;
     }
     if let Some(n) = a.irradiance_stride {
         s.irradiance_stride = n;

@@ -52,6 +52,10 @@ pub struct PhotonMapperSettings {
     pub alpha: f32,
     /// Final-gather rays per camera sample.
     pub gather_rays: u32,
+    /// Glossy lobes with roughness below this are followed like specular
+    /// ones (sampled, no density estimate); rougher ones are treated as
+    /// diffuse for photon storage and gathering.
+    pub glossy_threshold: f32,
     /// Camera samples per pixel per pass.
     pub spp_per_pass: u32,
     /// Most specular bounces followed on camera and gather paths.
@@ -84,6 +88,7 @@ impl PhotonMapperSettings {
             k_global: 60,
             alpha: 2.0 / 3.0,
             gather_rays: 8,
+            glossy_threshold: 0.1,
             spp_per_pass: 1,
             max_specular_depth: 32,
             irradiance_stride: 4,
@@ -170,6 +175,7 @@ fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap,
             emitted: s.photons.global_photons,
             max_bounces: s.photons.max_bounces,
             seed,
+            glossy_threshold: s.glossy_threshold,
         },
     );
     let c = trace_photons(
@@ -179,6 +185,7 @@ fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap,
             emitted: s.photons.caustic_photons,
             max_bounces: s.photons.max_bounces,
             seed,
+            glossy_threshold: s.glossy_threshold,
         },
     );
     (
@@ -192,11 +199,17 @@ fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap,
 
 /// First non-specular hit along a camera ray (following mirrors and glass
 /// with Fresnel sampling), for radius estimation.
-fn first_diffuse_hit(scene: &Scene, mut ray: Ray, rng: &mut Rng, max_depth: u32) -> Option<SurfaceHit> {
+fn first_diffuse_hit(
+    scene: &Scene,
+    mut ray: Ray,
+    rng: &mut Rng,
+    max_depth: u32,
+    glossy_threshold: f32,
+) -> Option<SurfaceHit> {
     for _ in 0..=max_depth {
         let hit = scene.intersect(&ray)?;
         let bsdf = scene.bsdf(&hit);
-        if !bsdf.is_delta() {
+        if !bsdf.is_specular_for(glossy_threshold) {
             return Some(hit);
         }
         let wo = -ray.dir;
@@ -216,7 +229,7 @@ fn median_knn_radius(
     k: usize,
     size: (u32, u32),
     seed: u64,
-    max_depth: u32,
+    (max_depth, glossy_threshold): (u32, f32),
 ) -> Option<f32> {
     if map.len() < k {
         return None;
@@ -228,7 +241,7 @@ fn median_knn_radius(
     for _ in 0..4000 {
         let film = Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
         let ray = scene.camera.generate_ray(film, size);
-        if let Some(hit) = first_diffuse_hit(scene, ray, &mut rng, max_depth) {
+        if let Some(hit) = first_diffuse_hit(scene, ray, &mut rng, max_depth, glossy_threshold) {
             map.tree.nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
             if heap.is_full() {
                 radii.push(heap.max_dist2().sqrt());
@@ -254,11 +267,29 @@ pub fn initial_radii(
     let fallback = scene.bounds.radius().max(1e-6) * 0.02;
     let g = s
         .global_radius
-        .or_else(|| median_knn_radius(scene, &pilot.global, s.k_global, size, seed, s.max_specular_depth))
+        .or_else(|| {
+            median_knn_radius(
+                scene,
+                &pilot.global,
+                s.k_global,
+                size,
+                seed,
+                (s.max_specular_depth, s.glossy_threshold),
+            )
+        })
         .unwrap_or(fallback);
     let c = s
         .caustic_radius
-        .or_else(|| median_knn_radius(scene, &pilot.caustic, s.k_caustic, size, seed, s.max_specular_depth))
+        .or_else(|| {
+            median_knn_radius(
+                scene,
+                &pilot.caustic,
+                s.k_caustic,
+                size,
+                seed,
+                (s.max_specular_depth, s.glossy_threshold),
+            )
+        })
         .unwrap_or(fallback * 0.5);
     (g, c)
 }
@@ -407,7 +438,7 @@ fn trace_gather(
         };
         let bsdf = scene.bsdf(&hit);
         let wo = -ray.dir;
-        if !bsdf.is_delta() {
+        if !bsdf.is_specular_for(s.glossy_threshold) {
             let first = (depth == 0).then_some(hit);
             return (beta * gather_radiance(scene, maps, &hit, &bsdf, wo, scratch), first);
         }
@@ -453,7 +484,7 @@ fn camera_sample(
         let bsdf = scene.bsdf(&hit);
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         let wo_l = sp.frame.to_local(wo);
-        if bsdf.is_delta() {
+        if bsdf.is_specular_for(s.glossy_threshold) {
             let Some(smp) = bsdf.sample(wo_l, rng.uniform(), rng.uniform2()) else {
                 break;
             };

@@ -192,6 +192,17 @@ impl Bsdf {
         matches!(self, Bsdf::Mirror(_) | Bsdf::Dielectric(_))
     }
 
+    /// True when photon mapping follows this BSDF like a specular one (by
+    /// sampling, no photon stored, no density estimate): ideal specular
+    /// lobes, and glossy ones with roughness below `glossy_threshold`.
+    pub fn is_specular_for(&self, glossy_threshold: f32) -> bool {
+        match self {
+            Bsdf::Mirror(_) | Bsdf::Dielectric(_) => true,
+            Bsdf::MetallicRoughness(m) => m.roughness() < glossy_threshold,
+            Bsdf::Lambertian(_) => false,
+        }
+    }
+
     /// True for BSDFs that transmit: the caller must keep the geometric side
     /// of `wo` (no flipping to the incident side).
     pub fn is_transmissive(&self) -> bool {

@@ -28,6 +28,7 @@ pub struct MetallicRoughness {
     specular: f32,
     f0_dielectric: Rgb,
     ggx: Ggx,
+    roughness: f32,
 }
 
 impl MetallicRoughness {
@@ -39,7 +40,13 @@ impl MetallicRoughness {
             specular: specular.clamp(0.0, 1.0),
             f0_dielectric: (r * specular_color).min(Rgb::ONE),
             ggx: Ggx::from_roughness(roughness.clamp(0.0, 1.0)),
+            roughness: roughness.clamp(0.0, 1.0),
         }
+    }
+
+    /// glTF roughness (α = roughness²).
+    pub fn roughness(&self) -> f32 {
+        self.roughness
     }
 
     fn fresnel(&self, cos: f32) -> (Rgb, Rgb) {

@@ -49,6 +49,9 @@ pub struct TraceSettings {
     pub emitted: u64,
     pub max_bounces: u32,
     pub seed: u64,
+    /// Glossy lobes with roughness below this are treated as specular
+    /// (see `Bsdf::is_specular_for`); 0 = only ideal specular ones.
+    pub glossy_threshold: f32,
 }
 
 /// What tracing produced, with bookkeeping for tests and stats.
@@ -264,7 +267,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         let wo = -ray.dir;
         let bsdf = scene.bsdf(&hit);
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
-        if !bsdf.is_delta() {
+        if !bsdf.is_specular_for(settings.glossy_threshold) {
             match kind {
                 MapKind::Global => {
                     out.photons.push(Photon::new(hit.p, wo, sp.n_geo, flux));
