@@ -121,6 +121,8 @@ fn info_reports_contents() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("triangles: 36"), "{text}");
     assert!(text.contains("specular surfaces: none"), "{text}");
+    assert!(text.contains("caustic map: skipped"), "{text}");
+    assert!(text.contains("pm initial radii"), "{text}");
     let out = bin()
         .arg("info")
         .arg(scenes().join("point-caustic.gltf"))

@@ -50,6 +50,7 @@ fn components_sum_to_beauty_and_render_is_deterministic() {
         c.direct.image(),
         c.caustic.image(),
         c.indirect.image(),
+        c.specular_chain.image(),
     ];
     for i in 0..beauty.pixels.len() {
         let sum: photonmap::Rgb = parts.iter().map(|p| p.pixels[i]).sum();

@@ -94,5 +94,48 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "yes"
         }
     );
+    let budget = photonmap::photon::PhotonSettings::for_scene(&scene);
+    outln!(
+        o,
+        "photon map budgets (default): global {} photon paths",
+        budget.global_photons
+    );
+    if scene.caustics_possible() {
+        outln!(
+            o,
+            "caustic map: {} photon paths per pass, aimed at {} specular object(s)",
+            budget.caustic_photons,
+            scene.specular_bounds.len()
+        );
+    } else {
+        outln!(
+            o,
+            "caustic map: skipped (no specular surface reachable from a light): no caustic photons traced"
+        );
+    }
+    if !scene.lights.is_empty() && s.triangles > 0 {
+        // One pilot pass of photons (as `render --method pm` traces first).
+        let pm = photonmap::integrator::PhotonMapperSettings::for_scene(&scene);
+        let pilot = photonmap::integrator::trace_pass_maps(&scene, &pm, 1, 0);
+        let (g, c) = photonmap::integrator::initial_radii(&scene, &pm, 1, scene.default_image_size(), &pilot);
+        outln!(
+            o,
+            "pm initial radii (auto, seed 1): gather {g:.4}{}",
+            if scene.caustics_possible() {
+                format!(", caustic {c:.4}")
+            } else {
+                String::new()
+            }
+        );
+        outln!(
+            o,
+            "final gathering: {}",
+            if pilot.no_indirect_light() {
+                "skipped (no indirect diffuse light)"
+            } else {
+                "needed"
+            }
+        );
+    }
     super::emit(&o)
 }

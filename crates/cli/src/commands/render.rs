@@ -84,7 +84,7 @@ pub struct RenderArgs {
     /// gathering (Christensen); 0 = full radiance estimate per gather ray.
     #[arg(long)]
     pub irradiance_stride: Option<u32>,
-    /// pm: also write the components (emitted, direct, caustic, indirect) as EXR into DIR.
+    /// pm: also write the components (emitted, direct, caustic, indirect, specular_chain) as EXR into DIR.
     #[arg(long, value_name = "DIR")]
     pub aov: Option<PathBuf>,
     /// Output image: .exr (linear float) or .png (sRGB, 8 bit).

@@ -125,6 +125,8 @@ pub struct ComponentFilms {
     pub direct: Film,
     pub caustic: Film,
     pub indirect: Film,
+    /// What is seen through mirrors and glass (see [`Components::specular_chain`]).
+    pub specular_chain: Film,
 }
 
 /// Summary of a finished render.
@@ -222,6 +224,7 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         direct: Film::new(w, h),
         caustic: Film::new(w, h),
         indirect: Film::new(w, h),
+        specular_chain: Film::new(w, h),
     };
     let mut film = Film::new(w, h);
     // Pass 0's photons also set the automatic radii.
@@ -298,6 +301,7 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         films.direct.add_pass(&pick(|c| c.direct), spp);
         films.caustic.add_pass(&pick(|c| c.caustic), spp);
         films.indirect.add_pass(&pick(|c| c.indirect), spp);
+        films.specular_chain.add_pass(&pick(|c| c.specular_chain), spp);
         film.add_pass(&pick(|c| c.total()), spp);
         control
             .samples_done

@@ -100,15 +100,20 @@ impl PhotonMapperSettings {
 /// One pass's sums per pixel, by component. They add up to the beauty image.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Components {
+    /// Emitters seen directly.
     pub emitted: Rgb,
     pub direct: Rgb,
     pub caustic: Rgb,
     pub indirect: Rgb,
+    /// Everything seen through at least one camera-side specular bounce
+    /// (mirror and glass reflections and refractions); the four components
+    /// above count only surfaces seen directly, so the five sum to beauty.
+    pub specular_chain: Rgb,
 }
 
 impl Components {
     pub fn total(&self) -> Rgb {
-        self.emitted + self.direct + self.caustic + self.indirect
+        self.emitted + self.direct + self.caustic + self.indirect + self.specular_chain
     }
 }
 
@@ -475,12 +480,19 @@ fn camera_sample(
     let mut c = Components::default();
     let mut beta = Rgb::ONE;
     let mut ray = ray;
-    for _ in 0..=s.max_specular_depth {
+    let mut via_specular = false;
+    for depth in 0..=s.max_specular_depth {
         let Some(hit) = scene.intersect(&ray) else {
             break;
         };
         let wo = -ray.dir;
-        c.emitted += beta * scene.emitted(&hit, wo);
+        via_specular = depth > 0;
+        let le = beta * scene.emitted(&hit, wo);
+        if via_specular {
+            c.specular_chain += le;
+        } else {
+            c.emitted += le;
+        }
         let bsdf = scene.bsdf(&hit);
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         let wo_l = sp.frame.to_local(wo);
@@ -554,7 +566,17 @@ fn camera_sample(
         }
         break;
     }
-    for v in [&mut c.emitted, &mut c.direct, &mut c.caustic, &mut c.indirect] {
+    if via_specular {
+        c.specular_chain += c.direct + c.caustic + c.indirect;
+        (c.direct, c.caustic, c.indirect) = (Rgb::ZERO, Rgb::ZERO, Rgb::ZERO);
+    }
+    for v in [
+        &mut c.emitted,
+        &mut c.direct,
+        &mut c.caustic,
+        &mut c.indirect,
+        &mut c.specular_chain,
+    ] {
         if !v.is_finite() {
             *v = Rgb::ZERO;
         }
@@ -598,6 +620,7 @@ pub fn render_pm_pass(
                     sum.direct += c.direct;
                     sum.caustic += c.caustic;
                     sum.indirect += c.indirect;
+                    sum.specular_chain += c.specular_chain;
                 }
             }
         },
