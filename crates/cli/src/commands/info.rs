@@ -94,10 +94,11 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "yes"
         }
     );
-    let budget = photonmap::photon::PhotonSettings::for_scene(&scene);
+    // What `render --method pm` traces each pass by default.
+    let budget = photonmap::integrator::PhotonMapperSettings::for_scene(&scene).photons;
     outln!(
         o,
-        "photon map budgets (default): global {} photon paths",
+        "pm photons per pass (default): global {} photon paths",
         budget.global_photons
     );
     if scene.caustics_possible() {
