@@ -92,18 +92,18 @@ pub struct RenderArgs {
     pub output: PathBuf,
 }
 
-/// `photonmap` with no subcommand: a quick preview of the default scene.
+/// `photonmap` with no subcommand: a 10-second photon-mapped preview of the default scene.
 pub fn run_default() -> Result<()> {
     let out = PathBuf::from("photonmap-default.png");
     eprintln!(
-        "No command given: rendering the embedded default scene to {} (see `photonmap --help`).",
+        "No command given: rendering the embedded default scene with the photon mapper for 10 s to {} (see `photonmap --help`).",
         out.display()
     );
     run(RenderArgs {
         scene: None,
-        method: MethodArg::Pt,
-        spp: Some(64),
-        time: None,
+        method: MethodArg::Pm,
+        spp: None,
+        time: Some(10.0),
         width: None,
         height: None,
         seed: 1,
