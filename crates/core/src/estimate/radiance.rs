@@ -12,6 +12,10 @@ use crate::photon::PhotonMap;
 use crate::spatial::KnnHeap;
 use glam::Vec3;
 
+/// Default [`EstimateSettings::min_normal_cos`]: photons stored on surfaces
+/// tilted more than ≈45° from the query surface belong to another surface.
+pub const MIN_NORMAL_COS: f32 = 0.7;
+
 /// Below this many photons the estimate is zero.
 pub const MIN_PHOTONS: usize = 5;
 
@@ -34,7 +38,7 @@ impl Default for EstimateSettings {
             k: 100,
             max_radius: f32::INFINITY,
             filter: Filter::Box,
-            min_normal_cos: 0.7,
+            min_normal_cos: MIN_NORMAL_COS,
         }
     }
 }
@@ -82,10 +86,10 @@ pub fn radiance_estimate(
     let mut l = Rgb::ZERO;
     for nb in heap.as_slice_unsorted() {
         let p = map.payload(nb.index);
-        let wi = p.wi();
-        if wi.dot(n) <= 0.0 || p.normal().dot(n) < settings.min_normal_cos {
+        if !p.arrives_on(n, settings.min_normal_cos) {
             continue;
         }
+        let wi = p.wi();
         l += brdf(wi) * p.flux() * settings.filter.weight(nb.dist2, r2);
     }
     Estimate {

@@ -24,6 +24,7 @@
 use super::path_tracer::{shading_point, spawn_origin, visible};
 use super::progressive::radius2_scale;
 use crate::Rgb;
+use crate::estimate::MIN_NORMAL_COS;
 use crate::geometry::Ray;
 use crate::material::Bsdf;
 use crate::photon::{MapKind, PhotonMap, PhotonSettings, TraceSettings, trace_photons};
@@ -338,7 +339,7 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> IrradianceCache {
             let mut e = Rgb::ZERO;
             for nb in buf.iter() {
                 let ph = map.payload(nb.index);
-                if ph.wi().dot(n) > 0.0 && ph.normal().dot(n) > 0.7 {
+                if ph.arrives_on(n, MIN_NORMAL_COS) {
                     e += ph.flux();
                 }
             }
@@ -380,10 +381,10 @@ fn fixed_radius_estimate(
     let mut l = Rgb::ZERO;
     for nb in buf.iter() {
         let p = map.payload(nb.index);
-        let wi = p.wi();
-        if wi.dot(n) <= 0.0 || p.normal().dot(n) < 0.7 {
+        if !p.arrives_on(n, MIN_NORMAL_COS) {
             continue;
         }
+        let wi = p.wi();
         l += brdf(wi) * p.flux();
     }
     l / (PI * r * r)
@@ -407,7 +408,7 @@ fn gather_radiance(
             .heap
             .as_slice_unsorted()
             .iter()
-            .filter(|nb| cache.values[nb.index as usize].1.dot(n) > 0.7)
+            .filter(|nb| cache.values[nb.index as usize].1.dot(n) >= MIN_NORMAL_COS)
             .min_by(|a, b| a.dist2.total_cmp(&b.dist2));
         return match best {
             Some(nb) => l.albedo / PI * cache.values[nb.index as usize].0,

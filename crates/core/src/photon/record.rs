@@ -53,6 +53,15 @@ impl PhotonPayload {
     pub fn normal(&self) -> Vec3 {
         decode_direction(self.normal)
     }
+
+    /// True when the photon counts for a surface with normal `n`: it arrived
+    /// from `n`'s side, and was stored on a surface facing within
+    /// `min_normal_cos` of `n` (not a photon from another wall or the back
+    /// of a thin one). The one rule every density estimate uses.
+    #[inline]
+    pub fn arrives_on(&self, n: Vec3, min_normal_cos: f32) -> bool {
+        self.wi().dot(n) > 0.0 && self.normal().dot(n) >= min_normal_cos
+    }
 }
 
 /// Ward's RGBE: three 8-bit mantissas sharing one exponent (≈1% precision
