@@ -84,6 +84,22 @@ pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), Imag
     })
 }
 
+/// Writes display-ready 8-bit sRGB pixels (RGBA, row-major) as a PNG,
+/// atomically like [`write_image`]: what a viewer shows, tone curve included.
+pub fn write_display_png(path: &Path, width: u32, height: u32, rgba: &[[u8; 4]]) -> Result<(), ImageError> {
+    let tmp = temp_path(path);
+    let data: Vec<u8> = rgba.iter().flatten().copied().collect();
+    let buf = image::RgbaImage::from_raw(width, height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+    if let Err(e) = buf.save_with_format(&tmp, ImageFormat::Png) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}
+
 /// Reads an EXR (linear) or PNG (sRGB-decoded to linear) image.
 pub fn read_image(path: &Path) -> Result<Image, ImageError> {
     let format = format_of(path)?;

@@ -45,12 +45,28 @@ pub struct RenderArgs {
     /// Exposure in stops applied to PNG output (EXR stays linear).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
-    /// Most scattering events per path.
-    #[arg(long, default_value_t = PathTracerSettings::default().max_bounces)]
-    pub max_bounces: u32,
+    /// Most scattering events per path (pt) or per photon path (pm)
+    /// [default: 63 for pt, 64 for pm photons].
+    #[arg(long)]
+    pub max_bounces: Option<u32>,
     /// Russian roulette starts after this many scattering events.
     #[arg(long, default_value_t = PathTracerSettings::default().rr_start)]
     pub rr_start: u32,
+    /// pm: photons the automatic global radius aims to gather [default: 60].
+    #[arg(long)]
+    pub k_global: Option<usize>,
+    /// pm: photons the automatic caustic radius aims to gather [default: 40].
+    #[arg(long)]
+    pub k_caustic: Option<usize>,
+    /// Camera position X,Y,Z, replacing the scene's camera (with --look-at).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_at")]
+    pub look_from: Option<[f32; 3]>,
+    /// Point the replacement camera looks at, X,Y,Z (with --look-from).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_from")]
+    pub look_at: Option<[f32; 3]>,
+    /// Vertical field of view in degrees [default: the scene camera's].
+    #[arg(long)]
+    pub fov: Option<f32>,
     /// pm: number of progressive passes (instead of --spp/--time).
     #[arg(long, conflicts_with_all = ["spp", "time"])]
     pub passes: Option<u64>,
@@ -109,7 +125,12 @@ pub fn run_default() -> Result<()> {
         seed: 1,
         threads: None,
         exposure: 0.0,
-        max_bounces: PathTracerSettings::default().max_bounces,
+        max_bounces: None,
+        k_global: None,
+        k_caustic: None,
+        look_from: None,
+        look_at: None,
+        fov: None,
         rr_start: PathTracerSettings::default().rr_start,
         passes: None,
         global_photons: None,
@@ -135,6 +156,18 @@ fn check_output_path(p: &Path) -> Result<()> {
     {
         Some("exr" | "png") => Ok(()),
         _ => bail!("output {}: unsupported image format (use .exr or .png)", p.display()),
+    }
+}
+
+fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected X,Y,Z numbers, got {s:?}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("expected three finite numbers X,Y,Z, got {s:?}")),
     }
 }
 
@@ -186,6 +219,16 @@ fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperS
     if let Some(n) = a.irradiance_stride {
         s.irradiance_stride = n;
     }
+    for (k, name) in [(a.k_global, "--k-global"), (a.k_caustic, "--k-caustic")] {
+        if k == Some(0) {
+            bail!("{name} must be at least 1");
+        }
+    }
+    s.k_global = a.k_global.unwrap_or(s.k_global);
+    s.k_caustic = a.k_caustic.unwrap_or(s.k_caustic);
+    if let Some(b) = a.max_bounces {
+        s.photons.max_bounces = b;
+    }
     s.photons.seed = a.seed;
     if let Some((start, _)) = a.pass_range {
         s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
@@ -216,7 +259,22 @@ pub fn run(args: RenderArgs) -> Result<()> {
         builder = builder.num_threads(t);
     }
     let pool = builder.build().context("starting worker threads")?;
-    let scene = super::load_scene(args.scene.as_deref())?;
+    let mut scene = super::load_scene(args.scene.as_deref())?;
+    if let Some(f) = args.fov
+        && !(f > 0.0 && f < 180.0)
+    {
+        bail!("--fov must be between 0 and 180 degrees");
+    }
+    let fov = args.fov.map_or(scene.camera.yfov, f32::to_radians);
+    scene.camera = match (args.look_from, args.look_at) {
+        (Some(from), Some(at)) => {
+            if from == at {
+                bail!("--look-from and --look-at must be different points");
+            }
+            photonmap::scene::Camera::look_at(from.into(), at.into(), photonmap::glam::Vec3::Y, fov)
+        }
+        _ => photonmap::scene::Camera { yfov: fov, ..scene.camera },
+    };
     let (dw, dh) = scene.default_image_size();
     let (width, height) = (args.width.unwrap_or(dw), args.height.unwrap_or(dh));
     if args.aov.is_some() && args.method != MethodArg::Pm {
@@ -231,7 +289,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         seed: args.seed,
         budget,
         path_tracer: PathTracerSettings {
-            max_bounces: args.max_bounces,
+            max_bounces: args.max_bounces.unwrap_or(PathTracerSettings::default().max_bounces),
             rr_start: args.rr_start,
         },
         method: match args.method {

@@ -2,6 +2,7 @@
 
 mod path_tracer;
 mod photon_mapper;
+mod probe;
 mod progressive;
 
 pub use path_tracer::{PathTracerSettings, radiance as path_radiance};
@@ -10,11 +11,12 @@ pub use photon_mapper::{
     Components, PassMaps, PhotonMapperSettings, TracedMaps, build_pass, initial_radii, pass_seed, render_pm_pass,
     trace_pass_maps,
 };
+pub use probe::{MapProbe, Probe, ProbedPhoton, knn_radius_image, probe_pixel};
 pub use progressive::radius2_scale;
 
 use crate::film::Film;
 use crate::rng::Rng;
-use crate::scene::Scene;
+use crate::scene::{Camera, Scene};
 use glam::{DVec3, Vec2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -61,17 +63,18 @@ pub struct RenderControl {
 /// short enough to stop close to the deadline.
 const MAX_TIMED_PASS_SPP: u64 = 16;
 
-/// Renders `spp` samples per pixel, samples `first .. first+spp`, into
-/// per-pixel sums. Each sample's random stream is keyed by (seed, pixel,
-/// sample index), so the result does not depend on threads or pass split.
-/// Returns `None` if cancelled (or past `deadline`) midway.
+/// Renders `spp` samples per pixel, samples `first .. first+spp`, seen by
+/// `camera`, into per-pixel sums. Each sample's random stream is keyed by
+/// (seed, pixel, sample index), so the result does not depend on threads
+/// or pass split. Returns `None` if `stop()` turned true midway (checked
+/// once per row, so a viewer's restart is felt within a row's time).
 pub fn render_pass(
     scene: &Scene,
+    camera: &Camera,
     settings: &RenderSettings,
     first: u64,
     spp: u64,
-    control: &RenderControl,
-    deadline: Option<Instant>,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Option<Vec<DVec3>> {
     let (w, h) = (settings.width, settings.height);
     let mut sums = vec![DVec3::ZERO; w as usize * h as usize];
@@ -80,7 +83,7 @@ pub fn render_pass(
         if stopped.load(Ordering::Relaxed) {
             return;
         }
-        if control.cancel.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() > d) {
+        if stop() {
             stopped.store(true, Ordering::Relaxed);
             return;
         }
@@ -90,12 +93,11 @@ pub fn render_pass(
                 let mut rng = Rng::for_key(settings.seed, pixel, s);
                 let jitter = rng.uniform2();
                 let film = Vec2::new(x as f32, y as f32) + jitter;
-                let ray = scene.camera.generate_ray(film, (w, h));
+                let ray = camera.generate_ray(film, (w, h));
                 let l = path_radiance(scene, ray, &settings.path_tracer, &mut rng);
                 *sum += l.as_dvec3();
             }
         }
-        control.samples_done.fetch_add(spp * w as u64, Ordering::Relaxed);
     });
     (!stopped.load(Ordering::Relaxed)).then_some(sums)
 }
@@ -153,6 +155,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl)
 fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> RenderOutput {
     let start = Instant::now();
     let mut film = Film::new(settings.width, settings.height);
+    let pixels = settings.width as u64 * settings.height as u64;
     let mut passes = 0;
     let mut cancelled = false;
     match settings.budget {
@@ -161,8 +164,12 @@ fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
             let mut done = 0;
             while done < total {
                 let spp = (total - done).min(64);
-                match render_pass(scene, settings, done, spp, control, None) {
-                    Some(sums) => film.add_pass(&sums, spp),
+                let stop = || control.cancel.load(Ordering::Relaxed);
+                match render_pass(scene, &scene.camera, settings, done, spp, &stop) {
+                    Some(sums) => {
+                        film.add_pass(&sums, spp);
+                        control.samples_done.fetch_add(spp * pixels, Ordering::Relaxed);
+                    }
                     None => {
                         cancelled = true;
                         break;
@@ -179,9 +186,13 @@ fn render_pt(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
             loop {
                 let pass_start = Instant::now();
                 // Always finish at least one pass so there is an image.
-                let d = if passes == 0 { None } else { Some(deadline) };
-                match render_pass(scene, settings, done, spp, control, d) {
-                    Some(sums) => film.add_pass(&sums, spp),
+                let first = passes == 0;
+                let stop = || control.cancel.load(Ordering::Relaxed) || (!first && Instant::now() > deadline);
+                match render_pass(scene, &scene.camera, settings, done, spp, &stop) {
+                    Some(sums) => {
+                        film.add_pass(&sums, spp);
+                        control.samples_done.fetch_add(spp * pixels, Ordering::Relaxed);
+                    }
                     None => {
                         cancelled = control.cancel.load(Ordering::Relaxed);
                         break;
@@ -288,7 +299,7 @@ fn render_pm(scene: &Scene, settings: &RenderSettings, control: &RenderControl) 
         let first = passes == 0;
         let stop =
             || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
-        let Some(sums) = render_pm_pass(scene, &maps, &s, size, settings.seed, pass, &stop) else {
+        let Some(sums) = render_pm_pass(scene, &scene.camera, &maps, &s, size, settings.seed, pass, &stop) else {
             cancelled = control.cancel.load(Ordering::Relaxed);
             break;
         };

@@ -30,7 +30,7 @@ use crate::material::Bsdf;
 use crate::photon::{MapKind, PhotonMap, PhotonSettings, TraceSettings, trace_photons};
 use crate::rng::{Rng, mix64};
 use crate::sampling::power_heuristic;
-use crate::scene::{Light, Scene, SurfaceHit};
+use crate::scene::{Camera, Light, Scene, SurfaceHit};
 use crate::spatial::{BucketKdTree, KnnHeap, Neighbor};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -69,6 +69,10 @@ pub struct PhotonMapperSettings {
     /// their seeds and radii, so renders of disjoint ranges merge into the
     /// render of the union (`photonmap merge`).
     pub first_pass: u32,
+    /// Show the global photon map itself: the raw radiance estimate at the
+    /// first non-specular hit replaces direct light, caustics and final
+    /// gathering (a diagnostic view; it is blotchy and biased by design).
+    pub visualize_global_map: bool,
 }
 
 impl PhotonMapperSettings {
@@ -94,6 +98,7 @@ impl PhotonMapperSettings {
             max_specular_depth: 32,
             irradiance_stride: 4,
             first_pass: 0,
+            visualize_global_map: false,
         }
     }
 }
@@ -205,20 +210,21 @@ fn trace_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64) -> (PhotonMap,
 
 /// First non-specular hit along a camera ray (following mirrors and glass
 /// with Fresnel sampling), for radius estimation.
-fn first_diffuse_hit(
+/// Returns the hit and the direction back along the ray.
+pub(super) fn first_diffuse_hit(
     scene: &Scene,
     mut ray: Ray,
     rng: &mut Rng,
     max_depth: u32,
     glossy_threshold: f32,
-) -> Option<SurfaceHit> {
+) -> Option<(SurfaceHit, Vec3)> {
     for _ in 0..=max_depth {
         let hit = scene.intersect(&ray)?;
         let bsdf = scene.bsdf(&hit);
-        if !bsdf.is_specular_for(glossy_threshold) {
-            return Some(hit);
-        }
         let wo = -ray.dir;
+        if !bsdf.is_specular_for(glossy_threshold) {
+            return Some((hit, wo));
+        }
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         let s = bsdf.sample(sp.frame.to_local(wo), rng.uniform(), rng.uniform2())?;
         let wi = sp.frame.to_world(s.wi);
@@ -247,7 +253,7 @@ fn median_knn_radius(
     for _ in 0..4000 {
         let film = Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
         let ray = scene.camera.generate_ray(film, size);
-        if let Some(hit) = first_diffuse_hit(scene, ray, &mut rng, max_depth, glossy_threshold) {
+        if let Some((hit, _)) = first_diffuse_hit(scene, ray, &mut rng, max_depth, glossy_threshold) {
             map.tree.nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
             if heap.is_full() {
                 radii.push(heap.max_dist2().sqrt());
@@ -358,14 +364,14 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> IrradianceCache {
 }
 
 /// Per-thread scratch.
-struct Scratch {
-    heap: KnnHeap,
-    buf: Vec<Neighbor>,
+pub(super) struct Scratch {
+    pub(super) heap: KnnHeap,
+    pub(super) buf: Vec<Neighbor>,
 }
 
 /// Photon-map density estimate at `x` with a fixed radius `r` (a range
 /// query, as progressive photon mapping prescribes): `Σ f Φ / (π r²)`.
-fn fixed_radius_estimate(
+pub(super) fn fixed_radius_estimate(
     map: &PhotonMap,
     x: Vec3,
     n: Vec3,
@@ -506,6 +512,18 @@ fn camera_sample(
             ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
             continue;
         }
+        if s.visualize_global_map {
+            c.indirect += beta
+                * fixed_radius_estimate(
+                    &maps.global,
+                    hit.p,
+                    sp.n_geo,
+                    maps.global_radius,
+                    |wi| bsdf.eval(wo_l, sp.frame.to_local(wi)),
+                    &mut scratch.buf,
+                );
+            break;
+        }
         // With no gather rays (skipped), light sampling alone gets weight 1.
         let n_gather = s.gather_rays as f32;
         // Direct light: one light sample, MIS against the gather rays.
@@ -587,8 +605,10 @@ fn camera_sample(
 
 /// Renders one pass of the photon mapper: per-pixel component sums of
 /// `spp_per_pass` samples. `None` when `stop()` turns true midway.
+#[allow(clippy::too_many_arguments)]
 pub fn render_pm_pass(
     scene: &Scene,
+    camera: &Camera,
     maps: &PassMaps,
     s: &PhotonMapperSettings,
     size: (u32, u32),
@@ -615,7 +635,7 @@ pub fn render_pm_pass(
                     let sample = pass as u64 * s.spp_per_pass as u64 + k as u64;
                     let mut rng = Rng::for_key(seed ^ 0x0970_0000, pixel, sample);
                     let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
-                    let ray = scene.camera.generate_ray(film, size);
+                    let ray = camera.generate_ray(film, size);
                     let c = camera_sample(scene, maps, s, ray, &mut rng, scratch);
                     sum.emitted += c.emitted;
                     sum.direct += c.direct;

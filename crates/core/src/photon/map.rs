@@ -36,6 +36,11 @@ impl PhotonMap {
         &self.payload[index as usize]
     }
 
+    /// Position of the photon a query reports as `index`.
+    pub fn position(&self, index: u32) -> glam::Vec3 {
+        glam::Vec3::from_array(self.tree.point(index as usize))
+    }
+
     /// Bytes used by the tree and the payloads.
     pub fn memory_bytes(&self) -> usize {
         self.tree.memory_bytes() + self.payload.capacity() * std::mem::size_of::<PhotonPayload>()
