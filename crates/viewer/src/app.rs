@@ -120,6 +120,9 @@ pub struct ViewerApp {
     last_frame: Option<Instant>,
     image_area: EVec2,
     last_view: Option<View>,
+    /// Hide wall-clock readings (frame times, time to first image) so a
+    /// snapshot of injected state is the same on every run.
+    pub deterministic: bool,
 }
 
 impl ViewerApp {
@@ -175,6 +178,7 @@ impl ViewerApp {
             last_frame: None,
             image_area: EVec2::new(640.0, 480.0),
             last_view: None,
+            deterministic: false,
         }
     }
 
@@ -194,6 +198,11 @@ impl ViewerApp {
     /// Recent UI work per frame and frame intervals (s), for the benchmark.
     pub fn frame_timings(&self) -> (Option<(f32, f32)>, Option<(f32, f32)>) {
         (frame_stats(&self.ui_times), frame_stats(&self.frame_times))
+    }
+
+    /// The render worker (`None` when started without rendering).
+    pub fn worker(&self) -> Option<&Worker> {
+        self.worker.as_ref()
     }
 
     pub fn probe(&self) -> Option<&Probe> {
@@ -359,7 +368,7 @@ impl ViewerApp {
                 if let Some(pm) = u.pm {
                     self.latest = Some(pm);
                 }
-                if self.stats.first_image.is_none() {
+                if self.stats.first_image.is_none() && !self.deterministic {
                     self.stats.first_image = Some(self.job_started.elapsed());
                 }
                 self.texture_dirty = true;
@@ -375,7 +384,7 @@ impl ViewerApp {
         self.stats.passes = self.acc.passes;
         self.stats.last_pass = u.pass_time;
         self.stats.render_time += u.pass_time;
-        if self.stats.first_image.is_none() {
+        if self.stats.first_image.is_none() && !self.deterministic {
             self.stats.first_image = Some(self.job_started.elapsed());
         }
         if let Some(pm) = u.pm {
@@ -729,10 +738,10 @@ impl ViewerApp {
                     row(ui, "Caustic radius", format!("{:.4}", pm.stats.caustic_radius));
                     row(ui, "Map memory", format!("{:.1} MB", pm.stats.map_bytes as f64 / 1e6));
                 }
-                if let Some((mean, max)) = frame_stats(&self.frame_times) {
+                if let Some((mean, max)) = frame_stats(&self.frame_times).filter(|_| !self.deterministic) {
                     row(ui, "Frame interval", format!("{:.1} ms (max {:.0})", mean * 1e3, max * 1e3));
                 }
-                if let Some((mean, max)) = frame_stats(&self.ui_times) {
+                if let Some((mean, max)) = frame_stats(&self.ui_times).filter(|_| !self.deterministic) {
                     row(ui, "UI work / frame", format!("{:.2} ms (max {:.1})", mean * 1e3, max * 1e3));
                 }
                 row(ui, "Status", status_text(self.paused, self.worker.as_ref(), elapsed).to_string());
@@ -788,10 +797,11 @@ impl ViewerApp {
     fn image_panel(&mut self, ui: &mut egui::Ui) {
         if let Some(e) = self.error.clone() {
             ui.horizontal(|ui| {
-                ui.colored_label(Color32::from_rgb(255, 110, 110), format!("Error: {e}"));
                 if ui.button("Dismiss").clicked() {
                     self.error = None;
                 }
+                let text = egui::RichText::new(format!("Error: {e}")).color(Color32::from_rgb(255, 110, 110));
+                ui.add(egui::Label::new(text).wrap());
             });
         } else if let Some(n) = &self.notice {
             ui.weak(n.as_str());
@@ -973,7 +983,7 @@ fn short_label(v: View) -> &'static str {
         View::Caustic => "Caustic",
         View::Split => "Split",
         View::GlobalMap => "Global map",
-        View::PathTracer => "Path tracer",
+        View::PathTracer => "Reference PT",
         other => other.label(),
     }
 }
@@ -1166,7 +1176,13 @@ fn draw_probe(painter: &egui::Painter, img_rect: Rect, camera: &Camera, p: &Prob
             p.caustic.photons.len(),
             p.caustic.radius
         );
-        painter.text(q + EVec2::new(12.0, 12.0), egui::Align2::LEFT_TOP, text, egui::FontId::monospace(12.0), Color32::WHITE);
+        // Label on the side of the point with more room.
+        let (offset, align) = if q.x < img_rect.center().x {
+            (EVec2::new(12.0, 12.0), egui::Align2::LEFT_TOP)
+        } else {
+            (EVec2::new(-12.0, 12.0), egui::Align2::RIGHT_TOP)
+        };
+        painter.text(q + offset, align, text, egui::FontId::monospace(12.0), Color32::WHITE);
     }
 }
 
