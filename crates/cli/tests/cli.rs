@@ -284,3 +284,54 @@ fn closed_stdout_is_not_a_crash() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.status.success());
 }
+
+#[test]
+fn ctrl_c_stops_cleanly_and_writes_what_was_rendered() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("interrupted.exr");
+    let child = bin()
+        .args([
+            "render", "--method", "pt", "--spp", "100000", "--width", "32", "--height", "24", "-o",
+        ])
+        .arg(&out_path)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Let a few passes finish, then SIGINT as a terminal's Ctrl-C would.
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}: {err}", out.status);
+    assert!(err.contains("writing what was accumulated"), "{err}");
+    let img = photonmap::image_io::read_image(&out_path).expect("a complete image was written");
+    assert_eq!((img.width, img.height), (32, 24));
+    assert!(img.mean().x > 0.0 && img.pixels.iter().all(|p| p.is_finite()));
+    // No temporary file is left beside it.
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+}
+
+#[test]
+fn photon_budgets_that_cannot_fit_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args([
+            "render",
+            "--method",
+            "pm",
+            "--global-photons",
+            "100000000000",
+            "--passes",
+            "1",
+            "-o",
+        ])
+        .arg(dir.path().join("x.exr"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "more than the");
+}

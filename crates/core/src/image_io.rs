@@ -89,7 +89,8 @@ pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), Imag
 pub fn write_display_png(path: &Path, width: u32, height: u32, rgba: &[[u8; 4]]) -> Result<(), ImageError> {
     let tmp = temp_path(path);
     let data: Vec<u8> = rgba.iter().flatten().copied().collect();
-    let buf = image::RgbaImage::from_raw(width, height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
+    let buf =
+        image::RgbaImage::from_raw(width, height, data).ok_or_else(|| io_err(path, "image buffer size mismatch"))?;
     if let Err(e) = buf.save_with_format(&tmp, ImageFormat::Png) {
         let _ = std::fs::remove_file(&tmp);
         return Err(io_err(path, e));

@@ -123,7 +123,10 @@ mod tests {
             sums: vec![c(3.0), c(0.0)],
             spp: 1
         }));
-        assert!(!acc.add(&PassData::PhotonMapper { sums: vec![c(1.0)], spp: 1 }));
+        assert!(!acc.add(&PassData::PhotonMapper {
+            sums: vec![c(1.0)],
+            spp: 1
+        }));
         assert_eq!(acc.passes, 2);
         let beauty = acc.image(Component::Beauty).unwrap();
         assert!((beauty.get(0, 0).x - 20.0).abs() < 1e-5);

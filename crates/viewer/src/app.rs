@@ -196,8 +196,8 @@ impl ViewerApp {
     }
 
     /// Recent UI work per frame and frame intervals (s), for the benchmark.
-    pub fn frame_timings(&self) -> (Option<(f32, f32)>, Option<(f32, f32)>) {
-        (frame_stats(&self.ui_times), frame_stats(&self.frame_times))
+    pub fn frame_timings(&self) -> [Option<(f32, f32)>; 2] {
+        [frame_stats(&self.ui_times), frame_stats(&self.frame_times)]
     }
 
     /// The render worker (`None` when started without rendering).
@@ -459,14 +459,22 @@ impl ViewerApp {
     }
 
     fn save_image(&mut self, path: &Path) {
-        let result = match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        let result = match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("png") => match self.display_pixels() {
                 Some(px) => photonmap::image_io::write_display_png(path, self.shown().size.0, self.shown().size.1, &px)
                     .map_err(|e| e.to_string()),
                 None => Err("nothing rendered yet for this view".into()),
             },
             Some("exr") => {
-                let img = self.acc.image(view_component(self.view)).unwrap_or_else(|| self.acc.beauty.image());
+                let img = self
+                    .acc
+                    .image(view_component(self.view))
+                    .unwrap_or_else(|| self.acc.beauty.image());
                 photonmap::image_io::write_image(path, &img, 0.0).map_err(|e| e.to_string())
             }
             _ => Err(format!("{}: use a .png or .exr file name", path.display())),
@@ -730,7 +738,11 @@ impl ViewerApp {
                     row(ui, "Caustic photons", format_count(s.photons_caustic));
                     let pt = s.photon_time.as_secs_f64();
                     if pt > 0.0 {
-                        row(ui, "Photons / s", format_count(((s.photons_global + s.photons_caustic) as f64 / pt) as u64));
+                        row(
+                            ui,
+                            "Photons / s",
+                            format_count(((s.photons_global + s.photons_caustic) as f64 / pt) as u64),
+                        );
                     }
                 }
                 if let Some(pm) = &self.latest {
@@ -739,12 +751,24 @@ impl ViewerApp {
                     row(ui, "Map memory", format!("{:.1} MB", pm.stats.map_bytes as f64 / 1e6));
                 }
                 if let Some((mean, max)) = frame_stats(&self.frame_times).filter(|_| !self.deterministic) {
-                    row(ui, "Frame interval", format!("{:.1} ms (max {:.0})", mean * 1e3, max * 1e3));
+                    row(
+                        ui,
+                        "Frame interval",
+                        format!("{:.1} ms (max {:.0})", mean * 1e3, max * 1e3),
+                    );
                 }
                 if let Some((mean, max)) = frame_stats(&self.ui_times).filter(|_| !self.deterministic) {
-                    row(ui, "UI work / frame", format!("{:.2} ms (max {:.1})", mean * 1e3, max * 1e3));
+                    row(
+                        ui,
+                        "UI work / frame",
+                        format!("{:.2} ms (max {:.1})", mean * 1e3, max * 1e3),
+                    );
                 }
-                row(ui, "Status", status_text(self.paused, self.worker.as_ref(), elapsed).to_string());
+                row(
+                    ui,
+                    "Status",
+                    status_text(self.paused, self.worker.as_ref(), elapsed).to_string(),
+                );
             });
             if let Some(pm) = &self.latest {
                 if pm.stats.caustics_skipped {
@@ -760,7 +784,11 @@ impl ViewerApp {
                 probe_grid(ui, p);
             }
             if self.view == View::RadiusHeat
-                && let Some((lo, hi)) = self.latest.as_ref().and_then(|p| p.radius_map.as_deref()).and_then(radius_range)
+                && let Some((lo, hi)) = self
+                    .latest
+                    .as_ref()
+                    .and_then(|p| p.radius_map.as_deref())
+                    .and_then(radius_range)
             {
                 ui.separator();
                 ui.label(format!("k-NN radius: blue {lo:.4} … red {hi:.4} (log scale)"));
@@ -819,7 +847,12 @@ impl ViewerApp {
         let img_rect = fit_rect(rect, w as f32 / h.max(1) as f32);
         match &self.texture {
             Some(t) => {
-                painter.image(t.id(), img_rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+                painter.image(
+                    t.id(),
+                    img_rect,
+                    Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                    Color32::WHITE,
+                );
             }
             _ => {
                 let msg = if shown_passes > 0 {
@@ -827,7 +860,13 @@ impl ViewerApp {
                 } else {
                     "Rendering the first pass…"
                 };
-                painter.text(rect.center(), egui::Align2::CENTER_CENTER, msg, egui::FontId::proportional(16.0), Color32::GRAY);
+                painter.text(
+                    rect.center(),
+                    egui::Align2::CENTER_CENTER,
+                    msg,
+                    egui::FontId::proportional(16.0),
+                    Color32::GRAY,
+                );
             }
         }
         self.camera_input(ui, &response, img_rect);
@@ -899,14 +938,36 @@ impl ViewerApp {
             self.texture_dirty = true;
         }
         let painter = ui.painter_at(img_rect);
-        painter.line_segment([Pos2::new(x, img_rect.top()), Pos2::new(x, img_rect.bottom())], Stroke::new(2.0, Color32::WHITE));
-        painter.text(Pos2::new(x - 8.0, img_rect.top() + 8.0), egui::Align2::RIGHT_TOP, "caustic", egui::FontId::proportional(13.0), Color32::from_rgb(255, 170, 60));
-        painter.text(Pos2::new(x + 8.0, img_rect.top() + 8.0), egui::Align2::LEFT_TOP, "global", egui::FontId::proportional(13.0), Color32::from_rgb(90, 160, 255));
+        painter.line_segment(
+            [Pos2::new(x, img_rect.top()), Pos2::new(x, img_rect.bottom())],
+            Stroke::new(2.0, Color32::WHITE),
+        );
+        painter.text(
+            Pos2::new(x - 8.0, img_rect.top() + 8.0),
+            egui::Align2::RIGHT_TOP,
+            "caustic",
+            egui::FontId::proportional(13.0),
+            Color32::from_rgb(255, 170, 60),
+        );
+        painter.text(
+            Pos2::new(x + 8.0, img_rect.top() + 8.0),
+            egui::Align2::LEFT_TOP,
+            "global",
+            egui::FontId::proportional(13.0),
+            Color32::from_rgb(90, 160, 255),
+        );
         r.on_hover_cursor(egui::CursorIcon::ResizeHorizontal);
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect());
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        });
         for p in dropped {
             let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
             match ext.as_deref() {
@@ -944,10 +1005,19 @@ impl ViewerApp {
             }
         }
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
-        egui::Panel::left("settings").default_size(270.0).show(ui, |ui| self.settings_panel(ui));
-        egui::Panel::right("stats").default_size(260.0).show(ui, |ui| self.stats_panel(ui));
+        egui::Panel::left("settings")
+            .default_size(270.0)
+            .show(ui, |ui| self.settings_panel(ui));
+        egui::Panel::right("stats")
+            .default_size(260.0)
+            .show(ui, |ui| self.stats_panel(ui));
         // Views and settings changed this frame show in this frame's image.
-        if self.job.as_ref().is_some_and(|j| j.radius_map != (self.view == View::RadiusHeat)) || self.view_changed() {
+        if self
+            .job
+            .as_ref()
+            .is_some_and(|j| j.radius_map != (self.view == View::RadiusHeat))
+            || self.view_changed()
+        {
             self.texture_dirty = true;
         }
         self.update_texture(&ctx);
@@ -1008,21 +1078,37 @@ fn radius_setting(ui: &mut egui::Ui, label: &str, value: &mut Option<f32>, scene
         let mut auto = value.is_none();
         if ui
             .checkbox(&mut auto, format!("{label}: auto"))
-            .on_hover_text("Automatic: chosen from the photon density where the camera looks, so about k photons are found.")
+            .on_hover_text(
+                "Automatic: chosen from the photon density where the camera looks, so about k photons are found.",
+            )
             .changed()
         {
-            *value = if auto { None } else { Some(scene_radius.max(1e-6) * 0.02) };
+            *value = if auto {
+                None
+            } else {
+                Some(scene_radius.max(1e-6) * 0.02)
+            };
         }
         if let Some(r) = value {
             let l = ui.label("r");
-            ui.add(egui::DragValue::new(r).range(1e-7..=1e7).speed(scene_radius.max(1e-6) * 0.001))
-                .labelled_by(l.id)
-                .on_hover_text("First-pass lookup radius in scene units; it shrinks with every pass.");
+            ui.add(
+                egui::DragValue::new(r)
+                    .range(1e-7..=1e7)
+                    .speed(scene_radius.max(1e-6) * 0.001),
+            )
+            .labelled_by(l.id)
+            .on_hover_text("First-pass lookup radius in scene units; it shrinks with every pass.");
         }
     });
 }
 
-fn optional_limit(ui: &mut egui::Ui, label: &str, value: &mut Option<u32>, range: std::ops::RangeInclusive<u32>, tip: &str) {
+fn optional_limit(
+    ui: &mut egui::Ui,
+    label: &str,
+    value: &mut Option<u32>,
+    range: std::ops::RangeInclusive<u32>,
+    tip: &str,
+) {
     ui.horizontal(|ui| {
         let mut on = value.is_some();
         if ui.checkbox(&mut on, label).on_hover_text(tip).changed() {
@@ -1030,7 +1116,9 @@ fn optional_limit(ui: &mut egui::Ui, label: &str, value: &mut Option<u32>, range
         }
         if let Some(v) = value {
             let l = ui.label("at");
-            ui.add(egui::DragValue::new(v).range(range)).labelled_by(l.id).on_hover_text(tip);
+            ui.add(egui::DragValue::new(v).range(range))
+                .labelled_by(l.id)
+                .on_hover_text(tip);
         }
     });
 }
@@ -1103,7 +1191,11 @@ fn probe_grid(ui: &mut egui::Ui, p: &Probe) {
 
 /// The largest rect of aspect `aspect` centred in `outer`.
 fn fit_rect(outer: Rect, aspect: f32) -> Rect {
-    let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
+    let aspect = if aspect.is_finite() && aspect > 0.0 {
+        aspect
+    } else {
+        1.0
+    };
     let (w, h) = (outer.width(), outer.height());
     let size = if w / h.max(1.0) > aspect {
         EVec2::new(h * aspect, h)
@@ -1133,10 +1225,7 @@ fn draw_photons(painter: &egui::Painter, img_rect: Rect, camera: &Camera, sample
     let mut mesh = egui::Mesh::default();
     for (points, base) in [(&sample.global, GLOBAL_COLOUR), (&sample.caustic, CAUSTIC_COLOUR)] {
         let step = points.len().div_ceil(d.photon_points.max(1)).max(1);
-        let max_lum = points
-            .iter()
-            .map(|p| photonmap::luminance(p.1))
-            .fold(0.0f32, f32::max);
+        let max_lum = points.iter().map(|p| photonmap::luminance(p.1)).fold(0.0f32, f32::max);
         for (p, flux) in points.iter().step_by(step) {
             let Some(q) = to_screen(camera, img_rect, *p) else {
                 continue;
@@ -1144,8 +1233,15 @@ fn draw_photons(painter: &egui::Painter, img_rect: Rect, camera: &Camera, sample
             if !img_rect.contains(q) {
                 continue;
             }
-            let c = if d.photons_by_flux { flux_colour(*flux, max_lum) } else { base };
-            mesh.add_colored_rect(Rect::from_center_size(q, EVec2::splat(2.0)), Color32::from_rgb(c[0], c[1], c[2]));
+            let c = if d.photons_by_flux {
+                flux_colour(*flux, max_lum)
+            } else {
+                base
+            };
+            mesh.add_colored_rect(
+                Rect::from_center_size(q, EVec2::splat(2.0)),
+                Color32::from_rgb(c[0], c[1], c[2]),
+            );
         }
     }
     painter.add(egui::Shape::mesh(mesh));

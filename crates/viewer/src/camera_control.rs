@@ -30,7 +30,11 @@ impl OrbitCamera {
             bounds.radius().max(1e-6)
         };
         let fwd = cam.forward();
-        let center = if bounds.is_empty() { cam.position + fwd } else { bounds.center() };
+        let center = if bounds.is_empty() {
+            cam.position + fwd
+        } else {
+            bounds.center()
+        };
         let distance = (center - cam.position).dot(fwd).max(radius * 0.05);
         let pitch = fwd.y.clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
         let yaw = (-fwd.x).atan2(-fwd.z);

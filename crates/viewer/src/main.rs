@@ -22,7 +22,9 @@ struct Args {
 }
 
 fn parse_size(s: &str) -> Result<(f32, f32), String> {
-    let (w, h) = s.split_once('x').ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
+    let (w, h) = s
+        .split_once('x')
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
     let w: f32 = w.trim().parse().map_err(|_| format!("bad width in {s:?}"))?;
     let h: f32 = h.trim().parse().map_err(|_| format!("bad height in {s:?}"))?;
     if !(w >= 200.0 && h >= 150.0 && w <= 16384.0 && h <= 16384.0) {

@@ -10,7 +10,7 @@ use photonmap::{Rgb, luminance};
 /// `camera`; `None` behind the camera or far outside the image.
 pub fn project(camera: &Camera, size: Vec2, p: Vec3) -> Option<Vec2> {
     let d = camera.world_from_camera.transpose() * (p - camera.position);
-    if !(d.z < -1e-6) || !d.is_finite() {
+    if d.z.is_nan() || d.z >= -1e-6 || !d.is_finite() {
         return None;
     }
     let tan_half = (0.5 * camera.yfov).tan();
@@ -41,7 +41,7 @@ pub fn disc_outline(center: Vec3, n: Vec3, radius: f32, segments: usize) -> Vec<
 /// normalised by `max_lum` (so the brightest photons are white-ish).
 pub fn flux_colour(flux: Rgb, max_lum: f32) -> [u8; 3] {
     let l = luminance(flux);
-    if !(l > 0.0) || !(max_lum > 0.0) {
+    if l.is_nan() || l <= 0.0 || max_lum.is_nan() || max_lum <= 0.0 {
         return [40, 40, 40];
     }
     let c = flux / l * (l / max_lum).sqrt().clamp(0.15, 1.0);
@@ -63,7 +63,10 @@ mod tests {
             let back = project(&cam, size, p).expect("in front");
             assert!(back.distance(film) < 1e-2, "{back} vs {film}");
         }
-        assert!(project(&cam, size, Vec3::new(1.0, 2.0, 6.0)).is_none(), "behind the camera");
+        assert!(
+            project(&cam, size, Vec3::new(1.0, 2.0, 6.0)).is_none(),
+            "behind the camera"
+        );
         assert!(project(&cam, size, Vec3::NAN).is_none());
     }
 

@@ -97,8 +97,15 @@ impl RenderConfig {
             return s;
         }
         let scale = self.resolution_scale.clamp(0.05, 2.0);
-        let w = (area.0 * scale).round().max(16.0).min(4096.0) as u32;
-        let h = (area.1 * scale).round().max(16.0).min(4096.0) as u32;
+        // NaN (no layout yet) becomes the smallest size.
+        let side = |v: f32| {
+            if v.is_nan() {
+                16
+            } else {
+                v.round().clamp(16.0, 4096.0) as u32
+            }
+        };
+        let (w, h) = (side(area.0 * scale), side(area.1 * scale));
         (w, h)
     }
 
@@ -137,7 +144,12 @@ impl RenderConfig {
             }
             .into(),
         );
-        c.extend(["--width".into(), size.0.to_string(), "--height".into(), size.1.to_string()]);
+        c.extend([
+            "--width".into(),
+            size.0.to_string(),
+            "--height".into(),
+            size.1.to_string(),
+        ]);
         c.extend(["--seed".into(), self.seed.to_string()]);
         match (self.pass_limit, self.time_limit) {
             (Some(n), _) if self.method == Method::PhotonMapper => c.extend(["--passes".into(), n.to_string()]),
@@ -254,7 +266,12 @@ mod tests {
         let cmd = cfg.command_line(None, &scene.camera, &scene.camera, (320, 240), 0.0);
         assert!(cmd.starts_with("photonmap render --method pm --width 320 --height 240 --seed 1 --time 10"));
         assert!(!cmd.contains("--look-from"), "{cmd}");
-        let moved = Camera::look_at(glam_vec(1.0, 2.0, 3.0), glam_vec(0.0, 0.0, 0.0), glam_vec(0.0, 1.0, 0.0), 0.7);
+        let moved = Camera::look_at(
+            glam_vec(1.0, 2.0, 3.0),
+            glam_vec(0.0, 0.0, 0.0),
+            glam_vec(0.0, 1.0, 0.0),
+            0.7,
+        );
         let cmd = cfg.command_line(Some(Path::new("my scene.glb")), &moved, &scene.camera, (8, 8), 1.5);
         assert!(cmd.contains("'my scene.glb'") && cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"));
     }

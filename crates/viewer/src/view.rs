@@ -76,7 +76,9 @@ impl View {
             View::Split => {
                 "Caustic light left of the line, everything else (global light) right of it. Drag the line to move it."
             }
-            View::FalseColour => "Caustic light in orange, indirect light from the global map in blue, direct light in grey.",
+            View::FalseColour => {
+                "Caustic light in orange, indirect light from the global map in blue, direct light in grey."
+            }
             View::RadiusHeat => {
                 "How far the k-th nearest global photon is from each visible point: blue where photons are dense, red where sparse."
             }
@@ -101,7 +103,11 @@ impl View {
 /// Exposure and tone curve for one linear channel triple, then sRGB.
 pub fn tone_map(c: Rgb, d: &DisplayConfig) -> [u8; 4] {
     let scale = d.exposure.exp2();
-    let c = if c.is_finite() { c.max(Rgb::ZERO) * scale } else { Rgb::ZERO };
+    let c = if c.is_finite() {
+        c.max(Rgb::ZERO) * scale
+    } else {
+        Rgb::ZERO
+    };
     let mapped = match d.tone_map {
         ToneMap::Linear => c,
         ToneMap::Reinhard => {
@@ -165,8 +171,18 @@ pub fn compose(view: View, acc: &Accumulation, radii: Option<&[f32]>, d: &Displa
         }
         View::FalseColour => {
             let get = |c| acc.image(c);
-            let (caustic, indirect, beauty) = (get(Component::Caustic)?, get(Component::Indirect)?, get(Component::Beauty)?);
-            Some(false_colour(&caustic, &indirect, &beauty).pixels.iter().map(|&p| tone_map(p, d)).collect())
+            let (caustic, indirect, beauty) = (
+                get(Component::Caustic)?,
+                get(Component::Indirect)?,
+                get(Component::Beauty)?,
+            );
+            Some(
+                false_colour(&caustic, &indirect, &beauty)
+                    .pixels
+                    .iter()
+                    .map(|&p| tone_map(p, d))
+                    .collect(),
+            )
         }
         View::RadiusHeat => {
             let radii = radii.filter(|r| r.len() == (w * h) as usize)?;
@@ -178,7 +194,13 @@ pub fn compose(view: View, acc: &Accumulation, radii: Option<&[f32]>, d: &Displa
             Some(
                 radii
                     .iter()
-                    .map(|&r| if r > 0.0 { heat((r.ln() - llo) / span) } else { [0, 0, 0, 255] })
+                    .map(|&r| {
+                        if r > 0.0 {
+                            heat((r.ln() - llo) / span)
+                        } else {
+                            [0, 0, 0, 255]
+                        }
+                    })
                     .collect(),
             )
         }
@@ -216,7 +238,10 @@ mod tests {
             indirect: Rgb::splat(0.1),
             specular_chain: Rgb::ZERO,
         };
-        a.add(&PassData::PhotonMapper { sums: vec![c; 4], spp: 1 });
+        a.add(&PassData::PhotonMapper {
+            sums: vec![c; 4],
+            spp: 1,
+        });
         a
     }
 
@@ -238,7 +263,10 @@ mod tests {
 
     #[test]
     fn split_shows_caustic_left_and_the_rest_right() {
-        let d = DisplayConfig { split: 0.5, ..DisplayConfig::default() };
+        let d = DisplayConfig {
+            split: 0.5,
+            ..DisplayConfig::default()
+        };
         let px = compose(View::Split, &acc(), None, &d).unwrap();
         assert_eq!(px[0], tone_map(Rgb::splat(0.5), &d));
         assert_eq!(px[3], tone_map(Rgb::splat(0.3), &d));
@@ -252,7 +280,11 @@ mod tests {
     fn false_colour_tints_caustics_orange() {
         let d = DisplayConfig::default();
         let px = compose(View::FalseColour, &acc(), None, &d).unwrap();
-        assert!(px[0][0] > px[0][2], "caustic-dominated pixel should be orange: {:?}", px[0]);
+        assert!(
+            px[0][0] > px[0][2],
+            "caustic-dominated pixel should be orange: {:?}",
+            px[0]
+        );
     }
 
     #[test]

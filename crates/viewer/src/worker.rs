@@ -15,7 +15,7 @@
 use crate::accumulation::PassData;
 use crate::settings::RenderConfig;
 use photonmap::integrator::{
-    PassMaps, PhotonMapperSettings, build_pass, initial_radii, knn_radius_image, render_pm_pass, render_pass,
+    PassMaps, PhotonMapperSettings, build_pass, initial_radii, knn_radius_image, render_pass, render_pm_pass,
     trace_pass_maps,
 };
 use photonmap::scene::Camera;
@@ -468,7 +468,7 @@ pub fn sample_photons(maps: &PassMaps, max: usize) -> PhotonSample {
         let keep = (max as f64 / n as f64).min(1.0);
         let threshold = (keep * u64::MAX as f64) as u64;
         (0..n as u32)
-            .filter(|&i| keep >= 1.0 || photonmap::rng::mix64(i as u64 ^ 0x0ff5_e7) <= threshold)
+            .filter(|&i| keep >= 1.0 || photonmap::rng::mix64(i as u64 ^ 0x000f_f5e7) <= threshold)
             .map(|i| (map.position(i), map.payload(i).flux()))
             .collect()
     };

@@ -130,7 +130,12 @@ fn probe_on_a_known_pixel() {
     let p = h.state().probe().expect("the floor is hit").clone();
     assert!(!p.global.photons.is_empty(), "no global photons found");
     assert!(p.global.radius > 0.0 && p.caustic.radius > 0.0);
-    assert!(p.global.photons.iter().all(|ph| ph.position.distance(p.point) <= p.global.radius * 1.001));
+    assert!(
+        p.global
+            .photons
+            .iter()
+            .all(|ph| ph.position.distance(p.point) <= p.global.radius * 1.001)
+    );
     assert!(p.global.estimate.is_finite());
     h.get_by_label("photons found");
     h.snapshot("probe");
@@ -176,7 +181,10 @@ fn the_ui_never_waits_on_a_held_render() {
     for _ in 0..20 {
         h.step();
     }
-    assert!(h.state().worker().expect("worker").is_busy(), "the hold should keep it inside the pass");
+    assert!(
+        h.state().worker().expect("worker").is_busy(),
+        "the hold should keep it inside the pass"
+    );
     // Input is handled: a view switch restarts the render without blocking.
     h.get_by_label("Reference PT").click();
     for _ in 0..5 {

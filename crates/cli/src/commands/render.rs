@@ -6,8 +6,35 @@ use indicatif::{ProgressBar, ProgressStyle};
 use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
 use photonmap::{Budget, Method, RenderControl, RenderSettings};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+
+/// Set by Ctrl-C: the render stops after its current pass and what was
+/// accumulated is written.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn install_interrupt_handler() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if let Err(e) = ctrlc::set_handler(|| {
+            if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                // A second Ctrl-C: leave at once.
+                std::process::exit(130);
+            }
+            eprintln!("\ninterrupted: finishing up and writing what was rendered (Ctrl-C again to quit now)");
+        }) {
+            log::warn!("Ctrl-C will not stop renders cleanly: {e}");
+        }
+    });
+}
+
+/// Available memory (bytes) from /proc/meminfo, where there is one.
+fn memory_available() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
@@ -230,6 +257,18 @@ fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperS
         s.photons.max_bounces = b;
     }
     s.photons.seed = a.seed;
+    let need = s.photons.memory_estimate();
+    if let Some(avail) = memory_available()
+        && need > avail / 10 * 9
+    {
+        bail!(
+            "{} global + {} caustic photons per pass would need about {:.1} GB for the photon maps, more than the {:.1} GB of memory available; use fewer photons per pass (more passes give the same quality)",
+            s.photons.global_photons,
+            s.photons.caustic_photons,
+            need as f64 / 1e9,
+            avail as f64 / 1e9
+        );
+    }
     if let Some((start, _)) = a.pass_range {
         s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
     }
@@ -273,7 +312,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             }
             photonmap::scene::Camera::look_at(from.into(), at.into(), photonmap::glam::Vec3::Y, fov)
         }
-        _ => photonmap::scene::Camera { yfov: fov, ..scene.camera },
+        _ => photonmap::scene::Camera {
+            yfov: fov,
+            ..scene.camera
+        },
     };
     let (dw, dh) = scene.default_image_size();
     let (width, height) = (args.width.unwrap_or(dw), args.height.unwrap_or(dh));
@@ -301,6 +343,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .transpose()?,
     };
     let control = RenderControl::default();
+    install_interrupt_handler();
     let bar = match budget {
         Budget::Samples(n) => ProgressBar::new(n * width as u64 * height as u64).with_style(
             ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% eta {eta}")
@@ -315,6 +358,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let worker = s.spawn(|| pool.install(|| photonmap::render(&scene, &settings, &control)));
         let start = std::time::Instant::now();
         while !worker.is_finished() {
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                control.cancel.store(true, Ordering::SeqCst);
+            }
             match budget {
                 Budget::Samples(_) => bar.set_position(control.samples_done.load(Ordering::Relaxed)),
                 Budget::Time(t) => bar.set_position(start.elapsed().min(t).as_millis() as u64),
@@ -325,6 +371,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
     })
     .map_err(|_| anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)"))?;
     bar.finish_and_clear();
+    if output.cancelled && output.passes == 0 {
+        bail!("interrupted before the first pass finished: nothing to write");
+    }
+    if output.cancelled {
+        eprintln!(
+            "stopped after {} pass(es) ({:.1} s): writing what was accumulated",
+            output.passes,
+            output.elapsed.as_secs_f64()
+        );
+    }
     let image = output.film.image();
     if let Some(range) = args.pass_range {
         if output.cancelled || output.passes as u64 != range.1 - range.0 {

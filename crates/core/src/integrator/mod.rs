@@ -22,6 +22,24 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+/// Non-finite values caught and zeroed by the integrators' guards since
+/// the process started. Counted in debug builds only (tests run with debug
+/// assertions), so a change that starts producing NaNs shows up as a
+/// count in the robustness tests; release builds pay nothing.
+static NONFINITE: AtomicU64 = AtomicU64::new(0);
+
+/// See [`NONFINITE`]: always 0 in release builds.
+pub fn nonfinite_count() -> u64 {
+    NONFINITE.load(Ordering::Relaxed)
+}
+
+#[inline]
+pub(crate) fn note_nonfinite() {
+    if cfg!(debug_assertions) {
+        NONFINITE.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 /// Rendering method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {

@@ -148,6 +148,7 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
             eta_scale *= s.eta * s.eta;
         }
         if !beta.is_finite() {
+            super::note_nonfinite();
             break;
         }
         if bounce + 1 >= settings.rr_start {
@@ -162,5 +163,10 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         prev_p = hit.p;
         ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
     }
-    if l.is_finite() { l } else { Rgb::ZERO }
+    if l.is_finite() {
+        l
+    } else {
+        super::note_nonfinite();
+        Rgb::ZERO
+    }
 }

@@ -597,6 +597,7 @@ fn camera_sample(
         &mut c.specular_chain,
     ] {
         if !v.is_finite() {
+            super::note_nonfinite();
             *v = Rgb::ZERO;
         }
     }

@@ -130,7 +130,8 @@ pub fn knn_radius_image(
                 let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let mut rng = Rng::for_key(0x4ad1_0000, (y * w as usize + x) as u64, 0);
                 let ray = camera.generate_ray(film, size);
-                if let Some((hit, _)) = first_diffuse_hit(scene, ray, &mut rng, s.max_specular_depth, s.glossy_threshold)
+                if let Some((hit, _)) =
+                    first_diffuse_hit(scene, ray, &mut rng, s.max_specular_depth, s.glossy_threshold)
                 {
                     map.tree.nearest_k(hit.p.to_array(), k, f32::INFINITY, heap);
                     if heap.is_full() {
@@ -162,7 +163,13 @@ mod tests {
         // Every reported photon is within the radius, and a brute-force count
         // over the whole map finds the same number.
         let r2 = maps.global_radius * maps.global_radius;
-        assert!(probe.global.photons.iter().all(|p| p.position.distance_squared(probe.point) <= r2 * 1.0001));
+        assert!(
+            probe
+                .global
+                .photons
+                .iter()
+                .all(|p| p.position.distance_squared(probe.point) <= r2 * 1.0001)
+        );
         let brute = (0..maps.global.len() as u32)
             .filter(|&i| maps.global.position(i).distance_squared(probe.point) <= r2)
             .filter(|&i| maps.global.payload(i).arrives_on(probe.normal, MIN_NORMAL_COS))

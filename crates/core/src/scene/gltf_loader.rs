@@ -82,6 +82,85 @@ pub fn load_gltf_slice(
     // Required extensions are checked above against our own list (which is
     // wider than the gltf crate's); validate everything else.
     root.extensions_required.clear();
+    precheck(&root).map_err(invalid)?;
+    // The gltf crate panics on some malformed files its validation misses
+    // (found by tests/loader_mutations.rs); `precheck` rejects the known
+    // ones, and this turns any other into an error instead of a crash.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        load_document(root, blob, base, path, name, warnings)
+    }))
+    .unwrap_or_else(|_| {
+        Err(invalid(
+            "malformed glTF that the parser could not report properly (it panicked; please report the file)".into(),
+        ))
+    })
+}
+
+/// Index and count checks the gltf crate's validation relies on without
+/// checking them itself (it indexes with them).
+fn precheck(root: &gltf::json::Root) -> Result<(), String> {
+    let n_acc = root.accessors.len();
+    for (i, a) in root.accessors.iter().enumerate() {
+        if a.count.0 == 0 {
+            return Err(format!("accessor {i} has count 0 (glTF requires at least 1)"));
+        }
+        if a.count.0 > 1 << 32 {
+            return Err(format!(
+                "accessor {i} declares {} elements, more than any buffer can hold",
+                a.count.0
+            ));
+        }
+    }
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let bad = prim
+                .attributes
+                .values()
+                .map(|a| a.value())
+                .chain(prim.indices.as_ref().map(|a| a.value()))
+                .find(|&a| a >= n_acc);
+            if let Some(a) = bad {
+                return Err(format!(
+                    "mesh {m} primitive {p} refers to accessor {a}, but the file has {n_acc} accessor(s)"
+                ));
+            }
+            if let Some(ix) = &prim.indices {
+                use gltf::json::accessor::{ComponentType, GenericComponentType};
+                use gltf::json::validation::Checked;
+                let ok = matches!(
+                    root.accessors[ix.value()].component_type,
+                    Checked::Valid(GenericComponentType(
+                        ComponentType::U8 | ComponentType::U16 | ComponentType::U32
+                    ))
+                );
+                if !ok {
+                    return Err(format!(
+                        "mesh {m} primitive {p}: index accessor {} is not of unsigned byte, short or int type",
+                        ix.value()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn load_document(
+    root: gltf::json::Root,
+    blob: Option<Vec<u8>>,
+    base: Option<&Path>,
+    path: &Path,
+    name: &str,
+    warnings: Vec<String>,
+) -> Result<SceneDescription, LoadError> {
+    let invalid = |reason: String| LoadError::Invalid {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let parse_err = |e: gltf::Error| LoadError::Parse {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
     let document = gltf::Document::from_json(root).map_err(parse_err)?;
 
     let buffers = load_buffers(&document, base, blob, path)?;

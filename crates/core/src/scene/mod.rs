@@ -111,6 +111,21 @@ pub struct SceneDescription {
     pub warnings: Vec<String>,
 }
 
+/// How far to move a scene to bring it to the origin: its centre when that
+/// is more than 8 scene radii away (else none, so ordinary scenes keep
+/// their exact coordinates).
+fn recentring_shift(bounds: &Bounds) -> Vec3 {
+    if bounds.is_empty() {
+        return Vec3::ZERO;
+    }
+    let c = bounds.center();
+    if c.is_finite() && c.abs().max_element() > 8.0 * bounds.radius().max(f32::MIN_POSITIVE) {
+        c
+    } else {
+        Vec3::ZERO
+    }
+}
+
 /// Bounding spheres of the specular objects: triangles grouped by instance.
 fn specular_object_bounds(tris: &[TriangleDesc], materials: &[Material]) -> Vec<Sphere> {
     use std::collections::BTreeMap;
@@ -246,6 +261,54 @@ impl Scene {
                 bounds.grow(p);
             }
         }
+        // A scene far from the origin relative to its size is moved to it:
+        // f32 positions there have spacing comparable to the scene's
+        // details and ray offsets (a fixed number of ULPs) become large.
+        // Rendering is translation invariant, so nothing else changes;
+        // everything in `Scene` (camera, lights, hits) is in the moved frame.
+        let shift = recentring_shift(&bounds);
+        let (camera, punctual) = if shift != Vec3::ZERO {
+            for t in &mut kept {
+                t.positions = t.positions.map(|p| p - shift);
+            }
+            bounds = Bounds {
+                min: bounds.min - shift,
+                max: bounds.max - shift,
+            };
+            warnings.push(format!(
+                "the scene lies far from the origin (centre {shift}); it is rendered moved to the origin"
+            ));
+            let camera = camera.map(|c| Camera {
+                position: c.position - shift,
+                ..c
+            });
+            let punctual = punctual
+                .into_iter()
+                .map(|l| match l {
+                    PunctualLight::Point { position, intensity } => PunctualLight::Point {
+                        position: position - shift,
+                        intensity,
+                    },
+                    PunctualLight::Spot {
+                        position,
+                        direction,
+                        intensity,
+                        inner_cone,
+                        outer_cone,
+                    } => PunctualLight::Spot {
+                        position: position - shift,
+                        direction,
+                        intensity,
+                        inner_cone,
+                        outer_cone,
+                    },
+                    d @ PunctualLight::Directional { .. } => d,
+                })
+                .collect();
+            (camera, punctual)
+        } else {
+            (camera, punctual)
+        };
         let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
         let mut shading = Vec::with_capacity(order.len());
         let mut lights = Vec::new();

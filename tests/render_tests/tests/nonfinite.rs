@@ -1,0 +1,40 @@
+//! The kit scenes render with no non-finite value caught by any of the
+//! integrators' guards: the guards are for pathological input, and a change
+//! that starts producing NaNs on ordinary scenes must fail here. Its own
+//! test binary (own process), so no other test adds to the global count.
+
+use photonmap::integrator::nonfinite_count;
+use photonmap::scene::load_gltf;
+use photonmap::{Budget, Method, RenderControl, RenderSettings, Scene, render};
+use std::path::PathBuf;
+
+#[test]
+fn kit_scenes_trip_no_nonfinite_guard() {
+    assert!(
+        cfg!(debug_assertions),
+        "the count exists in debug-assertion builds (the test profile)"
+    );
+    for name in [
+        "cornell-glass.gltf",
+        "sds.gltf",
+        "point-caustic.gltf",
+        "cornell-diffuse.gltf",
+    ] {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes").join(name);
+        let scene = Scene::build(load_gltf(&path).expect("kit scene"));
+        for (method, n) in [(Method::PathTracer, 4), (Method::PhotonMapper, 2)] {
+            let s = RenderSettings {
+                width: 32,
+                height: 24,
+                seed: 9,
+                budget: Budget::Samples(n),
+                method,
+                path_tracer: Default::default(),
+                photon_mapper: None,
+            };
+            let out = render(&scene, &s, &RenderControl::default());
+            assert!(out.film.image().pixels.iter().all(|p| p.is_finite()));
+        }
+        assert_eq!(nonfinite_count(), 0, "{name}: non-finite values were caught");
+    }
+}
