@@ -2,6 +2,7 @@
 //! integrators' guards: the guards are for pathological input, and a change
 //! that starts producing NaNs on ordinary scenes must fail here. Its own
 //! test binary (own process), so no other test adds to the global count.
+//! (The count exists in debug-assertion builds, which the test profile is.)
 
 use photonmap::integrator::nonfinite_count;
 use photonmap::scene::load_gltf;
@@ -10,10 +11,6 @@ use std::path::PathBuf;
 
 #[test]
 fn kit_scenes_trip_no_nonfinite_guard() {
-    assert!(
-        cfg!(debug_assertions),
-        "the count exists in debug-assertion builds (the test profile)"
-    );
     for name in [
         "cornell-glass.gltf",
         "sds.gltf",

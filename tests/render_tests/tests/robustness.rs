@@ -508,7 +508,7 @@ fn random_scenes_render_finite() {
                 TriangleDesc {
                     positions: [p(&mut r), p(&mut r), p(&mut r)],
                     normals: (r() < 0.3).then(|| [vec3(r(), r() - 0.5, r()), Vec3::ZERO, -Vec3::Y]),
-                    uvs: (r() < 0.3).then(|| [Vec2::ZERO, Vec2::X, Vec2::Y]),
+                    uvs: (r() < 0.3).then_some([Vec2::ZERO, Vec2::X, Vec2::Y]),
                     material: (r() * n_mat as f32) as u32,
                     instance: i as u32 % 3,
                 }
