@@ -57,16 +57,25 @@ impl Frame {
 
 /// Moves a ray origin `p` off the surface with geometric normal `n` (unit,
 /// pointing to the side the new ray leaves on), so that the new ray cannot
-/// re-hit the surface it starts on.
+/// re-hit the surface it starts on. `scale` is the magnitude of the
+/// coordinates the intersection was computed from (the hit triangle's
+/// largest vertex coordinate; 0 when unknown, then `p`'s own is used).
 ///
 /// Wächter & Binder, "A Fast and Robust Method for Avoiding
 /// Self-Intersection", Ray Tracing Gems ch. 6: the offset is a fixed number
-/// of float ULPs of each coordinate (so it scales with the magnitude of the
-/// hit point and works at any scene scale or distance from the origin), with
-/// a small absolute offset near zero where ULPs vanish.
-pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65_536.0;
+/// of float ULPs of each coordinate, with a floor for coordinates near zero
+/// where ULPs vanish. Their floor is absolute (1/65 536 below 1/32), which
+/// assumes a unit-sized scene: at scale 10⁻⁴ it moved rays visibly off the
+/// surface (tests/render_tests/tests/robustness.rs). Here both are relative
+/// to `scale`, which is what the intersection's rounding error scales with.
+pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
+    let s = if scale.is_finite() {
+        scale.max(p.abs().max_element())
+    } else {
+        p.abs().max_element()
+    };
+    let origin = s / 32.0;
+    let float_scale = s / 65_536.0;
     const INT_SCALE: f32 = 256.0;
     let of_i = (n * INT_SCALE).as_ivec3();
     let bump = |x: f32, o: i32| -> f32 {
@@ -76,7 +85,7 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     };
     let p_i = Vec3::new(bump(p.x, of_i.x), bump(p.y, of_i.y), bump(p.z, of_i.z));
     let pick = |x: f32, xi: f32, nx: f32| {
-        if x.abs() < ORIGIN { x + FLOAT_SCALE * nx } else { xi }
+        if x.abs() < origin { x + float_scale * nx } else { xi }
     };
     Vec3::new(pick(p.x, p_i.x, n.x), pick(p.y, p_i.y, n.y), pick(p.z, p_i.z, n.z))
 }
@@ -119,12 +128,17 @@ mod tests {
         for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e4, 1e5] {
             let p = Vec3::new(0.37, -1.3, 2.1) * scale;
             let n = Vec3::new(0.0, 1.0, 0.0);
-            let q = offset_ray_origin(p, n);
+            let q = offset_ray_origin(p, n, 0.0);
             assert!(q.y > p.y, "scale {scale}");
             // Offset is tiny relative to the coordinate magnitude.
-            assert!((q - p).length() <= 1e-3 * p.length().max(1.0), "scale {scale}");
-            let q2 = offset_ray_origin(p, -n);
+            assert!((q - p).length() <= 1e-3 * p.length(), "scale {scale}");
+            let q2 = offset_ray_origin(p, -n, 0.0);
             assert!(q2.y < p.y);
+            // A coordinate at zero (a floor at y = 0) still moves, by an
+            // amount relative to the scene's scale, not an absolute one.
+            let z = Vec3::new(0.37, 0.0, 2.1) * scale;
+            let q3 = offset_ray_origin(z, n, 2.1 * scale);
+            assert!(q3.y > 0.0 && q3.y < 1e-3 * scale, "scale {scale}: {}", q3.y);
         }
     }
 }

@@ -152,7 +152,7 @@ fn malformed_files_give_clear_errors() {
         j["meshes"][0]["primitives"][0]["indices"] = 999.into()
     });
     let msg = error_of(&p);
-    assert!(msg.contains("not a valid glTF"), "{msg}");
+    assert!(msg.contains("accessor 999"), "{msg}");
 
     // Vertex indices out of range: point the index accessor at the position data
     // (float bits read as huge u32 indices).

@@ -52,18 +52,20 @@ pub(crate) fn shading_point(hit: &SurfaceHit, wo: Vec3, transmissive: bool) -> S
 
 /// Offsets `p` to the side of the geometric normal that `dir` leaves on.
 #[inline]
-pub(crate) fn spawn_origin(p: Vec3, n_geo: Vec3, dir: Vec3) -> Vec3 {
-    offset_ray_origin(p, if dir.dot(n_geo) >= 0.0 { n_geo } else { -n_geo })
+/// `scale`: see [`offset_ray_origin`].
+pub(crate) fn spawn_origin(p: Vec3, n_geo: Vec3, dir: Vec3, scale: f32) -> Vec3 {
+    offset_ray_origin(p, if dir.dot(n_geo) >= 0.0 { n_geo } else { -n_geo }, scale)
 }
 
 /// Unoccluded test between a surface point and a light sample point.
-pub(crate) fn visible(scene: &Scene, p: Vec3, n_geo: Vec3, q: Vec3, n_light: Vec3) -> bool {
+/// `scale` is the surface hit's [`crate::scene::SurfaceHit::offset_scale`].
+pub(crate) fn visible(scene: &Scene, p: Vec3, n_geo: Vec3, scale: f32, q: Vec3, n_light: Vec3) -> bool {
     let d = q - p;
-    let origin = spawn_origin(p, n_geo, d);
+    let origin = spawn_origin(p, n_geo, d, scale);
     let target = if n_light == Vec3::ZERO {
         q
     } else {
-        spawn_origin(q, n_light, -d)
+        spawn_origin(q, n_light, -d, scale)
     };
     !scene.occluded(origin, target - origin, 1.0)
 }
@@ -120,7 +122,10 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
                 // Reflection only: light must arrive on wo's geometric side.
                 let same_side = ls.wi.dot(sp.n_geo) > 0.0;
                 let f = bsdf.eval(wo_l, wi_l);
-                if same_side && f.max_element() > 0.0 && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light) {
+                if same_side
+                    && f.max_element() > 0.0
+                    && visible(scene, hit.p, sp.n_geo, hit.offset_scale, ls.p_light, ls.n_light)
+                {
                     let w = if ls.is_delta {
                         1.0
                     } else {
@@ -161,7 +166,7 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         prev_delta = s.is_delta;
         prev_pdf = s.pdf;
         prev_p = hit.p;
-        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
     }
     if l.is_finite() {
         l

@@ -228,7 +228,7 @@ pub(super) fn first_diffuse_hit(
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         let s = bsdf.sample(sp.frame.to_local(wo), rng.uniform(), rng.uniform2())?;
         let wi = sp.frame.to_world(s.wi);
-        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
     }
     None
 }
@@ -460,7 +460,7 @@ fn trace_gather(
         };
         beta *= smp.weight / (smp.eta * smp.eta);
         let wi = sp.frame.to_world(smp.wi);
-        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
     }
     (Rgb::ZERO, None)
 }
@@ -509,7 +509,7 @@ fn camera_sample(
             };
             beta *= smp.weight / (smp.eta * smp.eta);
             let wi = sp.frame.to_world(smp.wi);
-            ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+            ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
             continue;
         }
         if s.visualize_global_map {
@@ -536,7 +536,7 @@ fn camera_sample(
             let f = bsdf.eval(wo_l, wi_l);
             if ls.wi.dot(sp.n_geo) > 0.0
                 && f.max_element() > 0.0
-                && visible(scene, hit.p, sp.n_geo, ls.p_light, ls.n_light)
+                && visible(scene, hit.p, sp.n_geo, hit.offset_scale, ls.p_light, ls.n_light)
             {
                 let w = if ls.is_delta {
                     1.0
@@ -567,7 +567,7 @@ fn camera_sample(
             if wi.dot(sp.n_geo) <= 0.0 {
                 continue;
             }
-            let gray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+            let gray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
             let (l, first) = trace_gather(scene, maps, s, gray, rng, scratch);
             let w = beta * smp.weight / n_gather;
             c.indirect += w * l;

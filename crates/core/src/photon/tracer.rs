@@ -254,7 +254,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
     let origin = if e.n == Vec3::ZERO {
         e.origin
     } else {
-        spawn_origin(e.origin, e.n, e.dir)
+        spawn_origin(e.origin, e.n, e.dir, 0.0)
     };
     let mut ray = Ray::new(origin, e.dir);
     let mut flux = e.flux;
@@ -312,7 +312,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         if flux.max_element() > old_max * (1.0 + 1e-5) {
             out.flux_increases += 1;
         }
-        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi), wi);
+        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
     }
 }
 

@@ -25,9 +25,19 @@ pub struct Hit {
     pub b2: f32,
 }
 
+/// The BVH is built over the triangles mapped to a unit-sized frame
+/// (`(p − centre) · scale`), and rays are mapped the same way for
+/// traversal; triangles are intersected in world space. obvhs's CWBVH
+/// traversal clamps the entry distance of every node box to an absolute
+/// 1e-4, which in world units lost most hits of a scene 10⁻⁴ in size and all
+/// of one 10⁻⁵ in size (tests/render_tests/tests/robustness.rs); in the unit
+/// frame that clamp is 10⁻⁴ of the scene's size whatever its scale.
 pub struct Accel {
     bvh: Option<CwBvh>,
     tris: Vec<TriAccel>,
+    centre: Vec3A,
+    /// World → BVH distance factor.
+    scale: f32,
 }
 
 impl Accel {
@@ -39,16 +49,33 @@ impl Accel {
                 Accel {
                     bvh: None,
                     tris: Vec::new(),
+                    centre: Vec3A::ZERO,
+                    scale: 1.0,
                 },
                 Vec::new(),
             );
         }
+        let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+        for t in &triangles {
+            for v in t {
+                lo = lo.min((*v).into());
+                hi = hi.max((*v).into());
+            }
+        }
+        let centre = (lo + hi) * 0.5;
+        let half_diagonal = ((hi - lo) * 0.5).length();
+        let scale = if half_diagonal.is_finite() && half_diagonal > 0.0 {
+            1.0 / half_diagonal
+        } else {
+            1.0
+        };
+        let to_bvh = |v: Vec3| (Vec3A::from(v) - centre) * scale;
         let obvhs_tris: Vec<Triangle> = triangles
             .iter()
             .map(|t| Triangle {
-                v0: t[0].into(),
-                v1: t[1].into(),
-                v2: t[2].into(),
+                v0: to_bvh(t[0]),
+                v1: to_bvh(t[1]),
+                v2: to_bvh(t[2]),
             })
             .collect();
         // No pre-splits: `primitive_indices` is then a permutation and each
@@ -67,7 +94,27 @@ impl Accel {
                 }
             })
             .collect();
-        (Accel { bvh: Some(bvh), tris }, order)
+        (
+            Accel {
+                bvh: Some(bvh),
+                tris,
+                centre,
+                scale,
+            },
+            order,
+        )
+    }
+
+    /// The traversal ray in the BVH's unit frame, with a unit direction
+    /// (obvhs's node clamp is in its ray's t units), and the factor `k`
+    /// with `t_bvh = t_world · k` for the world ray `origin + t·dir`.
+    fn bvh_ray(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> (obvhs::ray::Ray, f32) {
+        let len = dir.length();
+        let k = self.scale * len;
+        (
+            obvhs::ray::Ray::new((origin - self.centre) * self.scale, dir / len, 0.0, t_max * k),
+            k,
+        )
     }
 
     pub fn len(&self) -> usize {
@@ -108,23 +155,26 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return None;
         }
-        let r = obvhs::ray::Ray::new(origin, dir, 0.0, ray.t_max);
+        let (r, k) = self.bvh_ray(origin, dir, ray.t_max);
         let mut rh = RayHit::none();
-        let mut best = (0.0f32, 0.0f32);
+        let mut best = (0.0f32, 0.0f32, 0.0f32);
         let hit = bvh.ray_traverse(r, &mut rh, |r, id| {
-            match Self::intersect_tri(&self.tris[id], r.origin, r.direction, r.tmax) {
-                Some((t, b1, b2)) => {
-                    best = (b1, b2);
-                    t
+            match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
+                // Only a hit the traversal will accept (t·k below its
+                // current closest) may update the barycentrics.
+                Some((t, b1, b2)) if t * k < r.tmax => {
+                    best = (t, b1, b2);
+                    t * k
                 }
+                Some(_) => f32::INFINITY,
                 None => f32::INFINITY,
             }
         });
         hit.then_some(Hit {
             prim: rh.primitive_id,
-            t: rh.t,
-            b1: best.0,
-            b2: best.1,
+            t: best.0,
+            b1: best.1,
+            b2: best.2,
         })
     }
 
@@ -138,10 +188,10 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return false;
         }
-        let r = obvhs::ray::Ray::new(origin, dir, 0.0, t_max);
+        let (r, k) = self.bvh_ray(origin, dir, t_max);
         !bvh.ray_traverse_miss(r, |r, id| {
-            match Self::intersect_tri(&self.tris[id], r.origin, r.direction, r.tmax) {
-                Some((t, _, _)) => t,
+            match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
+                Some((t, _, _)) => t * k,
                 None => f32::INFINITY,
             }
         })

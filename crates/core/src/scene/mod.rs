@@ -215,6 +215,9 @@ pub struct SurfaceHit {
     pub prim: u32,
     /// Light index when the triangle is emissive.
     pub light: Option<u32>,
+    /// Largest vertex coordinate magnitude of the triangle: the scale of
+    /// the hit's rounding error, for ray offsets.
+    pub offset_scale: f32,
 }
 
 impl Scene {
@@ -403,6 +406,7 @@ impl Scene {
             material: s.material,
             prim: hit.prim,
             light: (s.light != u32::MAX).then_some(s.light),
+            offset_scale: self.offset_scale(hit.prim),
         }
     }
 
@@ -423,7 +427,16 @@ impl Scene {
             material: s.material,
             prim,
             light: (s.light != u32::MAX).then_some(s.light),
+            offset_scale: self.offset_scale(prim),
         }
+    }
+
+    /// See [`SurfaceHit::offset_scale`].
+    fn offset_scale(&self, prim: u32) -> f32 {
+        self.accel
+            .vertices(prim)
+            .iter()
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
     }
 
     pub fn material(&self, hit: &SurfaceHit) -> &Material {
