@@ -46,7 +46,7 @@ fn incoherent_rays(scene: &Scene) -> Vec<Ray> {
                 d = -d; // leave on the side the camera ray came from
             }
             let n = if d.dot(hit.n_geo) > 0.0 { hit.n_geo } else { -hit.n_geo };
-            out.push(Ray::new(offset_ray_origin(hit.p, n), d));
+            out.push(Ray::new(offset_ray_origin(hit.p, n, hit.offset_scale), d));
         }
     }
     out

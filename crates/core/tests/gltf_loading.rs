@@ -222,3 +222,50 @@ fn missing_normals_are_computed_and_no_camera_gets_a_default() {
     assert!((c.forward() + photonmap::glam::Vec3::Z).length() < 1e-5);
     assert!(c.position.z > scene.bounds.max.z);
 }
+
+/// A PNG whose header declares `w × h` pixels and has no pixel data.
+fn png_header_only(w: u32, h: u32) -> Vec<u8> {
+    fn crc32(data: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in data {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            }
+        }
+        !c
+    }
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend(w.to_be_bytes());
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 6, 0, 0, 0]); // 8-bit RGBA
+    let mut out = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    out.extend(13u32.to_be_bytes());
+    out.extend(&ihdr);
+    out.extend(crc32(&ihdr).to_be_bytes());
+    out.extend(0u32.to_be_bytes());
+    out.extend(b"IEND");
+    out.extend(crc32(b"IEND").to_be_bytes());
+    out
+}
+
+#[test]
+fn bad_textures_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("notimage.png"), "this is not a picture").unwrap();
+    std::fs::write(d.join("huge.png"), png_header_only(200_000, 200_000)).unwrap();
+    for (uri, expect) in [
+        ("missing.png", "missing.png"),
+        ("notimage.png", "notimage.png"),
+        ("huge.png", "huge.png"),
+    ] {
+        let p = broken_copy(d, "cornell-diffuse", |j| {
+            j["images"] = serde_json::json!([{ "uri": uri }]);
+            j["textures"] = serde_json::json!([{ "source": 0 }]);
+            j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
+        });
+        let msg = error_of(&p);
+        assert!(msg.contains(expect), "{uri}: {msg}");
+    }
+}

@@ -3,7 +3,8 @@
 //! header and JSON chunk, and hostile numbers put into the kit scenes' JSON
 //! (sizes, counts, offsets, indices). The loader must answer `Ok` or a
 //! `LoadError` naming the file — never panic, never allocate without bound.
-//! (A coverage-guided cargo-fuzz target is not set up yet: docs/robustness.md.)
+//! The coverage-guided fuzzer (`fuzz/`, `scripts/fuzz.sh`) starts from the
+//! seeds in `fuzz/seeds/`, which are also mutated here.
 
 use photonmap::rng::Rng;
 use photonmap::scene::{default_scene, load_gltf_slice};
@@ -119,4 +120,36 @@ fn hostile_numbers_in_gltf_json_are_errors_or_harmless() {
         }
     }
     assert!(cases > 200, "{cases}");
+}
+
+fn seeds() -> Vec<(String, Vec<u8>)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/seeds");
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
+        .expect("fuzz/seeds")
+        .map(|e| e.expect("dir entry").path())
+        .map(|p| (p.display().to_string(), std::fs::read(&p).expect("seed")))
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn fuzz_seeds_load_and_their_mutants_never_panic() {
+    let seeds = seeds();
+    assert!(seeds.len() >= 3);
+    let mut rng = Rng::for_key(0x5eed5, 0, 0);
+    for (name, bytes) in &seeds {
+        assert!(load(bytes, None, name), "seed {name} should load");
+        for case in 0..400 {
+            let mut m = bytes.clone();
+            for _ in 0..1 + case % 3 {
+                let at = (rng.uniform() * m.len() as f32) as usize % m.len();
+                m[at] = (rng.uniform() * 256.0) as u8;
+            }
+            load(&m, None, &format!("{name} mutant {case}"));
+        }
+        for len in 0..bytes.len() {
+            load(&bytes[..len], None, &format!("{name} truncated to {len}"));
+        }
+    }
 }

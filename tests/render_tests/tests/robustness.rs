@@ -521,3 +521,46 @@ fn random_scenes_render_finite() {
         let _ = render_both(desc);
     }
 }
+
+/// A generated 10-million-triangle height field (a wavy grid) builds and
+/// renders without a NaN. Heavy (≈2 GB, a minute on 2 cores): ignored in CI,
+/// `cargo test -p render_tests --test robustness -- --ignored ten_million`.
+#[test]
+#[ignore = "heavy: 10 million triangles"]
+fn ten_million_triangles() {
+    let n = 2237usize; // n² quads × 2 ≈ 10.0 M triangles
+    let h = |i: usize, j: usize| 0.02 * ((i as f32 * 0.05).sin() + (j as f32 * 0.07).cos());
+    let v = |i: usize, j: usize| vec3(i as f32 / n as f32 - 0.5, h(i, j), j as f32 / n as f32 - 0.5);
+    let mut triangles = Vec::with_capacity(2 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+            let t = |p: [Vec3; 3]| TriangleDesc {
+                positions: p,
+                normals: None,
+                uvs: None,
+                material: 0,
+                instance: 0,
+            };
+            triangles.push(t([a, c, b]));
+            triangles.push(t([a, d, c]));
+        }
+    }
+    assert!(triangles.len() >= 10_000_000);
+    let scene = Scene::build(SceneDescription {
+        name: "ten-million".into(),
+        triangles,
+        materials: vec![diffuse(0.6, 0.0)],
+        lights: vec![PunctualLight::Point {
+            position: vec3(0.0, 1.0, 0.0),
+            intensity: Rgb::splat(2.0),
+        }],
+        camera: Some(Camera::look_at(vec3(0.0, 0.6, 0.9), Vec3::ZERO, Vec3::Y, 0.8)),
+        ..SceneDescription::default()
+    });
+    assert_eq!(scene.stats.triangles, 2 * n * n);
+    for m in [Method::PathTracer, Method::PhotonMapper] {
+        let img = render_image(&scene, &settings(&scene, m, (32, 24), 1, 1));
+        assert!(img.mean().x > 0.0);
+    }
+}

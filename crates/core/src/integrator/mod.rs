@@ -28,7 +28,8 @@ use std::time::{Duration, Instant};
 /// count in the robustness tests; release builds pay nothing.
 static NONFINITE: AtomicU64 = AtomicU64::new(0);
 
-/// See [`NONFINITE`]: always 0 in release builds.
+/// Non-finite values the integrators caught and zeroed so far (counted in
+/// debug-assertion builds only: always 0 in release builds).
 pub fn nonfinite_count() -> u64 {
     NONFINITE.load(Ordering::Relaxed)
 }
