@@ -269,3 +269,27 @@ fn bad_textures_give_clear_errors() {
         assert!(msg.contains(expect), "{uri}: {msg}");
     }
 }
+
+#[test]
+fn every_perspective_camera_is_kept_with_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        let cams = j["cameras"].as_array().unwrap().len();
+        j["cameras"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({ "type": "perspective", "name": "second", "perspective": { "yfov": 0.5, "znear": 0.1 } }));
+        j["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({ "camera": cams, "translation": [0.0, 1.0, 5.0] }));
+        let n = j["nodes"].as_array().unwrap().len() - 1;
+        j["scenes"][0]["nodes"].as_array_mut().unwrap().push(n.into());
+    });
+    let scene = photonmap::Scene::build(load_gltf(&p).unwrap());
+    assert_eq!(scene.cameras.len(), 2, "{:?}", scene.cameras);
+    assert_eq!(scene.cameras[0].1, scene.camera, "the first is the scene camera");
+    assert_eq!(scene.cameras[1].0, "second");
+    assert!((scene.cameras[1].1.yfov - 0.5).abs() < 1e-6);
+    assert!((scene.cameras[1].1.position - photonmap::glam::Vec3::new(0.0, 1.0, 5.0)).length() < 1e-5);
+}

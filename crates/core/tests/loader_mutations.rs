@@ -122,10 +122,10 @@ fn hostile_numbers_in_gltf_json_are_errors_or_harmless() {
     assert!(cases > 200, "{cases}");
 }
 
-fn seeds() -> Vec<(String, Vec<u8>)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/seeds");
+fn files_in(sub: &str) -> Vec<(String, Vec<u8>)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(sub);
     let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
-        .expect("fuzz/seeds")
+        .expect("fuzz directory")
         .map(|e| e.expect("dir entry").path())
         .map(|p| (p.display().to_string(), std::fs::read(&p).expect("seed")))
         .collect();
@@ -135,7 +135,7 @@ fn seeds() -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn fuzz_seeds_load_and_their_mutants_never_panic() {
-    let seeds = seeds();
+    let seeds = files_in("seeds");
     assert!(seeds.len() >= 3);
     let mut rng = Rng::for_key(0x5eed5, 0, 0);
     for (name, bytes) in &seeds {
@@ -151,5 +151,16 @@ fn fuzz_seeds_load_and_their_mutants_never_panic() {
         for len in 0..bytes.len() {
             load(&bytes[..len], None, &format!("{name} truncated to {len}"));
         }
+    }
+}
+
+/// Inputs the cargo-fuzz target found crashing (kept in `fuzz/regressions/`):
+/// each is now a clear error.
+#[test]
+fn fuzz_regressions_are_errors() {
+    let found = files_in("regressions");
+    assert!(!found.is_empty());
+    for (name, bytes) in &found {
+        assert!(!load(bytes, None, name), "{name} should be rejected");
     }
 }

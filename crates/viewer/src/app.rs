@@ -684,9 +684,27 @@ impl ViewerApp {
             {
                 self.orbit.yfov = fov.to_radians();
             }
-            if ui.button("Scene camera").on_hover_text("The camera the scene file defines").clicked() {
-                self.orbit = OrbitCamera::from_camera(&self.scene.scene.camera, &self.scene.scene.bounds);
-            }
+            ui.horizontal(|ui| {
+                if ui.button("Scene camera").on_hover_text("The camera the scene file defines").clicked() {
+                    self.orbit = OrbitCamera::from_camera(&self.scene.scene.camera, &self.scene.scene.bounds);
+                }
+                let cams = &self.scene.scene.cameras;
+                if cams.len() > 1 {
+                    let mut pick = None;
+                    egui::ComboBox::from_label("Cameras")
+                        .selected_text(format!("{} in file", cams.len()))
+                        .show_ui(ui, |ui| {
+                            for (i, (name, _)) in cams.iter().enumerate() {
+                                if ui.selectable_label(false, name).clicked() {
+                                    pick = Some(i);
+                                }
+                            }
+                        });
+                    if let Some(i) = pick {
+                        self.orbit = OrbitCamera::from_camera(&cams[i].1, &self.scene.scene.bounds);
+                    }
+                }
+            });
             ui.weak("Drag: orbit · right/middle drag: pan · wheel: zoom · WASD/QE: fly");
             ui.separator();
             ui.heading("Display");

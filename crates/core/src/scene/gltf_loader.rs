@@ -59,7 +59,11 @@ pub fn load_gltf_slice(
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_err)?;
+    check_glb_header(bytes).map_err(invalid)?;
+    let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice_without_validation(bytes)).map_err(|_| {
+        invalid("malformed glTF that the parser could not report properly (it panicked; please report the file)".into())
+    })?;
+    let gltf::Gltf { document, blob } = parsed.map_err(parse_err)?;
     let mut root = document.into_json();
     let unsupported: Vec<&str> = root
         .extensions_required
@@ -96,6 +100,27 @@ pub fn load_gltf_slice(
     })
 }
 
+/// The GLB header's declared length must cover the header itself: the gltf
+/// crate subtracts 12 from it unchecked (an overflow panic in debug builds;
+/// found by the cargo-fuzz target).
+fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
+    if bytes.len() >= 4 && &bytes[..4] == b"glTF" {
+        let Some(len) = bytes.get(8..12) else {
+            return Err(format!(
+                "GLB file of {} bytes is shorter than its 12-byte header",
+                bytes.len()
+            ));
+        };
+        let declared = u32::from_le_bytes([len[0], len[1], len[2], len[3]]);
+        if declared < 12 {
+            return Err(format!(
+                "GLB header declares a total length of {declared} bytes, less than the header"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Index and count checks the gltf crate's validation relies on without
 /// checking them itself (it indexes with them).
 fn precheck(root: &gltf::json::Root) -> Result<(), String> {
@@ -109,6 +134,18 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
                 "accessor {i} declares {} elements, more than any buffer can hold",
                 a.count.0
             ));
+        }
+    }
+    for (i, img) in root.images.iter().enumerate() {
+        match (&img.buffer_view, &img.uri) {
+            (Some(v), _) if v.value() >= root.buffer_views.len() => {
+                return Err(format!("image {i} refers to buffer view {}, which does not exist", v.value()));
+            }
+            (Some(_), _) if img.mime_type.is_none() => {
+                return Err(format!("image {i} is stored in a buffer view but has no mimeType"));
+            }
+            (None, None) => return Err(format!("image {i} has neither a uri nor a bufferView")),
+            _ => {}
         }
     }
     for (m, mesh) in root.meshes.iter().enumerate() {
@@ -431,11 +468,19 @@ impl Loader<'_> {
         if let Some(mesh) = node.mesh() {
             self.mesh(&mesh, world)?;
         }
-        if camera.is_none()
-            && let Some(cam) = node.camera()
-        {
+        if let Some(cam) = node.camera() {
             match cam.projection() {
-                gltf::camera::Projection::Perspective(p) => *camera = Some(Camera::from_world_matrix(world, p.yfov())),
+                gltf::camera::Projection::Perspective(p) => {
+                    let c = Camera::from_world_matrix(world, p.yfov());
+                    let name = cam
+                        .name()
+                        .or(node.name())
+                        .map_or_else(|| format!("camera {}", self.desc.cameras.len() + 1), str::to_string);
+                    self.desc.cameras.push((name, c));
+                    if camera.is_none() {
+                        *camera = Some(c);
+                    }
+                }
                 gltf::camera::Projection::Orthographic(_) => self.desc.warnings.push(format!(
                     "node {}: orthographic cameras are not supported, skipped",
                     node.index()

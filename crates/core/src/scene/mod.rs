@@ -105,6 +105,9 @@ pub struct SceneDescription {
     pub textures: Vec<Texture>,
     pub lights: Vec<PunctualLight>,
     pub camera: Option<Camera>,
+    /// Every perspective camera in the file, named, in node order (the
+    /// first is `camera`).
+    pub cameras: Vec<(String, Camera)>,
     /// Image size the file asks for (`scenes[0].extras.image_width/height`).
     pub image_size: Option<(u32, u32)>,
     /// Messages worth showing the user (ignored extensions, dropped data).
@@ -192,6 +195,8 @@ pub struct Scene {
     pub lights: Vec<Light>,
     pub light_sampler: LightSampler,
     pub camera: Camera,
+    /// The file's cameras with their names (`camera` first), for viewers.
+    pub cameras: Vec<(String, Camera)>,
     pub bounds: Bounds,
     pub image_size: Option<(u32, u32)>,
     pub warnings: Vec<String>,
@@ -231,6 +236,7 @@ impl Scene {
             textures,
             lights: punctual,
             camera,
+            mut cameras,
             image_size,
             mut warnings,
         } = desc;
@@ -285,6 +291,9 @@ impl Scene {
                 position: c.position - shift,
                 ..c
             });
+            for (_, c) in &mut cameras {
+                c.position -= shift;
+            }
             let punctual = punctual
                 .into_iter()
                 .map(|l| match l {
@@ -367,6 +376,11 @@ impl Scene {
             lights,
             light_sampler,
             camera,
+            cameras: if cameras.is_empty() {
+                vec![("scene camera".to_string(), camera)]
+            } else {
+                cameras
+            },
             bounds,
             image_size,
             warnings,
