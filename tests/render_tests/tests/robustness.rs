@@ -564,3 +564,74 @@ fn ten_million_triangles() {
         assert!(img.mean().x > 0.0);
     }
 }
+
+mod generated {
+    //! proptest: random small scenes (triangles of any size and place,
+    //! random materials, lights and camera) render with finite pixels;
+    //! proptest shrinks a failure to a minimal scene.
+    use super::*;
+    use proptest::prelude::*;
+
+    fn v3(range: f32) -> impl Strategy<Value = Vec3> {
+        (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| vec3(x, y, z))
+    }
+
+    fn material() -> impl Strategy<Value = Material> {
+        prop_oneof![
+            (0.0f32..1.0, 0.0f32..4.0).prop_map(|(a, e)| diffuse(a, e)),
+            Just(glass()),
+            Just(mirror()),
+            (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0).prop_map(|(m, r, c)| Material {
+                metallic: m,
+                roughness: r,
+                base_color: Rgb::splat(c),
+                ..Material::default()
+            }),
+        ]
+    }
+
+    prop_compose! {
+        fn scene()(
+            scale in prop_oneof![Just(1e-3f32), Just(1.0f32), Just(1e3f32)],
+            tris in prop::collection::vec((v3(1.0), v3(1.0), v3(1.0), 0u32..3, any::<bool>()), 1..24),
+            mats in prop::collection::vec(material(), 3),
+            light in prop::option::of((v3(2.0), 0.0f32..20.0)),
+            eye in v3(3.0),
+            fov in 0.2f32..2.5,
+        ) -> SceneDescription {
+            SceneDescription {
+                name: "proptest".into(),
+                triangles: tris
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, (a, b, c, m, bad_normals))| TriangleDesc {
+                        positions: [a * scale, b * scale, c * scale],
+                        normals: bad_normals.then_some([Vec3::ZERO, Vec3::NAN, -a]),
+                        uvs: None,
+                        material: m,
+                        instance: i as u32 % 2,
+                    })
+                    .collect(),
+                materials: mats,
+                lights: light
+                    .map(|(p, i)| PunctualLight::Point { position: p * scale, intensity: Rgb::splat(i * scale * scale) })
+                    .into_iter()
+                    .collect(),
+                camera: Some(Camera::look_at(eye * scale + Vec3::splat(1e-3 * scale), Vec3::ZERO, Vec3::Y, fov)),
+                ..SceneDescription::default()
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+        #[test]
+        fn random_scenes_render_finite(desc in scene()) {
+            let scene = Scene::build(desc);
+            for m in [Method::PathTracer, Method::PhotonMapper] {
+                let img = render(&scene, &settings(&scene, m, (12, 9), 1, 1), &RenderControl::default()).film.image();
+                prop_assert!(img.pixels.iter().all(|p| p.is_finite() && p.min_element() >= 0.0));
+            }
+        }
+    }
+}

@@ -136,10 +136,31 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
             ));
         }
     }
+    for (i, v) in root.buffer_views.iter().enumerate() {
+        let Some(buffer) = root.buffers.get(v.buffer.value()) else {
+            return Err(format!(
+                "buffer view {i} refers to buffer {}, which does not exist",
+                v.buffer.value()
+            ));
+        };
+        let end = v.byte_offset.map_or(0, |o| o.0).checked_add(v.byte_length.0);
+        if end.is_none_or(|e| e > buffer.byte_length.0) {
+            return Err(format!(
+                "buffer view {i} (offset {}, length {}) runs past the end of buffer {} ({} bytes)",
+                v.byte_offset.map_or(0, |o| o.0),
+                v.byte_length.0,
+                v.buffer.value(),
+                buffer.byte_length.0
+            ));
+        }
+    }
     for (i, img) in root.images.iter().enumerate() {
         match (&img.buffer_view, &img.uri) {
             (Some(v), _) if v.value() >= root.buffer_views.len() => {
-                return Err(format!("image {i} refers to buffer view {}, which does not exist", v.value()));
+                return Err(format!(
+                    "image {i} refers to buffer view {}, which does not exist",
+                    v.value()
+                ));
             }
             (Some(_), _) if img.mime_type.is_none() => {
                 return Err(format!("image {i} is stored in a buffer view but has no mimeType"));
@@ -161,18 +182,38 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
                     "mesh {m} primitive {p} refers to accessor {a}, but the file has {n_acc} accessor(s)"
                 ));
             }
-            if let Some(ix) = &prim.indices {
-                use gltf::json::accessor::{ComponentType, GenericComponentType};
-                use gltf::json::validation::Checked;
-                let ok = matches!(
-                    root.accessors[ix.value()].component_type,
-                    Checked::Valid(GenericComponentType(
-                        ComponentType::U8 | ComponentType::U16 | ComponentType::U32
-                    ))
-                );
+            use gltf::json::accessor::{ComponentType as C, GenericComponentType as G, Type as T};
+            use gltf::json::mesh::Semantic;
+            use gltf::json::validation::Checked;
+            // The readers we use assume these layouts (debug assertions in
+            // the gltf crate; garbage in release builds; found by cargo-fuzz).
+            for (sem, acc) in &prim.attributes {
+                let a = &root.accessors[acc.value()];
+                let (ty, ct) = (&a.type_, &a.component_type);
+                let ok = match sem {
+                    Checked::Valid(Semantic::Positions | Semantic::Normals) => {
+                        matches!((ty, ct), (Checked::Valid(T::Vec3), Checked::Valid(G(C::F32))))
+                    }
+                    Checked::Valid(Semantic::TexCoords(_)) => matches!(
+                        (ty, ct),
+                        (Checked::Valid(T::Vec2), Checked::Valid(G(C::F32 | C::U8 | C::U16)))
+                    ),
+                    _ => true,
+                };
                 if !ok {
                     return Err(format!(
-                        "mesh {m} primitive {p}: index accessor {} is not of unsigned byte, short or int type",
+                        "mesh {m} primitive {p}: accessor {} has the wrong type or component type for its attribute",
+                        acc.value()
+                    ));
+                }
+            }
+            if let Some(ix) = &prim.indices {
+                let a = &root.accessors[ix.value()];
+                let ok = matches!(a.type_, Checked::Valid(T::Scalar))
+                    && matches!(a.component_type, Checked::Valid(G(C::U8 | C::U16 | C::U32)));
+                if !ok {
+                    return Err(format!(
+                        "mesh {m} primitive {p}: index accessor {} is not a scalar of unsigned byte, short or int",
                         ix.value()
                     ));
                 }
