@@ -741,7 +741,6 @@ impl ViewerApp {
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("Progress");
             let s = &self.stats;
-            let elapsed = self.job_started.elapsed().as_secs_f64();
             egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
                 row(ui, "Passes", s.passes.to_string());
                 row(ui, "Samples / pixel", self.acc.beauty.samples_per_pixel().to_string());
@@ -782,11 +781,7 @@ impl ViewerApp {
                         format!("{:.2} ms (max {:.1})", mean * 1e3, max * 1e3),
                     );
                 }
-                row(
-                    ui,
-                    "Status",
-                    status_text(self.paused, self.worker.as_ref(), elapsed).to_string(),
-                );
+                row(ui, "Status", status_text(self.paused, self.worker.as_ref()).to_string());
             });
             if let Some(pm) = &self.latest {
                 if pm.stats.caustics_skipped {
@@ -1172,7 +1167,7 @@ pub fn frame_stats(times: &VecDeque<f32>) -> Option<(f32, f32)> {
     Some((mean, max))
 }
 
-fn status_text(paused: bool, worker: Option<&Worker>, _elapsed: f64) -> &'static str {
+fn status_text(paused: bool, worker: Option<&Worker>) -> &'static str {
     match (paused, worker) {
         (true, _) => "paused",
         (false, None) => "not rendering",

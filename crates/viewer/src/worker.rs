@@ -376,16 +376,12 @@ impl WorkerState {
         let seed = job.config.seed;
         let key = (job.scene_id, s);
         let cached = self.cache.as_ref().filter(|c| c.key == key);
-        let (maps, radii, gathering_skipped) = match cached {
-            Some(c) if pass == 0 => (c.pass0.clone(), c.radii, c.gathering_skipped),
+        let (maps, gathering_skipped) = match cached {
+            Some(c) if pass == 0 => (c.pass0.clone(), c.gathering_skipped),
             Some(c) => {
                 let (radii, skip) = (c.radii, c.gathering_skipped);
-                let mut s2 = s;
-                if skip {
-                    s2.gather_rays = 0;
-                }
-                let traced = trace_pass_maps(scene, &s2, seed, pass);
-                (Arc::new(build_pass(&s2, traced, pass, radii)), radii, skip)
+                let traced = trace_pass_maps(scene, &s, seed, pass);
+                (Arc::new(build_pass(&s, traced, pass, radii)), skip)
             }
             None => {
                 let traced = trace_pass_maps(scene, &s, seed, 0);
@@ -401,14 +397,13 @@ impl WorkerState {
                     gathering_skipped: skip,
                 });
                 if pass == 0 {
-                    (pass0, radii, skip)
+                    (pass0, skip)
                 } else {
                     let traced = trace_pass_maps(scene, &s, seed, pass);
-                    (Arc::new(build_pass(&s, traced, pass, radii)), radii, skip)
+                    (Arc::new(build_pass(&s, traced, pass, radii)), skip)
                 }
             }
         };
-        let _ = radii;
         if gathering_skipped {
             s.gather_rays = 0;
         }
