@@ -6,8 +6,8 @@
 //! Snapshots live in `tests/snapshots/`; `UPDATE_SNAPSHOTS=1 cargo test -p
 //! photonmap-viewer --test ui` rewrites them (look at them before committing).
 
-use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
 use photonmap::glam::Vec2;
 use photonmap::integrator::{build_pass, initial_radii, render_pm_pass, trace_pass_maps};
 use photonmap_viewer::accumulation::PassData;
@@ -74,6 +74,14 @@ fn harness(render: bool) -> Harness<'static, ViewerApp> {
         })
 }
 
+/// Compares with the committed snapshot. A little slack for anti-aliasing
+/// differences of lavapipe on another CPU (its JIT picks the vector width):
+/// up to 200 of the 640 000 pixels may differ by more than 1.0; a change of
+/// view or layout moves many thousands.
+fn snapshot(h: &mut Harness<'static, ViewerApp>, name: &str) {
+    h.snapshot_options(name, &SnapshotOptions::default().threshold(1.0).max_failed_pixels(200));
+}
+
 /// A harness showing the injected pass, with no worker.
 fn injected() -> Harness<'static, ViewerApp> {
     let mut h = harness(false);
@@ -93,7 +101,7 @@ fn panels_and_the_beauty_view() {
     h.get_by_label("Passes");
     h.get_by_label("Global radius");
     h.get_by_label("Global photons");
-    h.snapshot("beauty");
+    snapshot(&mut h, "beauty");
 }
 
 #[test]
@@ -105,7 +113,7 @@ fn view_buttons_switch_the_view() {
     assert_eq!(h.state().view, View::Caustic);
     let after = h.state().display_pixels().expect("caustic pixels");
     assert_ne!(before, after, "the caustic view should differ from beauty");
-    h.snapshot("caustic");
+    snapshot(&mut h, "caustic");
 }
 
 #[test]
@@ -114,10 +122,10 @@ fn split_view_shows_caustic_and_global_sides() {
     h.state_mut().view = View::Split;
     h.state_mut().display.split = 0.35;
     h.run();
-    h.snapshot("split");
+    snapshot(&mut h, "split");
     h.state_mut().view = View::FalseColour;
     h.run();
-    h.snapshot("false_colour");
+    snapshot(&mut h, "false_colour");
 }
 
 #[test]
@@ -138,7 +146,7 @@ fn probe_on_a_known_pixel() {
     );
     assert!(p.global.estimate.is_finite());
     h.get_by_label("photons found");
-    h.snapshot("probe");
+    snapshot(&mut h, "probe");
 }
 
 #[test]
@@ -146,7 +154,7 @@ fn photons_overlay_draws() {
     let mut h = injected();
     h.state_mut().display.show_photons = true;
     h.run();
-    h.snapshot("photons");
+    snapshot(&mut h, "photons");
 }
 
 #[test]
@@ -161,7 +169,7 @@ fn a_broken_file_shows_an_error_and_keeps_the_scene() {
     assert_eq!(h.state().scene().id, 0, "the default scene must stay loaded");
     assert_eq!(h.state().accumulation().passes, 1, "nothing rendered is lost");
     h.get_by_label_contains("broken.glb");
-    h.snapshot("bad_file");
+    snapshot(&mut h, "bad_file");
     h.get_by_label("Dismiss").click();
     h.run();
     assert!(h.state().error.is_none());
