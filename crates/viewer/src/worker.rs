@@ -60,6 +60,22 @@ pub struct PassStats {
     pub photon_time: Duration,
 }
 
+impl PassStats {
+    /// The stats of a pass with `maps` on `scene`.
+    pub fn of(scene: &Scene, maps: &PassMaps, gathering_skipped: bool, photon_time: Duration) -> PassStats {
+        PassStats {
+            photons_global: maps.traced_global,
+            photons_caustic: maps.traced_caustic,
+            global_radius: maps.global_radius,
+            caustic_radius: maps.caustic_radius,
+            map_bytes: maps.global.memory_bytes() + maps.caustic.memory_bytes(),
+            caustics_skipped: !scene.caustics_possible(),
+            gathering_skipped,
+            photon_time,
+        }
+    }
+}
+
 /// One finished pass.
 pub struct PassUpdate {
     pub generation: u64,
@@ -416,16 +432,7 @@ impl WorkerState {
         let radius_map = job
             .radius_map
             .then(|| knn_radius_image(scene, &job.camera, &maps.global, &s, s.k_global, job.size));
-        let stats = PassStats {
-            photons_global: maps.traced_global,
-            photons_caustic: maps.traced_caustic,
-            global_radius: maps.global_radius,
-            caustic_radius: maps.caustic_radius,
-            map_bytes: maps.global.memory_bytes() + maps.caustic.memory_bytes(),
-            caustics_skipped: !scene.caustics_possible(),
-            gathering_skipped,
-            photon_time,
-        };
+        let stats = PassStats::of(scene, &maps, gathering_skipped, photon_time);
         let photons = Arc::new(sample_photons(&maps, 20_000));
         Some(PassUpdate {
             generation: g,

@@ -29,16 +29,7 @@ fn injected_pass(scene: &LoadedScene, generation: u64) -> PassUpdate {
     let radii = initial_radii(sc, &s, 1, SIZE, &traced);
     let maps = build_pass(&s, traced, 0, radii);
     let sums = render_pm_pass(sc, &sc.camera, &maps, &s, SIZE, 1, 0, &|| false).expect("not stopped");
-    let stats = PassStats {
-        photons_global: maps.traced_global,
-        photons_caustic: maps.traced_caustic,
-        global_radius: maps.global_radius,
-        caustic_radius: maps.caustic_radius,
-        map_bytes: maps.global.memory_bytes() + maps.caustic.memory_bytes(),
-        caustics_skipped: false,
-        gathering_skipped: false,
-        photon_time: Duration::from_millis(250),
-    };
+    let stats = PassStats::of(sc, &maps, false, Duration::from_millis(250));
     let photons = Arc::new(sample_photons(&maps, 2_000));
     PassUpdate {
         generation,

@@ -51,14 +51,7 @@ pub fn load_gltf_slice(
     path: &Path,
     name: &str,
 ) -> Result<SceneDescription, LoadError> {
-    let invalid = |reason: String| LoadError::Invalid {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let parse_err = |e: gltf::Error| LoadError::Parse {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    };
+    let (invalid, parse_err) = (invalid_in(path), parse_error_in(path));
     check_glb_header(bytes).map_err(invalid)?;
     let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice_without_validation(bytes)).map_err(|_| {
         invalid("malformed glTF that the parser could not report properly (it panicked; please report the file)".into())
@@ -98,6 +91,22 @@ pub fn load_gltf_slice(
             "malformed glTF that the parser could not report properly (it panicked; please report the file)".into(),
         ))
     })
+}
+
+/// `LoadError::Invalid` for `path`, from a reason.
+fn invalid_in(path: &Path) -> impl Fn(String) -> LoadError + Copy + '_ {
+    move |reason| LoadError::Invalid {
+        path: path.to_path_buf(),
+        reason,
+    }
+}
+
+/// `LoadError::Parse` for `path`, from the gltf crate's error.
+fn parse_error_in(path: &Path) -> impl Fn(gltf::Error) -> LoadError + Copy + '_ {
+    move |e| LoadError::Parse {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
 }
 
 /// The GLB header's declared length must cover the header itself: the gltf
@@ -231,14 +240,7 @@ fn load_document(
     name: &str,
     warnings: Vec<String>,
 ) -> Result<SceneDescription, LoadError> {
-    let invalid = |reason: String| LoadError::Invalid {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let parse_err = |e: gltf::Error| LoadError::Parse {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    };
+    let (invalid, parse_err) = (invalid_in(path), parse_error_in(path));
     let document = gltf::Document::from_json(root).map_err(parse_err)?;
 
     let buffers = load_buffers(&document, base, blob, path)?;
