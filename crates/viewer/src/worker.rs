@@ -390,7 +390,16 @@ impl WorkerState {
         let scene = &job.scene;
         let mut s = job.config.photon_mapper(scene);
         let seed = job.config.seed;
-        let key = (job.scene_id, s);
+        // Only what the photons and the first-pass radii depend on: the
+        // global-map view and the gather rays reuse the same maps.
+        let key = (
+            job.scene_id,
+            PhotonMapperSettings {
+                visualize_global_map: false,
+                gather_rays: 0,
+                ..s
+            },
+        );
         let cached = self.cache.as_ref().filter(|c| c.key == key);
         let (maps, gathering_skipped) = match cached {
             Some(c) if pass == 0 => (c.pass0.clone(), c.gathering_skipped),
