@@ -53,13 +53,8 @@ fn transformed(desc: &SceneDescription, s: f32, t: Vec3) -> SceneDescription {
     if let Some(c) = &mut d.camera {
         c.position = c.position * s + t;
     }
-    for l in &mut d.lights {
-        match l {
-            PunctualLight::Point { position, .. } | PunctualLight::Spot { position, .. } => {
-                *position = *position * s + t
-            }
-            PunctualLight::Directional { .. } => {}
-        }
+    for p in d.lights.iter_mut().filter_map(PunctualLight::position_mut) {
+        *p = *p * s + t;
     }
     d
 }

@@ -96,6 +96,16 @@ pub enum PunctualLight {
     Directional { direction: Vec3, irradiance: Rgb },
 }
 
+impl PunctualLight {
+    /// The light's position; `None` for a directional light.
+    pub fn position_mut(&mut self) -> Option<&mut Vec3> {
+        match self {
+            PunctualLight::Point { position, .. } | PunctualLight::Spot { position, .. } => Some(position),
+            PunctualLight::Directional { .. } => None,
+        }
+    }
+}
+
 /// A scene as plain data: what the loader (or a test) describes.
 #[derive(Clone, Debug, Default)]
 pub struct SceneDescription {
@@ -296,25 +306,11 @@ impl Scene {
             }
             let punctual = punctual
                 .into_iter()
-                .map(|l| match l {
-                    PunctualLight::Point { position, intensity } => PunctualLight::Point {
-                        position: position - shift,
-                        intensity,
-                    },
-                    PunctualLight::Spot {
-                        position,
-                        direction,
-                        intensity,
-                        inner_cone,
-                        outer_cone,
-                    } => PunctualLight::Spot {
-                        position: position - shift,
-                        direction,
-                        intensity,
-                        inner_cone,
-                        outer_cone,
-                    },
-                    d @ PunctualLight::Directional { .. } => d,
+                .map(|mut l| {
+                    if let Some(p) = l.position_mut() {
+                        *p -= shift;
+                    }
+                    l
                 })
                 .collect();
             (camera, punctual)
