@@ -5,11 +5,20 @@
 
 use crate::LoadError;
 use crate::film::Image;
-use crate::integrator::{Budget, Method, PathTracerSettings, RenderControl, RenderSettings, render};
+use crate::integrator::{Budget, Method, RenderControl, RenderSettings, SettingsError, render};
 use crate::metrics::{ErrorMetrics, compare};
 use crate::scene::{Scene, load_gltf};
 use std::path::Path;
 use std::time::{Duration, Instant};
+
+/// Why a timed run could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+}
 
 /// Seconds spent in each phase of one run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -46,7 +55,7 @@ pub fn timed_run(
     method: Method,
     budget: Budget,
     seed: u64,
-) -> Result<TimedRun, LoadError> {
+) -> Result<TimedRun, BenchError> {
     let start = Instant::now();
     let desc = load_gltf(scene_path)?;
     let load_s = start.elapsed().as_secs_f64();
@@ -62,12 +71,10 @@ pub fn timed_run(
         height: reference.height,
         seed,
         budget: render_budget,
-        path_tracer: PathTracerSettings::default(),
-        method,
-        photon_mapper: None,
+        ..RenderSettings::for_scene(&scene, method)
     };
     let t = Instant::now();
-    let out = render(&scene, &settings, &RenderControl::default());
+    let out = render(&scene, &settings, &RenderControl::default())?;
     let render_total_s = t.elapsed().as_secs_f64();
     // The photon mapper reports its photon time; the rest is rendering.
     let (photon_trace_s, render_s) = match &out.pm_stats {
@@ -80,7 +87,7 @@ pub fn timed_run(
         method,
         budget_s: match budget {
             Budget::Time(d) => Some(d.as_secs_f64()),
-            Budget::Samples(_) => None,
+            Budget::Samples(_) | Budget::Unlimited => None,
         },
         elapsed_s: start.elapsed().as_secs_f64(),
         passes: out.passes,

@@ -24,6 +24,7 @@ pub mod rng;
 pub mod sampling;
 pub mod scene;
 pub mod spatial;
+pub mod sysinfo;
 
 /// Linear RGB radiometric colour.
 pub type Rgb = glam::Vec3;

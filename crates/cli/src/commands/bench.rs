@@ -87,18 +87,11 @@ fn say(bar: &ProgressBar, line: impl std::fmt::Display) {
 }
 
 fn parse_method(m: &str) -> Result<Method> {
-    match m.trim() {
-        "pt" => Ok(Method::PathTracer),
-        "pm" => Ok(Method::PhotonMapper),
-        other => bail!("unknown method {other:?} (known: pt, pm)"),
-    }
+    Method::from_short_name(m.trim()).with_context(|| format!("unknown method {:?} (known: pt, pm)", m.trim()))
 }
 
 fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::PathTracer => "pt",
-        Method::PhotonMapper => "pm",
-    }
+    m.short_name()
 }
 
 /// Reads the reference and box-filters it to the requested size.

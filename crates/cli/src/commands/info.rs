@@ -2,7 +2,9 @@
 
 use anyhow::Result;
 use clap::Args;
+use photonmap::integrator::ProgressiveRender;
 use photonmap::scene::Light;
+use photonmap::{Method, RenderSettings, Scene};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -10,6 +12,44 @@ use std::path::PathBuf;
 pub struct InfoArgs {
     /// glTF 2.0 scene (.gltf or .glb). Omit for the embedded default scene.
     pub scene: Option<PathBuf>,
+}
+
+/// What `render --method pm` does on this scene by default: photons per
+/// pass, the automatic first-pass radii (from pass 0's photons, seed 1) and
+/// whether final gathering is needed.
+fn photon_mapping_summary(o: &mut String, scene: &Scene) -> Result<()> {
+    let settings = RenderSettings::for_scene(scene, Method::PhotonMapper);
+    let budget = settings.photon_mapper.photons;
+    outln!(o, "pm photons per pass (default): global {} photon paths", budget.global_photons);
+    if scene.caustics_possible() {
+        outln!(
+            o,
+            "caustic map: {} photon paths per pass, aimed at {} specular object(s)",
+            budget.caustic_photons,
+            scene.specular_bounds.len()
+        );
+    } else {
+        outln!(o, "caustic map: skipped (no specular surface reachable from a light): no caustic photons traced");
+    }
+    if scene.lights.is_empty() || scene.stats.triangles == 0 {
+        return Ok(());
+    }
+    let mut render = ProgressiveRender::new(scene, settings)?;
+    let photons = render.prepare_photons();
+    let (g, c) = photons.radii();
+    let caustic = if scene.caustics_possible() {
+        format!(", caustic {c:.4}")
+    } else {
+        String::new()
+    };
+    outln!(o, "pm initial radii (auto, seed 1): gather {g:.4}{caustic}");
+    let gathering = if photons.gathering_skipped() {
+        "skipped (no indirect diffuse light)"
+    } else {
+        "needed"
+    };
+    outln!(o, "final gathering: {gathering}");
+    Ok(())
 }
 
 pub fn run(args: InfoArgs) -> Result<()> {
@@ -94,49 +134,6 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "yes"
         }
     );
-    // What `render --method pm` traces each pass by default.
-    let budget = photonmap::integrator::PhotonMapperSettings::for_scene(&scene).photons;
-    outln!(
-        o,
-        "pm photons per pass (default): global {} photon paths",
-        budget.global_photons
-    );
-    if scene.caustics_possible() {
-        outln!(
-            o,
-            "caustic map: {} photon paths per pass, aimed at {} specular object(s)",
-            budget.caustic_photons,
-            scene.specular_bounds.len()
-        );
-    } else {
-        outln!(
-            o,
-            "caustic map: skipped (no specular surface reachable from a light): no caustic photons traced"
-        );
-    }
-    if !scene.lights.is_empty() && s.triangles > 0 {
-        // One pilot pass of photons (as `render --method pm` traces first).
-        let pm = photonmap::integrator::PhotonMapperSettings::for_scene(&scene);
-        let pilot = photonmap::integrator::trace_pass_maps(&scene, &pm, 1, 0);
-        let (g, c) = photonmap::integrator::initial_radii(&scene, &pm, 1, scene.default_image_size(), &pilot);
-        outln!(
-            o,
-            "pm initial radii (auto, seed 1): gather {g:.4}{}",
-            if scene.caustics_possible() {
-                format!(", caustic {c:.4}")
-            } else {
-                String::new()
-            }
-        );
-        outln!(
-            o,
-            "final gathering: {}",
-            if pilot.no_indirect_light() {
-                "skipped (no indirect diffuse light)"
-            } else {
-                "needed"
-            }
-        );
-    }
+    photon_mapping_summary(&mut o, &scene)?;
     super::emit(&o)
 }

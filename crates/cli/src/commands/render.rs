@@ -1,10 +1,11 @@
 //! `photonmap render`.
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use clap::{Args, Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
-use photonmap::{Budget, Method, RenderControl, RenderSettings};
+use photonmap::integrator::{PathTracerSettings, Preset, ProgressiveRender, time_budget};
+use photonmap::scene::Camera;
+use photonmap::{Budget, Method, RenderControl, RenderOutput, RenderSettings, Scene};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -28,20 +29,29 @@ fn install_interrupt_handler() {
     });
 }
 
-/// Available memory (bytes) from /proc/meminfo, where there is one.
-fn memory_available() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
     /// Reference path tracer (next-event estimation + MIS).
     Pt,
     /// Progressive photon mapping: direct light, caustic map, final gathering.
     Pm,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::Pt => Method::PathTracer,
+            MethodArg::Pm => Method::PhotonMapper,
+        }
+    }
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// Short passes for a quick look: a quarter of the photons per pass, half the gather rays.
+    Preview,
+    /// The budgets measured best per second of error (the default).
+    Final,
 }
 
 #[derive(Args, Debug)]
@@ -51,6 +61,9 @@ pub struct RenderArgs {
     /// Rendering method.
     #[arg(long, value_enum, default_value_t = MethodArg::Pt)]
     pub method: MethodArg,
+    /// Defaults for photons per pass and gather rays (flags below override them).
+    #[arg(long, value_enum, default_value_t = PresetArg::Final)]
+    pub preset: PresetArg,
     /// Samples per pixel [default: 64 when --time is not given].
     #[arg(long, conflicts_with = "time")]
     pub spp: Option<u64>,
@@ -137,41 +150,30 @@ pub struct RenderArgs {
 
 /// `photonmap` with no subcommand: a 10-second photon-mapped preview of the default scene.
 pub fn run_default() -> Result<()> {
-    let out = PathBuf::from("photonmap-default.png");
+    let args = RenderArgsParser::parse_from([
+        "render",
+        "--method",
+        "pm",
+        "--preset",
+        "preview",
+        "--time",
+        "10",
+        "-o",
+        "photonmap-default.png",
+    ])
+    .args;
     eprintln!(
         "No command given: rendering the embedded default scene with the photon mapper for 10 s to {} (see `photonmap --help`).",
-        out.display()
+        args.output.display()
     );
-    run(RenderArgs {
-        scene: None,
-        method: MethodArg::Pm,
-        spp: None,
-        time: Some(10.0),
-        width: None,
-        height: None,
-        seed: 1,
-        threads: None,
-        exposure: 0.0,
-        max_bounces: None,
-        k_global: None,
-        k_caustic: None,
-        look_from: None,
-        look_at: None,
-        fov: None,
-        rr_start: PathTracerSettings::default().rr_start,
-        passes: None,
-        global_photons: None,
-        caustic_photons: None,
-        gather_rays: None,
-        global_radius: None,
-        caustic_radius: None,
-        alpha: None,
-        aov: None,
-        pass_range: None,
-        irradiance_stride: None,
-        glossy_threshold: None,
-        output: out,
-    })
+    run(args)
+}
+
+/// Parses `render`'s flags alone (for [`run_default`]).
+#[derive(Parser)]
+struct RenderArgsParser {
+    #[command(flatten)]
+    args: RenderArgs,
 }
 
 fn check_output_path(p: &Path) -> Result<()> {
@@ -210,167 +212,139 @@ fn parse_range(s: &str) -> Result<(u64, u64), String> {
     Ok((a, b))
 }
 
-fn pm_settings(scene: &photonmap::Scene, a: &RenderArgs) -> Result<PhotonMapperSettings> {
-    let mut s = PhotonMapperSettings::for_scene(scene);
-    if let Some(n) = a.global_photons {
-        s.photons.global_photons = n;
-    }
-    if let Some(n) = a.caustic_photons {
-        s.photons.caustic_photons = if scene.caustics_possible() { n } else { 0 };
-    }
-    if let Some(g) = a.gather_rays {
-        s.gather_rays = g;
-    }
-    for (r, name) in [
-        (a.global_radius, "--global-radius"),
-        (a.caustic_radius, "--caustic-radius"),
-    ] {
-        if r.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
-            bail!("{name} must be a positive length");
+/// Flags that only make sense together.
+fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
+    check_output_path(&a.output)?;
+    if a.method != MethodArg::Pm {
+        for (set, flag) in [(a.pass_range.is_some(), "--pass-range"), (a.aov.is_some(), "--aov")] {
+            if set {
+                bail!("{flag} needs --method pm");
+            }
         }
     }
-    s.global_radius = a.global_radius.or(s.global_radius);
-    s.caustic_radius = a.caustic_radius.or(s.caustic_radius);
-    if let Some(al) = a.alpha {
-        if !(al > 0.0 && al < 1.0) {
-            bail!("--alpha must be in (0, 1)");
-        }
-        s.alpha = al;
+    if a.pass_range.is_some() && !a.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        bail!("--pass-range output must be .exr (merge needs linear values)");
     }
-    if let Some(g) = a.glossy_threshold {
-        if !(0.0..=1.0).contains(&g) {
-            bail!("--glossy-threshold must be a roughness in [0, 1]");
-        }
-        s.glossy_threshold = g;
-    }
-    if let Some(n) = a.irradiance_stride {
-        s.irradiance_stride = n;
-    }
-    for (k, name) in [(a.k_global, "--k-global"), (a.k_caustic, "--k-caustic")] {
-        if k == Some(0) {
-            bail!("{name} must be at least 1");
-        }
-    }
-    s.k_global = a.k_global.unwrap_or(s.k_global);
-    s.k_caustic = a.k_caustic.unwrap_or(s.k_caustic);
-    if let Some(b) = a.max_bounces {
-        s.photons.max_bounces = b;
-    }
-    s.photons.seed = a.seed;
-    let need = s.photons.memory_estimate();
-    if let Some(avail) = memory_available()
-        && need > avail / 10 * 9
+    if let Some(f) = a.fov
+        && !(f > 0.0 && f < 180.0)
     {
-        bail!(
-            "{} global + {} caustic photons per pass would need about {:.1} GB for the photon maps, more than the {:.1} GB of memory available; use fewer photons per pass (more passes give the same quality)",
-            s.photons.global_photons,
-            s.photons.caustic_photons,
-            need as f64 / 1e9,
-            avail as f64 / 1e9
-        );
+        bail!("--fov must be between 0 and 180 degrees");
     }
-    if let Some((start, _)) = a.pass_range {
-        s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
-    }
-    Ok(s)
+    Ok(())
 }
 
-pub fn run(args: RenderArgs) -> Result<()> {
-    check_output_path(&args.output)?;
-    if args.pass_range.is_some() && args.method != MethodArg::Pm {
-        bail!("--pass-range needs --method pm");
-    }
-    let range_passes = args.pass_range.map(|(a, b)| b - a);
-    let budget = match (range_passes.or(args.passes).or(args.spp), args.time) {
-        (_, Some(t)) if !(t.is_finite() && t > 0.0) => {
-            bail!("--time must be a positive number of seconds")
-        }
-        (_, Some(t)) => Budget::Time(Duration::from_secs_f64(t)),
-        (Some(0), _) => bail!("--spp and --passes must be at least 1"),
+fn budget(a: &RenderArgs) -> Result<Budget> {
+    let range_passes = a.pass_range.map(|(s, e)| e - s);
+    Ok(match (range_passes.or(a.passes).or(a.spp), a.time) {
+        (_, Some(t)) => time_budget(t).map_err(|e| anyhow::anyhow!("--time: {e}"))?,
         (Some(n), _) => Budget::Samples(n),
         (None, None) => Budget::Samples(64),
-    };
+    })
+}
+
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("render-{i}"));
-    if let Some(t) = args.threads {
+    if let Some(t) = threads {
         if t == 0 {
             bail!("--threads must be at least 1");
         }
         builder = builder.num_threads(t);
     }
-    let pool = builder.build().context("starting worker threads")?;
-    let mut scene = super::load_scene(args.scene.as_deref())?;
-    if let Some(f) = args.fov
-        && !(f > 0.0 && f < 180.0)
-    {
-        bail!("--fov must be between 0 and 180 degrees");
-    }
-    let fov = args.fov.map_or(scene.camera.yfov, f32::to_radians);
-    scene.camera = match (args.look_from, args.look_at) {
+    builder.build().context("starting worker threads")
+}
+
+/// The scene's camera, or the one `--look-from/--look-at/--fov` describe.
+fn camera(scene: &Scene, a: &RenderArgs) -> Result<Camera> {
+    let fov = a.fov.map_or(scene.camera.yfov, f32::to_radians);
+    Ok(match (a.look_from, a.look_at) {
         (Some(from), Some(at)) => {
             if from == at {
                 bail!("--look-from and --look-at must be different points");
             }
-            photonmap::scene::Camera::look_at(from.into(), at.into(), photonmap::glam::Vec3::Y, fov)
+            Camera::look_at(from.into(), at.into(), photonmap::glam::Vec3::Y, fov)
         }
-        _ => photonmap::scene::Camera {
+        _ => Camera {
             yfov: fov,
             ..scene.camera
         },
+    })
+}
+
+/// The render settings the flags describe: the preset, then each flag given.
+fn render_settings(scene: &Scene, a: &RenderArgs) -> Result<RenderSettings> {
+    let preset = match a.preset {
+        PresetArg::Preview => Preset::Preview,
+        PresetArg::Final => Preset::Final,
     };
-    let (dw, dh) = scene.default_image_size();
-    let (width, height) = (args.width.unwrap_or(dw), args.height.unwrap_or(dh));
-    if args.aov.is_some() && args.method != MethodArg::Pm {
-        bail!("--aov needs --method pm");
+    let mut s = RenderSettings::preset(scene, a.method.into(), preset);
+    s.width = a.width.unwrap_or(s.width);
+    s.height = a.height.unwrap_or(s.height);
+    s.seed = a.seed;
+    s.budget = budget(a)?;
+    s.path_tracer.max_bounces = a.max_bounces.unwrap_or(s.path_tracer.max_bounces);
+    s.path_tracer.rr_start = a.rr_start;
+    let pm = &mut s.photon_mapper;
+    let or = |flag: Option<u64>, default: u64| flag.unwrap_or(default);
+    pm.photons.global_photons = or(a.global_photons, pm.photons.global_photons);
+    pm.photons.caustic_photons = or(a.caustic_photons, pm.photons.caustic_photons);
+    pm.photons.max_bounces = a.max_bounces.unwrap_or(pm.photons.max_bounces);
+    pm.gather_rays = a.gather_rays.unwrap_or(pm.gather_rays);
+    pm.global_radius = a.global_radius.or(pm.global_radius);
+    pm.caustic_radius = a.caustic_radius.or(pm.caustic_radius);
+    pm.alpha = a.alpha.unwrap_or(pm.alpha);
+    pm.glossy_threshold = a.glossy_threshold.unwrap_or(pm.glossy_threshold);
+    pm.irradiance_stride = a.irradiance_stride.unwrap_or(pm.irradiance_stride);
+    pm.k_global = a.k_global.unwrap_or(pm.k_global);
+    pm.k_caustic = a.k_caustic.unwrap_or(pm.k_caustic);
+    if let Some((start, _)) = a.pass_range {
+        pm.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
     }
-    if width == 0 || height == 0 || width as u64 * height as u64 > 1 << 28 {
-        bail!("image size {width}x{height} is out of range");
-    }
-    let settings = RenderSettings {
-        width,
-        height,
-        seed: args.seed,
-        budget,
-        path_tracer: PathTracerSettings {
-            max_bounces: args.max_bounces.unwrap_or(PathTracerSettings::default().max_bounces),
-            rr_start: args.rr_start,
-        },
-        method: match args.method {
-            MethodArg::Pt => Method::PathTracer,
-            MethodArg::Pm => Method::PhotonMapper,
-        },
-        photon_mapper: (args.method == MethodArg::Pm)
-            .then(|| pm_settings(&scene, &args))
-            .transpose()?,
+    Ok(s)
+}
+
+fn progress_bar(budget: Budget, pixels: u64) -> ProgressBar {
+    let (len, template) = match budget {
+        Budget::Samples(n) => (n * pixels, "{spinner} rendering [{bar:40}] {percent}% eta {eta}"),
+        Budget::Time(t) => (
+            t.as_millis() as u64,
+            "{spinner} rendering [{bar:40}] {elapsed} of the time budget",
+        ),
+        Budget::Unlimited => (0, "{spinner} rendering {elapsed} (Ctrl-C to stop)"),
     };
+    ProgressBar::new(len)
+        .with_style(ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()))
+}
+
+/// Runs the render on `pool` while this thread shows progress and turns
+/// Ctrl-C into a cancel.
+fn render_with_progress(pool: &rayon::ThreadPool, render: ProgressiveRender<'_>) -> Result<RenderOutput> {
+    let s = render.settings();
+    let bar = progress_bar(s.budget, s.width as u64 * s.height as u64);
+    let budget = s.budget;
     let control = RenderControl::default();
     install_interrupt_handler();
-    let bar = match budget {
-        Budget::Samples(n) => ProgressBar::new(n * width as u64 * height as u64).with_style(
-            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        ),
-        Budget::Time(t) => ProgressBar::new(t.as_millis() as u64).with_style(
-            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {elapsed} of the time budget")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        ),
-    };
-    let output = std::thread::scope(|s| {
-        let worker = s.spawn(|| pool.install(|| photonmap::render(&scene, &settings, &control)));
+    let output = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| pool.install(|| render.run(&control)));
         let start = std::time::Instant::now();
         while !worker.is_finished() {
             if INTERRUPTED.load(Ordering::SeqCst) {
                 control.cancel.store(true, Ordering::SeqCst);
             }
-            match budget {
-                Budget::Samples(_) => bar.set_position(control.samples_done.load(Ordering::Relaxed)),
-                Budget::Time(t) => bar.set_position(start.elapsed().min(t).as_millis() as u64),
-            }
+            bar.set_position(match budget {
+                Budget::Time(t) => start.elapsed().min(t).as_millis() as u64,
+                _ => control.samples_done.load(Ordering::Relaxed),
+            });
             std::thread::sleep(Duration::from_millis(100));
         }
         worker.join()
     })
     .map_err(|_| anyhow::anyhow!("the renderer crashed (a bug: please report it with the scene)"))?;
     bar.finish_and_clear();
+    Ok(output)
+}
+
+/// Refuses to write nothing, or a pass range that is not whole.
+fn check_output(a: &RenderArgs, output: &RenderOutput) -> Result<()> {
     if output.cancelled && output.passes == 0 {
         bail!("interrupted before the first pass finished: nothing to write");
     }
@@ -381,44 +355,49 @@ pub fn run(args: RenderArgs) -> Result<()> {
             output.elapsed.as_secs_f64()
         );
     }
-    let image = output.film.image();
-    if let Some(range) = args.pass_range {
-        if output.cancelled || output.passes as u64 != range.1 - range.0 {
-            bail!(
-                "the render stopped after {} of {} passes; not writing a partial pass range",
-                output.passes,
-                range.1 - range.0
-            );
-        }
-        if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
-            bail!("--pass-range output must be .exr (merge needs linear values)");
-        }
+    if let Some((start, end)) = a.pass_range
+        && (output.cancelled || output.passes as u64 != end - start)
+    {
+        bail!(
+            "the render stopped after {} of {} passes; not writing a partial pass range",
+            output.passes,
+            end - start
+        );
     }
-    if let (Some(dir), Some(c)) = (&args.aov, &output.components) {
+    Ok(())
+}
+
+/// Writes the image, the components (`--aov`) and a pass range's sidecar.
+fn write_outputs(a: &RenderArgs, output: &RenderOutput) -> Result<()> {
+    if let (Some(dir), Some(films)) = (&a.aov, &output.components) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for (name, film) in [
-            ("emitted", &c.emitted),
-            ("direct", &c.direct),
-            ("caustic", &c.caustic),
-            ("indirect", &c.indirect),
-        ] {
-            let p = dir.join(format!("{name}.exr"));
+        for (c, film) in films.iter() {
+            let p = dir.join(format!("{}.exr", c.name()));
             photonmap::image_io::write_image(&p, &film.image(), 0.0).context("writing a component image")?;
         }
         eprintln!("components (they sum to the image) -> {}", dir.display());
     }
-    photonmap::image_io::write_image(&args.output, &image, args.exposure).context("writing the image")?;
-    if let Some(range) = args.pass_range {
-        super::merge::write_sidecar(&args.output, range.1 - range.0, range, args.seed)?;
+    photonmap::image_io::write_image(&a.output, &output.film.image(), a.exposure).context("writing the image")?;
+    if let Some(range) = a.pass_range {
+        super::merge::write_sidecar(&a.output, range.1 - range.0, range, a.seed)?;
     }
+    Ok(())
+}
+
+fn print_summary(a: &RenderArgs, output: &RenderOutput) {
     if let Some(st) = &output.pm_stats {
         eprintln!(
-            "photon mapper: {} passes, {} global + {} caustic photon paths{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",
+            "photon mapper: {} passes, {} global + {} caustic photon paths{}{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",
             output.passes,
             st.photons_global,
             st.photons_caustic,
             if st.caustics_skipped {
                 " (caustic map skipped: no specular surfaces)"
+            } else {
+                ""
+            },
+            if st.gathering_skipped {
+                " (final gathering skipped: no indirect light)"
             } else {
                 ""
             },
@@ -432,12 +411,26 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     eprintln!(
         "rendered {}x{} at {} spp in {:.2} s ({} passes) -> {}",
-        width,
-        height,
+        output.film.width,
+        output.film.height,
         output.film.samples_per_pixel(),
         output.elapsed.as_secs_f64(),
         output.passes,
-        args.output.display()
+        a.output.display()
     );
+}
+
+pub fn run(args: RenderArgs) -> Result<()> {
+    check_flag_combinations(&args)?;
+    let pool = thread_pool(args.threads)?;
+    let mut scene = super::load_scene(args.scene.as_deref())?;
+    // The automatic radii come from what this camera sees.
+    scene.camera = camera(&scene, &args)?;
+    let settings = render_settings(&scene, &args)?;
+    let render = ProgressiveRender::new(&scene, settings).context("invalid render settings")?;
+    let output = render_with_progress(&pool, render)?;
+    check_output(&args, &output)?;
+    write_outputs(&args, &output)?;
+    print_summary(&args, &output);
     Ok(())
 }

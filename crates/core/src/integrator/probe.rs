@@ -5,10 +5,11 @@
 //! These are diagnostics: they reuse the estimator of the photon mapper
 //! (`fixed_radius_estimate`) so that what is shown is what is rendered.
 
-use super::path_tracer::shading_point;
-use super::photon_mapper::{PassMaps, PhotonMapperSettings, first_diffuse_hit, fixed_radius_estimate};
+use super::pass_maps::{PassMaps, first_diffuse_hit};
+use super::photon_mapper::PhotonMapperSettings;
 use crate::Rgb;
-use crate::estimate::MIN_NORMAL_COS;
+use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate};
+use crate::scene::shading_point;
 use crate::photon::PhotonMap;
 use crate::rng::Rng;
 use crate::scene::{Camera, Scene};
@@ -93,7 +94,7 @@ pub fn probe_pixel(
 ) -> Option<Probe> {
     let ray = camera.generate_ray(film, size);
     let mut rng = Rng::for_key(0x9e0b_e000, film.x.to_bits() as u64, film.y.to_bits() as u64);
-    let (hit, wo) = first_diffuse_hit(scene, ray, &mut rng, s.max_specular_depth, s.glossy_threshold)?;
+    let (hit, wo) = first_diffuse_hit(scene, ray, &mut rng, s)?;
     let bsdf = scene.bsdf(&hit);
     let sp = shading_point(&hit, wo, false);
     let wo_l = sp.frame.to_local(wo);
@@ -130,9 +131,7 @@ pub fn knn_radius_image(
                 let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let mut rng = Rng::for_key(0x4ad1_0000, (y * w as usize + x) as u64, 0);
                 let ray = camera.generate_ray(film, size);
-                if let Some((hit, _)) =
-                    first_diffuse_hit(scene, ray, &mut rng, s.max_specular_depth, s.glossy_threshold)
-                {
+                if let Some((hit, _)) = first_diffuse_hit(scene, ray, &mut rng, s) {
                     map.tree.nearest_k(hit.p.to_array(), k, f32::INFINITY, heap);
                     if heap.is_full() {
                         *r = heap.max_dist2().sqrt();

@@ -12,7 +12,6 @@ pub struct PhotonSettings {
     pub caustic_photons: u64,
     /// Most bounces per photon path.
     pub max_bounces: u32,
-    pub seed: u64,
 }
 
 impl PhotonSettings {
@@ -20,17 +19,13 @@ impl PhotonSettings {
     /// a light can reach a specular surface, with more photons than the
     /// global map because caustics are sharp (Jensen).
     pub fn for_scene(scene: &Scene) -> Self {
-        Self::scaled(scene, 1.0)
-    }
-
-    /// Quick look: a tenth of the default.
-    pub fn preview(scene: &Scene) -> Self {
-        Self::scaled(scene, 0.1)
-    }
-
-    /// For final images: four times the default.
-    pub fn final_quality(scene: &Scene) -> Self {
-        Self::scaled(scene, 4.0)
+        let global = if scene.light_sampler.is_empty() { 0 } else { 250_000 };
+        let caustic = if scene.caustics_possible() { 500_000 } else { 0 };
+        PhotonSettings {
+            global_photons: global,
+            caustic_photons: caustic,
+            max_bounces: 64,
+        }
     }
 
     /// Rough peak memory of one pass's photon maps (bytes): about four
@@ -43,24 +38,5 @@ impl PhotonSettings {
         self.global_photons
             .saturating_add(self.caustic_photons)
             .saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON)
-    }
-
-    fn scaled(scene: &Scene, f: f64) -> Self {
-        let global = if scene.light_sampler.is_empty() {
-            0
-        } else {
-            (250_000.0 * f) as u64
-        };
-        let caustic = if scene.caustics_possible() {
-            (500_000.0 * f) as u64
-        } else {
-            0
-        };
-        PhotonSettings {
-            global_photons: global,
-            caustic_photons: caustic,
-            max_bounces: 64,
-            seed: 1,
-        }
     }
 }

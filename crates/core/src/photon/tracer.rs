@@ -20,13 +20,12 @@
 use super::record::Photon;
 use crate::Rgb;
 use crate::geometry::{Frame, Ray};
-use crate::integrator::{shading_point, spawn_origin};
 use crate::rng::Rng;
 use crate::sampling::{
     UNIFORM_SPHERE_PDF, concentric_disc, cosine_hemisphere, cosine_hemisphere_pdf, uniform_cone, uniform_cone_pdf,
     uniform_sphere, uniform_triangle,
 };
-use crate::scene::{Light, Scene, Sphere};
+use crate::scene::{Light, Scene, Sphere, shading_point, spawn_origin, spawn_ray};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::f32::consts::PI;
@@ -312,7 +311,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         if flux.max_element() > old_max * (1.0 + 1e-5) {
             out.flux_increases += 1;
         }
-        ray = Ray::new(spawn_origin(hit.p, sp.n_geo, wi, hit.offset_scale), wi);
+        ray = spawn_ray(&hit, sp.n_geo, wi);
     }
 }
 

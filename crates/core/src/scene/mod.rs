@@ -6,12 +6,14 @@ mod camera;
 pub mod default_scene;
 mod gltf_loader;
 mod light;
+mod shading;
 mod texture;
 
 pub use accel::{Accel, Hit};
 pub use camera::Camera;
 pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
+pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
 pub use texture::{Texture, WrapMode};
 
 use crate::Rgb;
@@ -197,6 +199,8 @@ pub struct SceneStats {
 
 /// A renderable scene.
 pub struct Scene {
+    /// Unique per built scene in this process (caches key on it).
+    id: u64,
     pub name: String,
     pub accel: Accel,
     shading: Vec<TriangleShading>,
@@ -236,6 +240,12 @@ pub struct SurfaceHit {
 }
 
 impl Scene {
+    /// Identifies this built scene among all built in this process: two
+    /// scenes never share an id, even when built from the same file.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
     /// Builds the BVH and the light sampler. Degenerate triangles (zero area,
     /// non-finite vertices) are dropped and counted in `stats`.
     pub fn build(desc: SceneDescription) -> Scene {
@@ -363,7 +373,9 @@ impl Scene {
         let specular_bounds = specular_object_bounds(&kept, &materials);
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
         let light_sampler = LightSampler::new(&lights, &accel, &bounds);
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         Scene {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name,
             accel,
             shading,

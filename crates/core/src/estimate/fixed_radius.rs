@@ -1,0 +1,44 @@
+//! The estimate the progressive renderer uses: a range query with the
+//! pass's fixed radius, `L(x, ωo) ≈ Σ f(x, ωo, ω_p) Φ_p / (π r²)` over the
+//! photons within `r` that arrive on the query's side of the surface.
+//!
+//! Progressive photon mapping (Knaus & Zwicker 2011) prescribes a radius
+//! that does not depend on the photons found: the estimate is then a plain
+//! average over independent passes, and its bias vanishes as `r` shrinks
+//! by the schedule in `integrator/progressive.rs`. (Jensen's k-nearest
+//! estimate, whose radius adapts to the photons, is [`super::radiance_estimate`].)
+
+use super::MIN_NORMAL_COS;
+use crate::Rgb;
+use crate::photon::PhotonMap;
+use crate::spatial::Neighbor;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// Reflected radiance at `x` (normal `n`, on the side photons must arrive
+/// from) with radius `r`; `brdf` maps a photon's incoming direction (world,
+/// pointing away from the surface) to `f(x, ωo, wi)`. `buf` is scratch.
+pub fn fixed_radius_estimate(
+    map: &PhotonMap,
+    x: Vec3,
+    n: Vec3,
+    r: f32,
+    brdf: impl Fn(Vec3) -> Rgb,
+    buf: &mut Vec<Neighbor>,
+) -> Rgb {
+    if map.is_empty() || r <= 0.0 {
+        return Rgb::ZERO;
+    }
+    buf.clear();
+    map.tree.within_radius_unsorted(x.to_array(), r * r, buf);
+    let mut l = Rgb::ZERO;
+    for nb in buf.iter() {
+        let p = map.payload(nb.index);
+        if !p.arrives_on(n, MIN_NORMAL_COS) {
+            continue;
+        }
+        let wi = p.wi();
+        l += brdf(wi) * p.flux();
+    }
+    l / (PI * r * r)
+}

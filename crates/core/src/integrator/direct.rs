@@ -1,0 +1,60 @@
+//! Direct light by next-event estimation, combined with BSDF sampling by
+//! multiple importance sampling (power heuristic, Veach 1997): the light
+//! half (a light sample and its shadow ray) and the BSDF half's weight for
+//! an emitter a BSDF-sampled ray hits. The path tracer and the photon
+//! mapper's direct light both use these, so the two weights always match.
+
+use crate::Rgb;
+use crate::rng::Rng;
+use crate::sampling::power_heuristic;
+use crate::scene::{Light, Scene, ShadedHit, SurfaceHit, visible};
+use glam::Vec3;
+
+/// One light sample at `hit`, times the path throughput `beta`, weighted against `bsdf_samples` BSDF samples
+/// of the same lobe (1 for a path tracer; the gather-ray count for final
+/// gathering, the multi-sample power heuristic). Light must arrive on the
+/// geometric side of `wo` (reflection only).
+pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_samples: f32, rng: &mut Rng) -> Rgb {
+    let ShadedHit {
+        hit, bsdf, sp, wo_l, ..
+    } = at;
+    let u_light = rng.uniform();
+    let u = rng.uniform2();
+    let Some(ls) = scene
+        .light_sampler
+        .sample_li(&scene.lights, &scene.accel, hit.p, u_light, u)
+    else {
+        return Rgb::ZERO;
+    };
+    let wi_l = sp.frame.to_local(ls.wi);
+    let f = bsdf.eval(*wo_l, wi_l);
+    if !(ls.wi.dot(sp.n_geo) > 0.0
+        && f.max_element() > 0.0
+        && visible(scene, hit.p, sp.n_geo, hit.offset_scale, ls.p_light, ls.n_light))
+    {
+        return Rgb::ZERO;
+    }
+    let w = if ls.is_delta {
+        1.0
+    } else {
+        power_heuristic(ls.pdf, bsdf_samples * bsdf.pdf(*wo_l, wi_l))
+    };
+    beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf)
+}
+
+/// Light-sampling density (solid angle at `p`) of the emitter point `hit`;
+/// 0 when `hit` is not on an area light.
+pub(crate) fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
+    match hit.light.map(|l| (l, scene.lights[l as usize])) {
+        Some((l, Light::Triangle { area, .. })) => {
+            scene.light_sampler.pdf_triangle(l as usize, area, p, hit.p, hit.n_geo)
+        }
+        _ => 0.0,
+    }
+}
+
+/// MIS weight of an emitter at `hit` found by `bsdf_samples` BSDF samples
+/// of density `bsdf_pdf` from `p`, against one light sample.
+pub(crate) fn bsdf_hit_weight(scene: &Scene, p: Vec3, hit: &SurfaceHit, bsdf_samples: f32, bsdf_pdf: f32) -> f32 {
+    power_heuristic(bsdf_samples * bsdf_pdf, light_pdf(scene, p, hit))
+}

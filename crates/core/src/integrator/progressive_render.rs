@@ -1,0 +1,485 @@
+//! The render loop, once for every method and every front end: a
+//! [`ProgressiveRender`] yields passes until its budget is spent. It owns
+//! the pass sequence — for the photon mapper: trace the pass's photons →
+//! first-pass radii from pass 0's photons → shrink them by the schedule →
+//! build the pass → render it — with the pass seeds, the gathering-skipped
+//! test, the cached pass-0 maps (a camera change keeps them), the stop and
+//! cancel checks and the per-pass statistics. `photonmap render`, `bench`,
+//! `info`, `merge` (through `render`'s pass ranges) and the viewer's worker
+//! all drive it; a new method plugs in at [`ProgressiveRender::render_pass`].
+
+use super::components::{Accumulation, ComponentFilms, Components};
+use super::image_pass::render_image;
+use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
+use super::path_tracer::radiance as path_radiance;
+use super::photon_mapper::{PhotonMapperSettings, render_pm_pass};
+use super::settings::{Budget, Method, RenderSettings, SettingsError};
+use crate::film::Film;
+use crate::scene::{Camera, Scene};
+use glam::DVec3;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Most samples per pixel in one pass of a timed path-traced render: keeps
+/// the pass short enough to stop close to the deadline.
+const MAX_TIMED_PASS_SPP: u64 = 16;
+
+/// One pass's per-pixel sums.
+#[derive(Clone, Debug)]
+pub enum PassSums {
+    /// Radiance only (the path tracer).
+    Radiance(Vec<DVec3>),
+    /// By component (the photon mapper); they sum to the image.
+    Components(Vec<Components>),
+}
+
+impl PassSums {
+    /// Pixels.
+    pub fn len(&self) -> usize {
+        match self {
+            PassSums::Radiance(v) => v.len(),
+            PassSums::Components(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// What the photon mapper did in a pass (the viewer's stats panel, and
+/// summed into [`PhotonMapperStats`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PassStats {
+    pub photons_global: u64,
+    pub photons_caustic: u64,
+    pub global_radius: f32,
+    pub caustic_radius: f32,
+    pub map_bytes: usize,
+    /// True when the scene needed no caustic map.
+    pub caustics_skipped: bool,
+    /// True when the scene has no indirect diffuse light (no final gathering).
+    pub gathering_skipped: bool,
+    /// Photon tracing and map building (and, in pass 0, the automatic radii).
+    pub photon_time: Duration,
+}
+
+/// The photon mapper's part of a pass: its maps (for probes and photon
+/// views), the settings it rendered with and its statistics.
+#[derive(Clone)]
+pub struct PhotonPass {
+    pub maps: Arc<PassMaps>,
+    /// As rendered: `gather_rays` is 0 where gathering was skipped.
+    pub settings: PhotonMapperSettings,
+    pub stats: PassStats,
+}
+
+/// One finished pass.
+#[derive(Clone)]
+pub struct Pass {
+    /// Pass index (the photon mapper's counts from `first_pass`).
+    pub index: u32,
+    pub spp: u64,
+    pub size: (u32, u32),
+    pub sums: PassSums,
+    /// Wall time of the whole pass.
+    pub time: Duration,
+    pub photons: Option<PhotonPass>,
+}
+
+/// Pass 0's photon maps and the first-pass radii for one scene, seed, size
+/// and set of photon settings: what a restart with another camera keeps.
+#[derive(Clone)]
+pub struct PhotonCache {
+    key: CacheKey,
+    radii: (f32, f32),
+    /// Released after use unless the render retains it (see
+    /// [`ProgressiveRender::retain_first_pass`]); traced again if needed.
+    pass0: Option<Arc<PassMaps>>,
+    gathering_skipped: bool,
+}
+
+impl PhotonCache {
+    /// The first-pass (global, caustic) radii.
+    pub fn radii(&self) -> (f32, f32) {
+        self.radii
+    }
+
+    /// True when no photon reached a second diffuse surface (no final gathering).
+    pub fn gathering_skipped(&self) -> bool {
+        self.gathering_skipped
+    }
+}
+
+/// What pass 0's photons and radii depend on.
+#[derive(Clone, Debug, PartialEq)]
+struct CacheKey {
+    scene: u64,
+    seed: u64,
+    size: (u32, u32),
+    settings: PhotonMapperSettings,
+}
+
+impl CacheKey {
+    fn new(scene: &Scene, s: &RenderSettings) -> CacheKey {
+        CacheKey {
+            scene: scene.id(),
+            seed: s.seed,
+            size: (s.width, s.height),
+            // The global-map view and the gather rays reuse the same photons.
+            settings: PhotonMapperSettings {
+                visualize_global_map: false,
+                gather_rays: 0,
+                spp_per_pass: 1,
+                ..s.photon_mapper
+            },
+        }
+    }
+}
+
+/// A render in progress: the pass loop of one scene, method and settings.
+pub struct ProgressiveRender<'s> {
+    scene: &'s Scene,
+    settings: RenderSettings,
+    camera: Camera,
+    photons: Option<PhotonCache>,
+    retain_first_pass: bool,
+    passes: u32,
+    samples: u64,
+    start: Instant,
+    last_pass: Option<(Duration, u64)>,
+}
+
+impl<'s> ProgressiveRender<'s> {
+    /// A render of `scene` seen by its own camera, after checking `settings`.
+    pub fn new(scene: &'s Scene, mut settings: RenderSettings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        if !scene.caustics_possible() {
+            // No light reaches a specular surface: a caustic map stays empty.
+            settings.photon_mapper.photons.caustic_photons = 0;
+        }
+        Ok(ProgressiveRender {
+            scene,
+            settings,
+            camera: scene.camera,
+            photons: None,
+            retain_first_pass: false,
+            passes: 0,
+            samples: 0,
+            start: Instant::now(),
+            last_pass: None,
+        })
+    }
+
+    /// Renders through `camera` instead of the scene's (photons and the
+    /// automatic radii do not depend on it).
+    pub fn with_camera(mut self, camera: Camera) -> Self {
+        self.camera = camera;
+        self
+    }
+
+    /// Keeps pass 0's maps after use (an interactive view that restarts
+    /// often); otherwise they are freed once rendered.
+    pub fn retain_first_pass(mut self, retain: bool) -> Self {
+        self.retain_first_pass = retain;
+        self
+    }
+
+    /// Reuses a previous render's pass-0 photons when they are the ones
+    /// these settings would trace (same scene, seed, size, photon settings).
+    pub fn reuse_photons(mut self, cache: Option<PhotonCache>) -> Self {
+        if self.settings.method == Method::PhotonMapper {
+            let key = CacheKey::new(self.scene, &self.settings);
+            self.photons = cache.filter(|c| c.key == key);
+        }
+        self
+    }
+
+    /// Pass 0's photons and the first-pass radii, once traced.
+    pub fn photon_cache(&self) -> Option<&PhotonCache> {
+        self.photons.as_ref()
+    }
+
+    /// The validated settings (caustic photons 0 where no caustic can form).
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Passes finished so far.
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    /// True while the budget allows another pass. A time budget stops when
+    /// the next pass would not fit; at least one pass is always rendered.
+    pub fn budget_left(&self) -> bool {
+        match self.settings.budget {
+            Budget::Samples(total) => self.samples < total,
+            Budget::Unlimited => true,
+            Budget::Time(_) if self.passes == 0 => true,
+            Budget::Time(t) => {
+                let left = t.saturating_sub(self.start.elapsed());
+                match (self.settings.method, self.last_pass) {
+                    (Method::PhotonMapper, Some((last, _))) => left >= last.mul_f64(0.5),
+                    _ => !left.is_zero(),
+                }
+            }
+        }
+    }
+
+    /// Samples per pixel of the next pass.
+    fn next_spp(&self) -> u64 {
+        let pt = &self.settings.path_tracer;
+        match (self.settings.method, self.settings.budget) {
+            (Method::PhotonMapper, _) => self.settings.photon_mapper.spp_per_pass as u64,
+            (Method::PathTracer, Budget::Samples(total)) => (total - self.samples).min(pt.max_spp_per_pass as u64),
+            (Method::PathTracer, Budget::Unlimited) => pt.max_spp_per_pass as u64,
+            (Method::PathTracer, Budget::Time(t)) => {
+                let Some((last, spp)) = self.last_pass else {
+                    return 1;
+                };
+                // Double, but only what is expected to fit.
+                let per_sample = last.as_secs_f64() / spp as f64;
+                let left = t.saturating_sub(self.start.elapsed()).as_secs_f64();
+                let fits = (left / per_sample.max(1e-9)).floor() as u64;
+                (spp * 2)
+                    .min(MAX_TIMED_PASS_SPP)
+                    .min(pt.max_spp_per_pass as u64)
+                    .min(fits.max(1))
+            }
+        }
+    }
+
+    /// True when the deadline of a time budget has passed.
+    pub fn past_deadline(&self) -> bool {
+        matches!(self.settings.budget, Budget::Time(t) if self.start.elapsed() > t)
+    }
+
+    /// Renders the next pass. `None` when `stop()` turned true midway (the
+    /// pass is discarded; the render can go on with the same pass later).
+    pub fn next_pass(&mut self, stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+        let t = Instant::now();
+        let spp = self.next_spp();
+        let size = (self.settings.width, self.settings.height);
+        let pass = self.render_pass(self.passes, spp, size, stop)?;
+        self.passes += 1;
+        self.samples += spp;
+        self.last_pass = Some((t.elapsed(), spp));
+        Some(pass)
+    }
+
+    /// The first pass again at another `size` (a quick look before the
+    /// first full pass), not counted in the render.
+    pub fn preview_pass(&mut self, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+        self.render_pass(0, 1, size, stop)
+    }
+
+    /// Pass `n` of this render (0-based) at `size`: the method's one
+    /// entry point.
+    fn render_pass(&mut self, n: u32, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+        let t = Instant::now();
+        let mut pass = match self.settings.method {
+            Method::PathTracer => self.path_traced_pass(spp, size, stop)?,
+            Method::PhotonMapper => self.photon_mapped_pass(n, size, stop)?,
+        };
+        pass.time = t.elapsed();
+        Some(pass)
+    }
+
+    fn path_traced_pass(&self, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+        let (scene, pt) = (self.scene, &self.settings.path_tracer);
+        let samples = self.samples..self.samples + spp;
+        let sums = render_image(&self.camera, size, self.settings.seed, samples, stop, || (), |_, ray, rng| {
+            path_radiance(scene, ray, pt, rng).as_dvec3()
+        })?;
+        Some(Pass {
+            index: self.passes,
+            spp,
+            size,
+            sums: PassSums::Radiance(sums),
+            time: Duration::ZERO,
+            photons: None,
+        })
+    }
+
+    fn photon_mapped_pass(&mut self, n: u32, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+        let t = Instant::now();
+        let index = self.settings.photon_mapper.first_pass + n;
+        let maps = self.pass_maps(index);
+        let gathering_skipped = self.photons.as_ref().is_some_and(|c| c.gathering_skipped);
+        let mut s = self.settings.photon_mapper;
+        if gathering_skipped {
+            // No indirect light exists: direct light and caustics are exact.
+            s.gather_rays = 0;
+        }
+        let photon_time = t.elapsed();
+        if stop() {
+            return None;
+        }
+        let seed = self.settings.seed;
+        let sums = render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop)?;
+        let stats = PassStats {
+            photons_global: maps.traced_global,
+            photons_caustic: maps.traced_caustic,
+            global_radius: maps.global_radius,
+            caustic_radius: maps.caustic_radius,
+            map_bytes: maps.memory_bytes(),
+            caustics_skipped: !self.scene.caustics_possible(),
+            gathering_skipped,
+            photon_time,
+        };
+        Some(Pass {
+            index,
+            spp: s.spp_per_pass as u64,
+            size,
+            sums: PassSums::Components(sums),
+            time: Duration::ZERO,
+            photons: Some(PhotonPass {
+                maps,
+                settings: s,
+                stats,
+            }),
+        })
+    }
+
+    /// Traces pass 0's photons and the first-pass radii if not done yet.
+    pub fn prepare_photons(&mut self) -> &PhotonCache {
+        let (scene, s) = (self.scene, &self.settings);
+        self.photons.get_or_insert_with(|| {
+            let pm = &s.photon_mapper;
+            let traced = trace_pass_maps(scene, pm, s.seed, 0);
+            // The radii come from the scene's own camera, so they are the
+            // same wherever a viewer looks.
+            let radii = initial_radii(scene, pm, s.seed, (s.width, s.height), &traced);
+            let gathering_skipped = traced.no_indirect_light();
+            PhotonCache {
+                key: CacheKey::new(scene, s),
+                radii,
+                pass0: Some(Arc::new(build_pass(pm, traced, 0, radii))),
+                gathering_skipped,
+            }
+        })
+    }
+
+    /// The maps of absolute pass `pass`.
+    fn pass_maps(&mut self, pass: u32) -> Arc<PassMaps> {
+        let retain = self.retain_first_pass;
+        let radii = self.prepare_photons().radii;
+        let (scene, seed, pm) = (self.scene, self.settings.seed, self.settings.photon_mapper);
+        let cache = self.photons.as_mut().expect("prepared");
+        if pass == 0 {
+            let maps = if retain { cache.pass0.clone() } else { cache.pass0.take() };
+            if let Some(m) = maps {
+                return m;
+            }
+        }
+        Arc::new(build_pass(&pm, trace_pass_maps(scene, &pm, seed, pass), pass, radii))
+    }
+
+    /// Renders until the budget is spent or `control.cancel` is set (the
+    /// pass in flight is then discarded, finished passes kept), adding the
+    /// passes up.
+    pub fn run(mut self, control: &RenderControl) -> RenderOutput {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let mut acc = Accumulation::new((w, h));
+        let mut stats = (self.settings.method == Method::PhotonMapper).then(PhotonMapperStats::default);
+        let mut cancelled = false;
+        let deadline = match self.settings.budget {
+            Budget::Time(t) => Some(self.start + t),
+            _ => None,
+        };
+        while self.budget_left() {
+            if control.cancel.load(Ordering::Relaxed) {
+                cancelled = true;
+                break;
+            }
+            let first = self.passes == 0;
+            let stop =
+                || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
+            let Some(pass) = self.next_pass(&stop) else {
+                cancelled = control.cancel.load(Ordering::Relaxed);
+                break;
+            };
+            acc.add(&pass.sums, pass.spp);
+            if let (Some(st), Some(p)) = (&mut stats, &pass.photons) {
+                st.add_pass(p, pass.time);
+            }
+            control
+                .samples_done
+                .fetch_add(pass.spp * w as u64 * h as u64, Ordering::Relaxed);
+        }
+        if let (Some(st), Some(cache)) = (&mut stats, &self.photons) {
+            (st.initial_global_radius, st.initial_caustic_radius) = cache.radii;
+        }
+        RenderOutput {
+            film: acc.beauty,
+            elapsed: self.start.elapsed(),
+            passes: self.passes,
+            cancelled,
+            components: acc.components,
+            pm_stats: stats,
+        }
+    }
+}
+
+/// Shared with whoever watches a render: progress counters and a cancel flag.
+#[derive(Debug, Default)]
+pub struct RenderControl {
+    /// Set to stop: the pass in flight is discarded, finished passes kept.
+    pub cancel: AtomicBool,
+    /// Pixel samples finished so far (for progress bars).
+    pub samples_done: AtomicU64,
+}
+
+/// What the photon mapper did over a render (the CLI's summary, the bench's
+/// phase times).
+#[derive(Clone, Debug, Default)]
+pub struct PhotonMapperStats {
+    /// Photon paths traced over all passes.
+    pub photons_global: u64,
+    pub photons_caustic: u64,
+    pub initial_global_radius: f32,
+    pub initial_caustic_radius: f32,
+    pub final_global_radius: f32,
+    pub final_caustic_radius: f32,
+    pub photon_trace_s: f64,
+    pub render_s: f64,
+    /// True when the scene needed no caustic map.
+    pub caustics_skipped: bool,
+    /// True when the scene has no indirect diffuse light (no final gathering).
+    pub gathering_skipped: bool,
+}
+
+impl PhotonMapperStats {
+    fn add_pass(&mut self, p: &PhotonPass, time: Duration) {
+        let s = &p.stats;
+        self.photons_global += s.photons_global;
+        self.photons_caustic += s.photons_caustic;
+        self.final_global_radius = s.global_radius;
+        self.final_caustic_radius = s.caustic_radius;
+        self.photon_trace_s += s.photon_time.as_secs_f64();
+        self.render_s += time.saturating_sub(s.photon_time).as_secs_f64();
+        self.caustics_skipped = s.caustics_skipped;
+        self.gathering_skipped = s.gathering_skipped;
+    }
+}
+
+/// Summary of a finished render.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub film: Film,
+    pub elapsed: Duration,
+    pub passes: u32,
+    /// True when stopped by the cancel flag.
+    pub cancelled: bool,
+    /// The component images (photon mapper); they sum to `film`.
+    pub components: Option<ComponentFilms>,
+    pub pm_stats: Option<PhotonMapperStats>,
+}
+
+/// Renders `settings` with the current rayon pool until the budget is met
+/// or `control.cancel` is set; whatever complete passes exist are returned.
+pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> Result<RenderOutput, SettingsError> {
+    Ok(ProgressiveRender::new(scene, settings.clone())?.run(control))
+}

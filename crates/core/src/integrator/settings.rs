@@ -1,0 +1,308 @@
+//! The one settings type of a render ([`RenderSettings`]): what every front
+//! end (CLI flags, viewer controls, bench, tests) builds, its presets, and
+//! the validation that gives all of them the same limits and messages.
+
+use super::path_tracer::PathTracerSettings;
+use super::photon_mapper::PhotonMapperSettings;
+use crate::scene::Scene;
+use std::time::Duration;
+
+/// Rendering method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Reference path tracer.
+    PathTracer,
+    /// Progressive photon mapping with final gathering.
+    PhotonMapper,
+}
+
+impl Method {
+    /// The short name the CLI and the bench use (`pt`, `pm`).
+    pub fn short_name(self) -> &'static str {
+        match self {
+            Method::PathTracer => "pt",
+            Method::PhotonMapper => "pm",
+        }
+    }
+
+    /// The method of a short name.
+    pub fn from_short_name(name: &str) -> Option<Method> {
+        [Method::PathTracer, Method::PhotonMapper]
+            .into_iter()
+            .find(|m| m.short_name() == name)
+    }
+}
+
+/// When to stop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// Samples per pixel (the photon mapper: `passes × spp_per_pass`).
+    Samples(u64),
+    /// Wall time; at least one pass is always finished.
+    Time(Duration),
+    /// Until cancelled (an interactive viewer).
+    Unlimited,
+}
+
+/// How much work a pass and a render do by default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// Interactive: short passes (a quarter of the photons, half the gather
+    /// rays, one path-tracer sample per pass), so a first image comes fast
+    /// and every pass refines it.
+    Preview,
+    /// Final images: the budgets measured best per second (docs/benchmarks.md).
+    Final,
+}
+
+/// Everything a render needs besides the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub seed: u64,
+    pub budget: Budget,
+    pub method: Method,
+    pub path_tracer: PathTracerSettings,
+    pub photon_mapper: PhotonMapperSettings,
+}
+
+/// Largest image side, and most pixels, a render accepts.
+pub const MAX_IMAGE_SIDE: u32 = 1 << 16;
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
+
+/// Why settings were refused. The messages name the setting as the CLI
+/// flag and the viewer label both call it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    #[error("image size {width}x{height} is out of range (1 to {MAX_IMAGE_SIDE} pixels a side, {MAX_IMAGE_PIXELS} in all)")]
+    ImageSize { width: u32, height: u32 },
+    #[error("the sample budget must be at least 1 sample (or pass) per pixel")]
+    NoSamples,
+    #[error("the time budget must be a positive number of seconds, got {0}")]
+    Time(f64),
+    #[error("{setting} must be {expected}, got {got}")]
+    OutOfRange {
+        setting: &'static str,
+        expected: &'static str,
+        got: String,
+    },
+    #[error(
+        "{global} global + {caustic} caustic photons per pass would need about {:.1} GB for the photon maps, more than the {:.1} GB of memory available; use fewer photons per pass (more passes give the same quality)",
+        *need as f64 / 1e9, *available as f64 / 1e9
+    )]
+    PhotonMemory {
+        global: u64,
+        caustic: u64,
+        need: u64,
+        available: u64,
+    },
+}
+
+fn out_of_range(setting: &'static str, expected: &'static str, got: impl std::fmt::Display) -> SettingsError {
+    SettingsError::OutOfRange {
+        setting,
+        expected,
+        got: got.to_string(),
+    }
+}
+
+/// The radius shrink rate α must lie in this open interval.
+pub const ALPHA_RANGE: (f32, f32) = (0.0, 1.0);
+
+impl RenderSettings {
+    /// The final-quality settings for `scene` with `method`, at the scene's
+    /// image size, 64 samples per pixel.
+    pub fn for_scene(scene: &Scene, method: Method) -> RenderSettings {
+        Self::preset(scene, method, Preset::Final)
+    }
+
+    /// The settings of `preset` for `scene`.
+    pub fn preset(scene: &Scene, method: Method, preset: Preset) -> RenderSettings {
+        let (width, height) = scene.default_image_size();
+        let mut s = RenderSettings {
+            width,
+            height,
+            seed: 1,
+            budget: Budget::Samples(64),
+            method,
+            path_tracer: PathTracerSettings::default(),
+            photon_mapper: PhotonMapperSettings::for_scene(scene),
+        };
+        if preset == Preset::Preview {
+            let pm = &mut s.photon_mapper;
+            pm.photons.global_photons /= 4;
+            pm.photons.caustic_photons /= 4;
+            pm.gather_rays = pm.gather_rays.div_ceil(2);
+            s.path_tracer.max_spp_per_pass = 1;
+        }
+        s
+    }
+
+    /// Interactive settings (see [`Preset::Preview`]).
+    pub fn preview(scene: &Scene, method: Method) -> RenderSettings {
+        Self::preset(scene, method, Preset::Preview)
+    }
+
+    /// Final-image settings (see [`Preset::Final`]).
+    pub fn final_quality(scene: &Scene, method: Method) -> RenderSettings {
+        Self::preset(scene, method, Preset::Final)
+    }
+
+    /// Checks every setting a render depends on, and that one pass's photon
+    /// maps fit in the memory available now.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        self.validate_within(crate::sysinfo::memory_available())
+    }
+
+    /// [`Self::validate`] against `available` bytes of memory (`None`:
+    /// unknown, not checked).
+    pub fn validate_within(&self, available: Option<u64>) -> Result<(), SettingsError> {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE || w as u64 * h as u64 > MAX_IMAGE_PIXELS {
+            return Err(SettingsError::ImageSize { width: w, height: h });
+        }
+        match self.budget {
+            Budget::Samples(0) => return Err(SettingsError::NoSamples),
+            Budget::Time(t) if t.is_zero() => return Err(SettingsError::Time(0.0)),
+            _ => {}
+        }
+        if self.path_tracer.max_spp_per_pass == 0 {
+            return Err(out_of_range("path-tracer samples per pass", "at least 1", 0));
+        }
+        if self.method == Method::PhotonMapper {
+            validate_photon_mapper(&self.photon_mapper, available)?;
+        }
+        Ok(())
+    }
+}
+
+/// A time budget from seconds, refusing what is not a positive finite number.
+pub fn time_budget(seconds: f64) -> Result<Budget, SettingsError> {
+    if seconds.is_finite() && seconds > 0.0 && seconds < 1e12 {
+        Ok(Budget::Time(Duration::from_secs_f64(seconds)))
+    } else {
+        Err(SettingsError::Time(seconds))
+    }
+}
+
+fn validate_photon_mapper(s: &PhotonMapperSettings, available: Option<u64>) -> Result<(), SettingsError> {
+    if !(s.alpha > ALPHA_RANGE.0 && s.alpha < ALPHA_RANGE.1) {
+        return Err(out_of_range("radius shrink rate α (--alpha)", "in (0, 1)", s.alpha));
+    }
+    for (r, name) in [
+        (s.global_radius, "global radius (--global-radius)"),
+        (s.caustic_radius, "caustic radius (--caustic-radius)"),
+    ] {
+        if let Some(r) = r
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(out_of_range(name, "a positive length, or automatic", r));
+        }
+    }
+    for (k, name) in [
+        (s.k_global, "global k (--k-global)"),
+        (s.k_caustic, "caustic k (--k-caustic)"),
+    ] {
+        if k == 0 {
+            return Err(out_of_range(name, "at least 1", k));
+        }
+    }
+    if !(0.0..=1.0).contains(&s.glossy_threshold) {
+        return Err(out_of_range(
+            "glossy threshold (--glossy-threshold)",
+            "a roughness in [0, 1]",
+            s.glossy_threshold,
+        ));
+    }
+    if s.spp_per_pass == 0 {
+        return Err(out_of_range("camera samples per pass", "at least 1", 0));
+    }
+    let need = s.photons.memory_estimate();
+    if let Some(available) = available
+        && need > available / 10 * 9
+    {
+        return Err(SettingsError::PhotonMemory {
+            global: s.photons.global_photons,
+            caustic: s.photons.caustic_photons,
+            need,
+            available,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::default_scene;
+
+    fn scene() -> Scene {
+        Scene::build(default_scene::description())
+    }
+
+    #[test]
+    fn presets_are_valid_and_preview_is_lighter() {
+        let scene = scene();
+        for m in [Method::PathTracer, Method::PhotonMapper] {
+            let (p, f) = (RenderSettings::preview(&scene, m), RenderSettings::final_quality(&scene, m));
+            assert_eq!(p.validate_within(None), Ok(()));
+            assert_eq!(f.validate_within(None), Ok(()));
+            assert!(p.photon_mapper.photons.global_photons < f.photon_mapper.photons.global_photons);
+            assert!(p.photon_mapper.gather_rays < f.photon_mapper.gather_rays);
+            assert_eq!(f, RenderSettings::for_scene(&scene, m));
+        }
+    }
+
+    #[test]
+    fn every_limit_is_enforced_with_a_message_naming_the_setting() {
+        let scene = scene();
+        let ok = RenderSettings::for_scene(&scene, Method::PhotonMapper);
+        let bad = |f: &dyn Fn(&mut RenderSettings)| {
+            let mut s = ok.clone();
+            f(&mut s);
+            s.validate_within(None).expect_err("should be refused").to_string()
+        };
+        assert!(bad(&|s| s.width = 0).contains("image size 0x"));
+        assert!(bad(&|s| s.height = MAX_IMAGE_SIDE + 1).contains("out of range"));
+        assert!(bad(&|s| s.budget = Budget::Samples(0)).contains("at least 1 sample"));
+        for alpha in [0.0, 1.0, -0.5, 1.5, f32::NAN] {
+            assert!(bad(&|s| s.photon_mapper.alpha = alpha).contains("--alpha"), "{alpha}");
+        }
+        for r in [0.0, -1.0, f32::INFINITY, f32::NAN] {
+            assert!(bad(&|s| s.photon_mapper.global_radius = Some(r)).contains("--global-radius"));
+            assert!(bad(&|s| s.photon_mapper.caustic_radius = Some(r)).contains("--caustic-radius"));
+        }
+        assert!(bad(&|s| s.photon_mapper.k_global = 0).contains("--k-global"));
+        assert!(bad(&|s| s.photon_mapper.k_caustic = 0).contains("--k-caustic"));
+        assert!(bad(&|s| s.photon_mapper.glossy_threshold = 1.5).contains("--glossy-threshold"));
+        // α just inside the open interval is fine.
+        let mut s = ok.clone();
+        s.photon_mapper.alpha = 0.999;
+        assert_eq!(s.validate_within(None), Ok(()));
+        // Photon-mapper limits do not apply to the path tracer.
+        s.method = Method::PathTracer;
+        s.photon_mapper.alpha = 2.0;
+        assert_eq!(s.validate_within(None), Ok(()));
+    }
+
+    #[test]
+    fn photon_budgets_that_cannot_fit_are_refused() {
+        let mut s = RenderSettings::for_scene(&scene(), Method::PhotonMapper);
+        s.photon_mapper.photons.global_photons = 100_000_000_000;
+        let e = s.validate_within(Some(8 << 30)).unwrap_err();
+        assert!(matches!(e, SettingsError::PhotonMemory { .. }));
+        assert!(e.to_string().contains("use fewer photons per pass"), "{e}");
+        assert_eq!(s.validate_within(None), Ok(()), "unknown memory is not checked");
+    }
+
+    #[test]
+    fn time_budgets_must_be_positive_and_finite() {
+        assert_eq!(time_budget(2.5), Ok(Budget::Time(Duration::from_millis(2500))));
+        for t in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(time_budget(t).is_err(), "{t}");
+        }
+        assert_eq!(Method::from_short_name("pm"), Some(Method::PhotonMapper));
+        assert_eq!(Method::from_short_name("xx"), None);
+    }
+}

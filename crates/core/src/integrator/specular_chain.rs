@@ -1,0 +1,53 @@
+//! Following a ray through mirrors and glass (and glossy lobes smoother
+//! than the threshold) to the first surface that photon mapping treats as
+//! diffuse. Camera paths, gather rays, the automatic radii and the probe
+//! all walk chains this one way (Fresnel-sampled, radiance scaled by 1/η²
+//! across interfaces).
+
+use crate::Rgb;
+use crate::geometry::Ray;
+use crate::rng::Rng;
+use crate::scene::{Scene, ShadedHit};
+
+/// How far chains go and what counts as specular.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ChainLimits {
+    /// Most specular bounces.
+    pub max_depth: u32,
+    /// Glossy lobes with roughness below this are followed.
+    pub glossy_threshold: f32,
+}
+
+/// The first non-specular hit of a chain.
+pub(crate) struct ChainEnd {
+    pub at: ShadedHit,
+    /// Throughput of the specular bounces before it.
+    pub beta: Rgb,
+    /// Specular bounces before it (0: seen directly).
+    pub depth: u32,
+}
+
+/// Follows `ray` to its first non-specular hit; `on_hit(hit, beta, depth)`
+/// sees every hit on the way, the last one included (the camera uses it
+/// to add emission). `None` when the ray escapes, a sample fails or the
+/// chain is longer than `limits.max_depth`.
+pub(crate) fn follow(
+    scene: &Scene,
+    mut ray: Ray,
+    rng: &mut Rng,
+    limits: ChainLimits,
+    mut on_hit: impl FnMut(&ShadedHit, Rgb, u32),
+) -> Option<ChainEnd> {
+    let mut beta = Rgb::ONE;
+    for depth in 0..=limits.max_depth {
+        let at = ShadedHit::new(scene, scene.intersect(&ray)?, -ray.dir);
+        on_hit(&at, beta, depth);
+        if !at.bsdf.is_specular_for(limits.glossy_threshold) {
+            return Some(ChainEnd { at, beta, depth });
+        }
+        let s = at.bsdf.sample(at.wo_l, rng.uniform(), rng.uniform2())?;
+        beta *= s.weight / (s.eta * s.eta);
+        ray = at.spawn(at.sp.frame.to_world(s.wi));
+    }
+    None
+}
