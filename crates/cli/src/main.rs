@@ -12,10 +12,13 @@ mod commands;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-/// A physically based photon-mapping renderer (the reference path tracer
-/// for now; the photon mapper is under construction).
+/// A physically based renderer built on photon mapping: progressive photon
+/// mapping with caustic and global maps and final gathering (`--method pm`),
+/// and a reference path tracer (`--method pt`). Scenes are glTF 2.0.
+///
+/// With no command, renders the embedded default scene for 10 s.
 #[derive(Parser, Debug)]
-#[command(name = "photonmap", version, about, long_about = None)]
+#[command(name = "photonmap", version)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

@@ -335,3 +335,57 @@ fn photon_budgets_that_cannot_fit_are_refused() {
         .unwrap();
     assert_clean_error(out, "more than the");
 }
+
+#[test]
+fn aov_files_are_every_component_and_sum_to_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = bin()
+        .args([
+            "render", "--method", "pm", "--passes", "2", "--width", "40", "--height", "30",
+        ])
+        .args(["--global-photons", "20000", "--caustic-photons", "20000", "--aov"])
+        .arg(d.join("aov"))
+        .arg("-o")
+        .arg(d.join("beauty.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let beauty = photonmap::image_io::read_image(&d.join("beauty.exr")).unwrap();
+    let parts: Vec<_> = photonmap::integrator::Component::ALL
+        .iter()
+        .map(|c| {
+            let p = d.join("aov").join(format!("{}.exr", c.name()));
+            photonmap::image_io::read_image(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        })
+        .collect();
+    // The default scene has a mirror and glass: the specular chain is not empty.
+    assert!(parts[4].mean().max_element() > 0.0, "specular_chain is black");
+    for (i, b) in beauty.pixels.iter().enumerate() {
+        let sum: photonmap::Rgb = parts.iter().map(|p| p.pixels[i]).sum();
+        assert!(
+            (sum - *b).abs().max_element() <= 1e-4 * b.max_element().max(1e-3),
+            "pixel {i}: components {sum:?} vs image {b:?}"
+        );
+    }
+}
+
+#[test]
+fn out_of_range_settings_are_refused_with_the_shared_message() {
+    for (flag, value, message) in [
+        ("--alpha", "1.5", "--alpha"),
+        ("--k-global", "0", "--k-global"),
+        ("--global-radius=-1", "", "--global-radius"),
+        ("--glossy-threshold", "2", "--glossy-threshold"),
+    ] {
+        let out = bin()
+            .args(["render", "--method", "pm", flag])
+            .args((!value.is_empty()).then_some(value))
+            .args(["-o", "x.exr"])
+            .output()
+            .unwrap();
+        assert_clean_error(out, message);
+    }
+    let out = bin().args(["render", "--spp", "0", "-o", "x.exr"]).output().unwrap();
+    assert_clean_error(out, "at least 1 sample");
+}

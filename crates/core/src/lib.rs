@@ -3,11 +3,19 @@
 //! The pipeline, and where each step lives:
 //! 1. load a glTF scene into plain data — [`scene::load_gltf`] → [`SceneDescription`];
 //! 2. build the BVH and light sampler — [`Scene::build`] ([`scene::Accel`] wraps `obvhs`);
-//! 3. (photon mapper, coming) trace photons into the global and caustic maps;
-//! 4. (coming) build the kd-trees and estimate radiance, final gathering;
-//! 5. render passes into a [`Film`] — [`integrator::render`] (the reference
-//!    path tracer is [`integrator::path_radiance`]);
-//! 6. write EXR/PNG — [`image_io`]; measure error — [`metrics::compare`].
+//! 3. choose the settings — [`RenderSettings`] (presets, [`RenderSettings::validate`]);
+//! 4. render passes — [`integrator::ProgressiveRender`], the one render loop:
+//!    per pass, for the photon mapper, trace the global and caustic photons
+//!    ([`photon::trace_photons`]) into [`photon::PhotonMap`]s (kd-tree
+//!    [`spatial::BucketKdTree`]), with radii from pass 0's photons shrinking
+//!    by [`integrator::radius2_scale`]; then per pixel sample follow the
+//!    camera path through mirrors and glass and add direct light, the
+//!    caustic estimate ([`estimate::fixed_radius_estimate`]) and final
+//!    gathering; the reference path tracer is [`integrator::path_radiance`];
+//! 5. add the passes up — [`integrator::Accumulation`] (beauty and the
+//!    [`integrator::Component`]s that sum to it) into [`Film`]s;
+//! 6. write EXR/PNG — [`image_io`]; measure error — [`metrics::compare`];
+//!    error against time — [`benchmark::timed_run`].
 
 pub mod benchmark;
 pub mod color;
@@ -34,7 +42,7 @@ pub use glam;
 pub use color::luminance;
 pub use error::{ImageError, LoadError};
 pub use film::{Film, Image};
-pub use integrator::{Budget, Method, RenderControl, RenderOutput, RenderSettings, render};
+pub use integrator::{Budget, Method, RenderControl, RenderOutput, RenderSettings, SettingsError, render};
 pub use scene::{Scene, SceneDescription};
 
 /// Loads a scene file and builds it for rendering.

@@ -1,7 +1,6 @@
 //! Same seed → bit-identical image, whatever the thread count or pass split.
 
-use photonmap::integrator::PathTracerSettings;
-use photonmap::{Budget, RenderControl, RenderSettings, Scene};
+use photonmap::{Budget, Method, RenderControl, RenderSettings, Scene};
 
 fn render_with_threads(scene: &Scene, threads: usize, budget: Budget, seed: u64) -> photonmap::Image {
     let settings = RenderSettings {
@@ -9,12 +8,11 @@ fn render_with_threads(scene: &Scene, threads: usize, budget: Budget, seed: u64)
         height: 48,
         seed,
         budget,
-        path_tracer: PathTracerSettings::default(),
-        method: photonmap::Method::PathTracer,
-        photon_mapper: None,
+        ..RenderSettings::for_scene(scene, Method::PathTracer)
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
+        .expect("valid settings")
         .film
         .image()
 }
@@ -44,13 +42,10 @@ fn cancelled_render_keeps_finished_passes_only() {
     let settings = RenderSettings {
         width: 16,
         height: 16,
-        seed: 1,
         budget: Budget::Samples(4),
-        path_tracer: PathTracerSettings::default(),
-        method: photonmap::Method::PathTracer,
-        photon_mapper: None,
+        ..RenderSettings::for_scene(&scene, Method::PathTracer)
     };
-    let out = photonmap::render(&scene, &settings, &control);
+    let out = photonmap::render(&scene, &settings, &control).expect("valid settings");
     assert!(out.cancelled);
     assert_eq!(out.film.samples_per_pixel(), 0);
 }

@@ -2,7 +2,7 @@
 //! beauty image, results are deterministic, and the kit scenes come out
 //! with the reference's brightness and a small error.
 
-use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
+use photonmap::integrator::{Component, PhotonMapperSettings};
 use photonmap::{Budget, Image, Method, RenderControl, RenderOutput, RenderSettings, Scene};
 use std::path::Path;
 
@@ -19,12 +19,12 @@ fn render_pm(
         height: h,
         seed,
         budget: Budget::Samples(passes),
-        path_tracer: PathTracerSettings::default(),
-        method: Method::PhotonMapper,
-        photon_mapper: Some(pm),
+        photon_mapper: pm,
+        ..RenderSettings::for_scene(scene, Method::PhotonMapper)
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
+        .expect("valid settings")
 }
 
 fn kit(name: &str) -> (Scene, Image) {
@@ -45,13 +45,8 @@ fn components_sum_to_beauty_and_render_is_deterministic() {
     let out = render_pm(&scene, s, (48, 36), 2, 3, 2);
     let c = out.components.as_ref().unwrap();
     let beauty = out.film.image();
-    let parts = [
-        c.emitted.image(),
-        c.direct.image(),
-        c.caustic.image(),
-        c.indirect.image(),
-        c.specular_chain.image(),
-    ];
+    let parts: Vec<_> = c.iter().map(|(_, f)| f.image()).collect();
+    assert_eq!(parts.len(), Component::ALL.len());
     for i in 0..beauty.pixels.len() {
         let sum: photonmap::Rgb = parts.iter().map(|p| p.pixels[i]).sum();
         let b = beauty.pixels[i];
@@ -142,8 +137,8 @@ fn no_final_gathering_without_indirect_light() {
     let st = out.pm_stats.unwrap();
     assert!(st.gathering_skipped && st.caustics_skipped);
     let c = out.components.unwrap();
-    assert_eq!(c.indirect.image().mean().max_element(), 0.0);
-    assert!(c.direct.image().mean().max_element() > 0.0);
+    assert_eq!(c.get(Component::Indirect).image().mean().max_element(), 0.0);
+    assert!(c.get(Component::Direct).image().mean().max_element() > 0.0);
     // The Cornell box has indirect light: gathering stays on.
     let (glass, _) = kit("cornell-diffuse");
     let mut small = PhotonMapperSettings::for_scene(&glass);

@@ -1,94 +1,55 @@
-//! What the user can set: render settings (a change restarts the render)
-//! and display settings (a change only redraws), and the `photonmap render`
-//! command line that reproduces a view.
+//! What the user can set: render settings (a change restarts the render),
+//! display settings (a change only redraws), and the `photonmap render`
+//! command line that reproduces a view. The render settings are the core's
+//! own [`RenderSettings`], validated by the same function as the CLI's flags.
 
-use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
+use crate::view::View;
+use photonmap::integrator::{PhotonCache, SettingsError};
 use photonmap::scene::Camera;
 use photonmap::{Budget, Method, RenderSettings, Scene};
 use std::path::Path;
+use std::time::Duration;
+
+/// When the viewer stops refining.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Limit {
+    /// Refine until paused.
+    None,
+    Passes(u32),
+    Seconds(f32),
+}
 
 /// Settings that change the rendered image: any change restarts the render.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderConfig {
-    pub method: Method,
-    /// Show the global photon map directly (no final gathering).
-    pub visualize_global_map: bool,
-    pub global_photons: u64,
-    pub caustic_photons: u64,
-    pub k_global: usize,
-    pub k_caustic: usize,
-    /// `None` = automatic (from the photon density where the camera looks).
-    pub global_radius: Option<f32>,
-    pub caustic_radius: Option<f32>,
-    pub alpha: f32,
-    pub gather_rays: u32,
-    pub glossy_threshold: f32,
-    /// Longest path: photon bounces, and path-tracer bounces.
-    pub max_depth: u32,
-    pub seed: u64,
+    /// Method, photons, radii, seed… (size and budget are set per render).
+    pub render: RenderSettings,
     /// Render resolution as a fraction of the image area's pixels.
     pub resolution_scale: f32,
-    /// Stop after this many passes (`None` = refine until paused).
-    pub pass_limit: Option<u32>,
-    /// Stop after this many seconds (`None` = no limit).
-    pub time_limit: Option<f32>,
+    pub limit: Limit,
     /// Render at exactly this size (set by loading a reference image).
     pub fixed_size: Option<(u32, u32)>,
 }
 
 impl RenderConfig {
-    /// The photon mapper's own defaults for `scene`.
+    /// The interactive preset for `scene`, photon mapper.
     pub fn for_scene(scene: &Scene) -> RenderConfig {
-        let pm = PhotonMapperSettings::for_scene(scene);
         RenderConfig {
-            method: Method::PhotonMapper,
-            visualize_global_map: false,
-            global_photons: pm.photons.global_photons,
-            caustic_photons: pm.photons.caustic_photons,
-            k_global: pm.k_global,
-            k_caustic: pm.k_caustic,
-            global_radius: None,
-            caustic_radius: None,
-            alpha: pm.alpha,
-            gather_rays: pm.gather_rays,
-            glossy_threshold: pm.glossy_threshold,
-            max_depth: pm.photons.max_bounces,
-            seed: 1,
+            render: RenderSettings::preview(scene, Method::PhotonMapper),
             resolution_scale: 0.5,
-            pass_limit: None,
-            time_limit: None,
+            limit: Limit::None,
             fixed_size: None,
         }
     }
 
-    /// The photon-mapper settings these stand for on `scene`. A scene with
-    /// no specular surface gets no caustic photons whatever is asked.
-    pub fn photon_mapper(&self, scene: &Scene) -> PhotonMapperSettings {
-        let mut s = PhotonMapperSettings::for_scene(scene);
-        s.photons.global_photons = self.global_photons;
-        s.photons.caustic_photons = if scene.caustics_possible() {
-            self.caustic_photons
-        } else {
-            0
-        };
-        s.photons.max_bounces = self.max_depth;
-        s.photons.seed = self.seed;
-        s.k_global = self.k_global.max(1);
-        s.k_caustic = self.k_caustic.max(1);
-        s.global_radius = self.global_radius.filter(|r| r.is_finite() && *r > 0.0);
-        s.caustic_radius = self.caustic_radius.filter(|r| r.is_finite() && *r > 0.0);
-        s.alpha = self.alpha.clamp(0.01, 0.99);
-        s.gather_rays = self.gather_rays;
-        s.glossy_threshold = self.glossy_threshold.clamp(0.0, 1.0);
-        s.visualize_global_map = self.visualize_global_map;
-        s
+    /// Longest light path: photon bounces and path-tracer bounces alike.
+    pub fn max_depth(&self) -> u32 {
+        self.render.photon_mapper.photons.max_bounces
     }
 
-    pub fn path_tracer(&self) -> PathTracerSettings {
-        PathTracerSettings {
-            max_bounces: self.max_depth,
-            ..PathTracerSettings::default()
-        }
+    pub fn set_max_depth(&mut self, depth: u32) {
+        self.render.photon_mapper.photons.max_bounces = depth;
+        self.render.path_tracer.max_bounces = depth;
     }
 
     /// Render size for an image area of `area` pixels.
@@ -105,92 +66,103 @@ impl RenderConfig {
                 v.round().clamp(16.0, 4096.0) as u32
             }
         };
-        let (w, h) = (side(area.0 * scale), side(area.1 * scale));
-        (w, h)
+        (side(area.0 * scale), side(area.1 * scale))
     }
 
-    pub fn render_settings(&self, scene: &Scene, size: (u32, u32)) -> RenderSettings {
-        RenderSettings {
-            width: size.0,
-            height: size.1,
-            seed: self.seed,
-            budget: Budget::Samples(u64::MAX),
-            method: self.method,
-            path_tracer: self.path_tracer(),
-            photon_mapper: Some(self.photon_mapper(scene)),
+    /// The settings of the render `view` shows at `size`: the path tracer's
+    /// view renders with it, the global-map view with the diagnostic flag.
+    pub fn render_settings(&self, view: View, size: (u32, u32)) -> RenderSettings {
+        let mut s = self.render.clone();
+        (s.width, s.height) = size;
+        match view {
+            View::PathTracer => s.method = Method::PathTracer,
+            View::GlobalMap => s.method = Method::PhotonMapper,
+            _ => {}
         }
+        s.photon_mapper.visualize_global_map = view == View::GlobalMap;
+        let spp_per_pass = match s.method {
+            Method::PhotonMapper => s.photon_mapper.spp_per_pass as u64,
+            Method::PathTracer => s.path_tracer.max_spp_per_pass as u64,
+        };
+        s.budget = match self.limit {
+            Limit::None => Budget::Unlimited,
+            Limit::Passes(n) => Budget::Samples(n as u64 * spp_per_pass),
+            Limit::Seconds(t) => Budget::Time(Duration::from_secs_f32(t.max(0.001))),
+        };
+        s
+    }
+
+    /// The problem with these settings, if any (the CLI's own check).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        self.render.validate()
     }
 
     /// A `photonmap render` command line that renders this view: the same
     /// scene, camera, size, method and settings (and the pass or time limit,
-    /// or 10 s when there is none).
-    pub fn command_line(
-        &self,
-        scene_path: Option<&Path>,
-        camera: &Camera,
-        scene_camera: &Camera,
-        size: (u32, u32),
-        exposure: f32,
-    ) -> String {
-        let mut c = vec!["photonmap".to_string(), "render".to_string()];
-        if let Some(p) = scene_path {
+    /// or 10 s when there is none). With another camera than the scene's,
+    /// the automatic radii (which come from the scene's camera) are written
+    /// out, so the command renders what the viewer shows.
+    pub fn command_line(&self, view: &CommandLineView<'_>) -> String {
+        let s = self.render_settings(view.view, view.size);
+        let mut c: Vec<String> = vec!["photonmap".into(), "render".into()];
+        if let Some(p) = view.scene_path {
             c.push(shell_quote(&p.display().to_string()));
         }
-        c.push("--method".into());
-        c.push(
-            match self.method {
-                Method::PhotonMapper => "pm",
-                Method::PathTracer => "pt",
-            }
-            .into(),
-        );
-        c.extend([
-            "--width".into(),
-            size.0.to_string(),
-            "--height".into(),
-            size.1.to_string(),
-        ]);
-        c.extend(["--seed".into(), self.seed.to_string()]);
-        match (self.pass_limit, self.time_limit) {
-            (Some(n), _) if self.method == Method::PhotonMapper => c.extend(["--passes".into(), n.to_string()]),
-            (Some(n), _) => c.extend(["--spp".into(), n.to_string()]),
-            (None, Some(t)) => c.extend(["--time".into(), format!("{t}")]),
-            (None, None) => c.extend(["--time".into(), "10".into()]),
+        let mut flag = |name: &str, value: String| c.extend([format!("--{name}"), value]);
+        flag("method", s.method.short_name().into());
+        flag("width", s.width.to_string());
+        flag("height", s.height.to_string());
+        flag("seed", s.seed.to_string());
+        match (self.limit, s.method) {
+            (Limit::Passes(n), Method::PhotonMapper) => flag("passes", n.to_string()),
+            (Limit::Passes(n), Method::PathTracer) => flag("spp", n.to_string()),
+            (Limit::Seconds(t), _) => flag("time", format!("{t}")),
+            (Limit::None, _) => flag("time", "10".into()),
         }
-        if self.method == Method::PhotonMapper {
-            c.extend(["--global-photons".into(), self.global_photons.to_string()]);
-            c.extend(["--caustic-photons".into(), self.caustic_photons.to_string()]);
-            c.extend(["--k-global".into(), self.k_global.to_string()]);
-            c.extend(["--k-caustic".into(), self.k_caustic.to_string()]);
-            if let Some(r) = self.global_radius {
-                c.extend(["--global-radius".into(), format!("{r}")]);
+        if s.method == Method::PhotonMapper {
+            let pm = &s.photon_mapper;
+            flag("global-photons", pm.photons.global_photons.to_string());
+            flag("caustic-photons", pm.photons.caustic_photons.to_string());
+            flag("k-global", pm.k_global.to_string());
+            flag("k-caustic", pm.k_caustic.to_string());
+            let moved = view.camera != view.scene_camera;
+            let auto = view.photons.filter(|_| moved).map(PhotonCache::radii);
+            if let Some(r) = pm.global_radius.or(auto.map(|r| r.0)) {
+                flag("global-radius", format!("{r}"));
             }
-            if let Some(r) = self.caustic_radius {
-                c.extend(["--caustic-radius".into(), format!("{r}")]);
+            if let Some(r) = pm.caustic_radius.or(auto.map(|r| r.1)) {
+                flag("caustic-radius", format!("{r}"));
             }
-            c.extend(["--alpha".into(), format!("{}", self.alpha)]);
-            c.extend(["--gather-rays".into(), self.gather_rays.to_string()]);
-            c.extend(["--glossy-threshold".into(), format!("{}", self.glossy_threshold)]);
+            flag("alpha", format!("{}", pm.alpha));
+            flag("gather-rays", pm.gather_rays.to_string());
+            flag("glossy-threshold", format!("{}", pm.glossy_threshold));
         }
-        c.extend(["--max-bounces".into(), self.max_depth.to_string()]);
-        if camera != scene_camera {
-            let p = camera.position;
-            let t = camera.position + camera.forward();
-            c.extend([
-                "--look-from".into(),
-                format!("{},{},{}", p.x, p.y, p.z),
-                "--look-at".into(),
-                format!("{},{},{}", t.x, t.y, t.z),
-                "--fov".into(),
-                format!("{}", camera.yfov.to_degrees()),
-            ]);
+        flag("max-bounces", self.max_depth().to_string());
+        if view.camera != view.scene_camera {
+            let p = view.camera.position;
+            let t = view.camera.position + view.camera.forward();
+            flag("look-from", format!("{},{},{}", p.x, p.y, p.z));
+            flag("look-at", format!("{},{},{}", t.x, t.y, t.z));
+            flag("fov", format!("{}", view.camera.yfov.to_degrees()));
         }
-        if exposure != 0.0 {
-            c.push(format!("--exposure={exposure}"));
+        if view.exposure != 0.0 {
+            c.push(format!("--exposure={}", view.exposure));
         }
         c.extend(["-o".into(), "photonmap-view.exr".into()]);
         c.join(" ")
     }
+}
+
+/// What a command line reproduces besides the settings.
+pub struct CommandLineView<'a> {
+    pub scene_path: Option<&'a Path>,
+    pub view: View,
+    pub camera: Camera,
+    pub scene_camera: Camera,
+    pub size: (u32, u32),
+    pub exposure: f32,
+    /// The current render's pass-0 photons (their automatic radii).
+    pub photons: Option<&'a PhotonCache>,
 }
 
 fn shell_quote(s: &str) -> String {
@@ -256,28 +228,78 @@ impl Default for DisplayConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use photonmap::glam::Vec3;
     use photonmap::scene::default_scene;
 
-    #[test]
-    fn defaults_are_the_photon_mappers_and_the_command_line_says_so() {
-        let scene = Scene::build(default_scene::description());
-        let cfg = RenderConfig::for_scene(&scene);
-        assert_eq!(cfg.photon_mapper(&scene), PhotonMapperSettings::for_scene(&scene));
-        let cmd = cfg.command_line(None, &scene.camera, &scene.camera, (320, 240), 0.0);
-        assert!(cmd.starts_with("photonmap render --method pm --width 320 --height 240 --seed 1 --time 10"));
-        assert!(!cmd.contains("--look-from"), "{cmd}");
-        let moved = Camera::look_at(
-            glam_vec(1.0, 2.0, 3.0),
-            glam_vec(0.0, 0.0, 0.0),
-            glam_vec(0.0, 1.0, 0.0),
-            0.7,
-        );
-        let cmd = cfg.command_line(Some(Path::new("my scene.glb")), &moved, &scene.camera, (8, 8), 1.5);
-        assert!(cmd.contains("'my scene.glb'") && cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"));
+    fn view<'a>(scene: &Scene, camera: Camera, path: Option<&'a Path>) -> CommandLineView<'a> {
+        CommandLineView {
+            scene_path: path,
+            view: View::Beauty,
+            camera,
+            scene_camera: scene.camera,
+            size: (320, 240),
+            exposure: 0.0,
+            photons: None,
+        }
     }
 
-    fn glam_vec(x: f32, y: f32, z: f32) -> photonmap::glam::Vec3 {
-        photonmap::glam::Vec3::new(x, y, z)
+    #[test]
+    fn defaults_are_the_preview_preset_and_the_command_line_says_so() {
+        let scene = Scene::build(default_scene::description());
+        let cfg = RenderConfig::for_scene(&scene);
+        assert_eq!(cfg.render, RenderSettings::preview(&scene, Method::PhotonMapper));
+        let cmd = cfg.command_line(&view(&scene, scene.camera, None));
+        assert!(
+            cmd.starts_with("photonmap render --method pm --width 320 --height 240 --seed 1 --time 10"),
+            "{cmd}"
+        );
+        assert!(
+            !cmd.contains("--look-from") && !cmd.contains("--global-radius"),
+            "{cmd}"
+        );
+        let moved = Camera::look_at(Vec3::new(1.0, 2.0, 3.0), Vec3::ZERO, Vec3::Y, 0.7);
+        let mut v = view(&scene, moved, Some(Path::new("my scene.glb")));
+        v.exposure = 1.5;
+        let cmd = cfg.command_line(&v);
+        assert!(cmd.starts_with("photonmap render 'my scene.glb' --method pm"), "{cmd}");
+        assert!(
+            cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"),
+            "{cmd}"
+        );
+    }
+
+    #[test]
+    fn the_views_and_limits_pick_method_and_budget() {
+        let scene = Scene::build(default_scene::description());
+        let mut cfg = RenderConfig::for_scene(&scene);
+        let s = cfg.render_settings(View::PathTracer, (8, 4));
+        assert_eq!(
+            (s.method, s.width, s.height, s.budget),
+            (Method::PathTracer, 8, 4, Budget::Unlimited)
+        );
+        assert!(
+            cfg.render_settings(View::GlobalMap, (8, 4))
+                .photon_mapper
+                .visualize_global_map
+        );
+        assert!(
+            !cfg.render_settings(View::Beauty, (8, 4))
+                .photon_mapper
+                .visualize_global_map
+        );
+        cfg.limit = Limit::Passes(3);
+        assert_eq!(cfg.render_settings(View::Beauty, (8, 4)).budget, Budget::Samples(3));
+        cfg.set_max_depth(7);
+        assert_eq!((cfg.render.path_tracer.max_bounces, cfg.max_depth()), (7, 7));
+    }
+
+    #[test]
+    fn invalid_settings_are_refused_with_the_clis_message() {
+        let scene = Scene::build(default_scene::description());
+        let mut cfg = RenderConfig::for_scene(&scene);
+        assert_eq!(cfg.validate(), Ok(()));
+        cfg.render.photon_mapper.alpha = 1.0;
+        assert!(cfg.validate().unwrap_err().to_string().contains("--alpha"));
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! What the image area shows, and how linear radiance becomes display
 //! pixels (exposure, tone curve, sRGB). Pure functions on plain images.
 
-use crate::accumulation::{Accumulation, Component};
+use crate::palette;
 use crate::settings::{DisplayConfig, ToneMap};
 use photonmap::color::linear_to_srgb;
+use photonmap::integrator::{Accumulation, Component};
 use photonmap::{Image, Rgb, luminance};
 
 /// The views a user can pick.
@@ -86,16 +87,28 @@ impl View {
         }
     }
 
-    /// The component image this view reads, for the simple views.
-    fn component(self) -> Option<Component> {
+    /// The image this view shows as it is: `Some(None)` for the beauty
+    /// image, `Some(Some(c))` for component `c`; `None` for the views
+    /// composed from several images.
+    pub fn image(self) -> Option<Option<Component>> {
         match self {
-            View::Beauty | View::GlobalMap | View::PathTracer => Some(Component::Beauty),
-            View::Direct => Some(Component::Direct),
-            View::Caustic => Some(Component::Caustic),
-            View::Indirect => Some(Component::Indirect),
-            View::Emitted => Some(Component::Emitted),
-            View::SpecularChain => Some(Component::SpecularChain),
+            View::Beauty | View::GlobalMap | View::PathTracer => Some(None),
+            View::Direct => Some(Some(Component::Direct)),
+            View::Caustic => Some(Some(Component::Caustic)),
+            View::Indirect => Some(Some(Component::Indirect)),
+            View::Emitted => Some(Some(Component::Emitted)),
+            View::SpecularChain => Some(Some(Component::SpecularChain)),
             View::Split | View::FalseColour | View::RadiusHeat => None,
+        }
+    }
+
+    /// A shorter label for the quick-access buttons.
+    pub fn short_label(self) -> &'static str {
+        match self {
+            View::GlobalMap => "Global map",
+            View::PathTracer => "Reference PT",
+            View::Split => "Split",
+            other => other.label(),
         }
     }
 }
@@ -146,14 +159,14 @@ pub fn radius_range(radii: &[f32]) -> Option<(f32, f32)> {
 /// has arrived).
 pub fn compose(view: View, acc: &Accumulation, radii: Option<&[f32]>, d: &DisplayConfig) -> Option<Vec<[u8; 4]>> {
     let (w, h) = acc.size;
-    if let Some(c) = view.component() {
+    if let Some(c) = view.image() {
         let img = acc.image(c)?;
         return Some(img.pixels.iter().map(|&p| tone_map(p, d)).collect());
     }
     match view {
         View::Split => {
-            let caustic = acc.image(Component::Caustic)?;
-            let beauty = acc.image(Component::Beauty)?;
+            let caustic = acc.image(Some(Component::Caustic))?;
+            let beauty = acc.image(None)?;
             let split_x = (d.split.clamp(0.0, 1.0) * w as f32).round() as u32;
             Some(
                 (0..w * h)
@@ -170,12 +183,8 @@ pub fn compose(view: View, acc: &Accumulation, radii: Option<&[f32]>, d: &Displa
             )
         }
         View::FalseColour => {
-            let get = |c| acc.image(c);
-            let (caustic, indirect, beauty) = (
-                get(Component::Caustic)?,
-                get(Component::Indirect)?,
-                get(Component::Beauty)?,
-            );
+            let get = |c| acc.image(Some(c));
+            let (caustic, indirect, beauty) = (get(Component::Caustic)?, get(Component::Indirect)?, acc.image(None)?);
             Some(
                 false_colour(&caustic, &indirect, &beauty)
                     .pixels
@@ -211,14 +220,13 @@ pub fn compose(view: View, acc: &Accumulation, radii: Option<&[f32]>, d: &Displa
 /// Caustic light orange, indirect light blue, the rest (direct, emitted,
 /// through glass) grey, each by its luminance: which map lights what.
 pub fn false_colour(caustic: &Image, indirect: &Image, beauty: &Image) -> Image {
-    const ORANGE: Rgb = Rgb::new(1.0, 0.55, 0.1);
-    const BLUE: Rgb = Rgb::new(0.15, 0.45, 1.0);
+    let (orange, blue) = (palette::linear(palette::CAUSTIC), palette::linear(palette::GLOBAL));
     let mut out = Image::new(beauty.width, beauty.height);
     for (i, o) in out.pixels.iter_mut().enumerate() {
         let lc = luminance(caustic.pixels[i]);
         let li = luminance(indirect.pixels[i]);
         let rest = (luminance(beauty.pixels[i]) - lc - li).max(0.0);
-        *o = ORANGE * lc + BLUE * li + Rgb::splat(rest);
+        *o = orange * lc + blue * li + Rgb::splat(rest);
     }
     out
 }
@@ -226,8 +234,7 @@ pub fn false_colour(caustic: &Image, indirect: &Image, beauty: &Image) -> Image 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::accumulation::PassData;
-    use photonmap::integrator::Components;
+    use photonmap::integrator::{Components, PassSums};
 
     fn acc() -> Accumulation {
         let mut a = Accumulation::new((4, 1));
@@ -238,10 +245,7 @@ mod tests {
             indirect: Rgb::splat(0.1),
             specular_chain: Rgb::ZERO,
         };
-        a.add(&PassData::PhotonMapper {
-            sums: vec![c; 4],
-            spp: 1,
-        });
+        a.add(&PassSums::Components(vec![c; 4]), 1);
         a
     }
 

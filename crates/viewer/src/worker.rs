@@ -8,33 +8,28 @@
 //! the UI drops any whose generation is not current. The UI thread never
 //! waits on the worker: it only `try_recv`s.
 //!
-//! Photon maps do not depend on the camera, so the first pass's maps and the
-//! automatic radii are kept while only the camera changes: moving the camera
-//! costs one camera pass before an image is back, not a photon pass.
+//! The passes come from the core's [`ProgressiveRender`]. Photon maps do not
+//! depend on the camera, so the first pass's maps and the automatic radii
+//! ([`PhotonCache`]) are kept from job to job while only the camera or the
+//! view changes: moving the camera costs one camera pass before an image is
+//! back, not a photon pass.
 
-use crate::accumulation::PassData;
-use crate::settings::RenderConfig;
-use photonmap::integrator::{
-    PassMaps, PhotonMapperSettings, build_pass, initial_radii, knn_radius_image, render_pass, render_pm_pass,
-    trace_pass_maps,
-};
+use photonmap::integrator::{Pass, PassMaps, PhotonCache, ProgressiveRender, knn_radius_image};
 use photonmap::scene::Camera;
-use photonmap::{Method, Scene};
+use photonmap::{Method, RenderSettings, Scene};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A render to do.
 #[derive(Clone)]
 pub struct Job {
     pub scene: Arc<Scene>,
-    /// Identifies the scene (a new load gets a new id) for the map cache.
-    pub scene_id: u64,
     pub camera: Camera,
-    pub config: RenderConfig,
-    pub size: (u32, u32),
+    /// Validated by the UI (the worker refuses invalid ones and goes idle).
+    pub settings: RenderSettings,
     /// Compute the k-NN radius heat map after each pass.
     pub radius_map: bool,
 }
@@ -46,36 +41,6 @@ pub struct PhotonSample {
     pub caustic: Vec<(photonmap::glam::Vec3, photonmap::Rgb)>,
 }
 
-/// What the photon mapper did in a pass (for the stats panel).
-#[derive(Clone, Debug, Default)]
-pub struct PassStats {
-    pub photons_global: u64,
-    pub photons_caustic: u64,
-    pub global_radius: f32,
-    pub caustic_radius: f32,
-    pub map_bytes: usize,
-    pub caustics_skipped: bool,
-    pub gathering_skipped: bool,
-    /// Photon tracing and map building time of this pass.
-    pub photon_time: Duration,
-}
-
-impl PassStats {
-    /// The stats of a pass with `maps` on `scene`.
-    pub fn of(scene: &Scene, maps: &PassMaps, gathering_skipped: bool, photon_time: Duration) -> PassStats {
-        PassStats {
-            photons_global: maps.traced_global,
-            photons_caustic: maps.traced_caustic,
-            global_radius: maps.global_radius,
-            caustic_radius: maps.caustic_radius,
-            map_bytes: maps.global.memory_bytes() + maps.caustic.memory_bytes(),
-            caustics_skipped: !scene.caustics_possible(),
-            gathering_skipped,
-            photon_time,
-        }
-    }
-}
-
 /// One finished pass.
 pub struct PassUpdate {
     pub generation: u64,
@@ -83,22 +48,13 @@ pub struct PassUpdate {
     /// before a render's first pass, so moving the camera shows something
     /// at once; it is not added to the accumulation.
     pub preview: bool,
-    pub size: (u32, u32),
-    pub data: PassData,
-    /// Wall time of the pass (photons and camera rays).
-    pub pass_time: Duration,
-    /// Photon-mapper details (`None` for the path tracer).
-    pub pm: Option<PmUpdate>,
-}
-
-/// The photon mapper's part of a pass: stats, and the maps for the probe.
-pub struct PmUpdate {
-    pub stats: PassStats,
-    pub maps: Arc<PassMaps>,
-    pub settings: PhotonMapperSettings,
-    pub photons: Arc<PhotonSample>,
+    pub pass: Pass,
+    /// Photons to draw (photon mapper).
+    pub photons: Option<Arc<PhotonSample>>,
     /// Per-pixel k-NN radius of the global map, when asked for.
     pub radius_map: Option<Vec<f32>>,
+    /// The render's pass-0 photons (for the command line's radii).
+    pub photon_cache: Option<PhotonCache>,
 }
 
 enum Command {
@@ -159,7 +115,7 @@ impl Worker {
             busy: busy.clone(),
             hold: hold.clone(),
             wake: Box::new(wake),
-            cache: None,
+            photons: None,
             paused: false,
         };
         let handle = std::thread::Builder::new()
@@ -219,14 +175,6 @@ impl Drop for Worker {
     }
 }
 
-/// Pass 0 of a scene and settings, kept across camera moves.
-struct MapCache {
-    key: (u64, PhotonMapperSettings),
-    radii: (f32, f32),
-    pass0: Arc<PassMaps>,
-    gathering_skipped: bool,
-}
-
 struct WorkerState {
     commands: Receiver<Command>,
     updates: SyncSender<PassUpdate>,
@@ -234,7 +182,8 @@ struct WorkerState {
     busy: Arc<AtomicBool>,
     hold: Arc<Hold>,
     wake: Box<dyn Fn() + Send>,
-    cache: Option<MapCache>,
+    /// Pass 0's photons of the last photon-mapped job.
+    photons: Option<PhotonCache>,
     paused: bool,
 }
 
@@ -314,15 +263,19 @@ impl WorkerState {
     }
 
     fn render(&mut self, job: &Job, g: u64) -> Next {
-        let start = Instant::now();
-        let mut pass: u32 = 0;
+        let render = match ProgressiveRender::new(&job.scene, job.settings.clone()) {
+            Ok(r) => r,
+            Err(e) => {
+                log::error!("not rendering: {e}");
+                return self.between_passes(true);
+            }
+        };
+        let mut render = render
+            .with_camera(job.camera)
+            .retain_first_pass(true)
+            .reuse_photons(self.photons.clone());
         loop {
-            let budget_spent = job.config.pass_limit.is_some_and(|n| pass >= n)
-                || job
-                    .config
-                    .time_limit
-                    .is_some_and(|t| start.elapsed().as_secs_f32() >= t);
-            match self.between_passes(budget_spent) {
+            match self.between_passes(!render.budget_left()) {
                 Next::Continue => {}
                 other => return other,
             }
@@ -338,27 +291,22 @@ impl WorkerState {
                 continue;
             }
             self.busy.store(true, Ordering::Relaxed);
-            if pass == 0 && job.config.method == Method::PhotonMapper {
-                let small = Job {
-                    size: preview_size(job.size),
-                    radius_map: false,
-                    ..job.clone()
-                };
-                if let Some(mut u) = self.pm_pass(&small, g, 0) {
-                    u.preview = true;
-                    self.send(u);
+            let stop = self.stop_fn(g);
+            if render.passes() == 0 && job.settings.method == Method::PhotonMapper {
+                let preview = render.preview_pass(preview_size(job.size()), &stop);
+                if let Some(p) = preview {
+                    self.send(update(g, true, p, None, &render));
                 }
             }
-            let update = match job.config.method {
-                Method::PathTracer => self.pt_pass(job, g, pass),
-                Method::PhotonMapper => self.pm_pass(job, g, pass),
-            };
+            let pass = render.next_pass(&stop);
             self.busy.store(false, Ordering::Relaxed);
-            match update {
-                Some(u) => self.send(u),
-                None => continue,
+            if render.photon_cache().is_some() {
+                self.photons = render.photon_cache().cloned();
             }
-            pass += 1;
+            if let Some(p) = pass {
+                let radius_map = job.radius_map.then(|| radius_map(job, &p)).flatten();
+                self.send(update(g, false, p, radius_map, &render));
+            }
         }
     }
 
@@ -369,98 +317,45 @@ impl WorkerState {
             generation.load(Ordering::SeqCst) != g
         }
     }
+}
 
-    fn pt_pass(&self, job: &Job, g: u64, pass: u32) -> Option<PassUpdate> {
-        let t = Instant::now();
-        let settings = job.config.render_settings(&job.scene, job.size);
-        let stop = self.stop_fn(g);
-        let sums = render_pass(&job.scene, &job.camera, &settings, pass as u64, 1, &stop)?;
-        Some(PassUpdate {
-            generation: g,
-            preview: false,
-            size: job.size,
-            data: PassData::PathTracer { sums, spp: 1 },
-            pass_time: t.elapsed(),
-            pm: None,
-        })
+impl Job {
+    pub fn size(&self) -> (u32, u32) {
+        (self.settings.width, self.settings.height)
     }
+}
 
-    fn pm_pass(&mut self, job: &Job, g: u64, pass: u32) -> Option<PassUpdate> {
-        let t = Instant::now();
-        let scene = &job.scene;
-        let mut s = job.config.photon_mapper(scene);
-        let seed = job.config.seed;
-        // Only what the photons and the first-pass radii depend on: the
-        // global-map view and the gather rays reuse the same maps.
-        let key = (
-            job.scene_id,
-            PhotonMapperSettings {
-                visualize_global_map: false,
-                gather_rays: 0,
-                ..s
-            },
-        );
-        let cached = self.cache.as_ref().filter(|c| c.key == key);
-        let (maps, gathering_skipped) = match cached {
-            Some(c) if pass == 0 => (c.pass0.clone(), c.gathering_skipped),
-            Some(c) => {
-                let (radii, skip) = (c.radii, c.gathering_skipped);
-                let traced = trace_pass_maps(scene, &s, seed, pass);
-                (Arc::new(build_pass(&s, traced, pass, radii)), skip)
-            }
-            None => {
-                let traced = trace_pass_maps(scene, &s, seed, 0);
-                // The radii come from the scene's own camera, so they are the
-                // same wherever the user looks.
-                let radii = initial_radii(scene, &s, seed, job.size, &traced);
-                let skip = traced.no_indirect_light();
-                let pass0 = Arc::new(build_pass(&s, traced, 0, radii));
-                self.cache = Some(MapCache {
-                    key,
-                    radii,
-                    pass0: pass0.clone(),
-                    gathering_skipped: skip,
-                });
-                if pass == 0 {
-                    (pass0, skip)
-                } else {
-                    let traced = trace_pass_maps(scene, &s, seed, pass);
-                    (Arc::new(build_pass(&s, traced, pass, radii)), skip)
-                }
-            }
-        };
-        if gathering_skipped {
-            s.gather_rays = 0;
-        }
-        let photon_time = t.elapsed();
-        if !self.current(g) {
-            return None;
-        }
-        let stop = self.stop_fn(g);
-        let sums = render_pm_pass(scene, &job.camera, &maps, &s, job.size, seed, pass, &stop)?;
-        let radius_map = job
-            .radius_map
-            .then(|| knn_radius_image(scene, &job.camera, &maps.global, &s, s.k_global, job.size));
-        let stats = PassStats::of(scene, &maps, gathering_skipped, photon_time);
-        let photons = Arc::new(sample_photons(&maps, 20_000));
-        Some(PassUpdate {
-            generation: g,
-            preview: false,
-            size: job.size,
-            data: PassData::PhotonMapper {
-                sums,
-                spp: s.spp_per_pass as u64,
-            },
-            pass_time: t.elapsed(),
-            pm: Some(PmUpdate {
-                stats,
-                maps,
-                settings: s,
-                photons,
-                radius_map,
-            }),
-        })
+/// The message for a finished pass.
+fn update(
+    generation: u64,
+    preview: bool,
+    pass: Pass,
+    radius_map: Option<Vec<f32>>,
+    r: &ProgressiveRender,
+) -> PassUpdate {
+    let photons = pass.photons.as_ref().map(|p| Arc::new(sample_photons(&p.maps, 20_000)));
+    PassUpdate {
+        generation,
+        preview,
+        pass,
+        photons,
+        radius_map,
+        photon_cache: r.photon_cache().cloned(),
     }
+}
+
+/// The k-NN radius heat map of a photon-mapped pass.
+fn radius_map(job: &Job, pass: &Pass) -> Option<Vec<f32>> {
+    let p = pass.photons.as_ref()?;
+    let s = &p.settings;
+    Some(knn_radius_image(
+        &job.scene,
+        &job.camera,
+        &p.maps.global,
+        s,
+        s.k_global,
+        pass.size,
+    ))
 }
 
 /// Size of the preview pass: a quarter of the width and height.
@@ -492,19 +387,21 @@ pub fn sample_photons(maps: &PassMaps, max: usize) -> PhotonSample {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::settings::RenderConfig;
+    use crate::view::View;
     use photonmap::scene::default_scene;
+    use std::time::Instant;
 
     fn job(scene: &Arc<Scene>, size: (u32, u32)) -> Job {
         let mut config = RenderConfig::for_scene(scene);
-        config.global_photons = 20_000;
-        config.caustic_photons = 20_000;
-        config.gather_rays = 2;
+        let pm = &mut config.render.photon_mapper;
+        pm.photons.global_photons = 20_000;
+        pm.photons.caustic_photons = 20_000;
+        pm.gather_rays = 2;
         Job {
             scene: scene.clone(),
-            scene_id: 1,
             camera: scene.camera,
-            config,
-            size,
+            settings: config.render_settings(View::Beauty, size),
             radius_map: true,
         }
     }
@@ -526,23 +423,30 @@ mod tests {
         let worker = Worker::spawn(|| {});
         let g1 = worker.start(job(&scene, (32, 24)));
         let first: Vec<PassUpdate> = wait_for(&worker, g1, 3).into_iter().filter(|u| !u.preview).collect();
-        let pm = first[0].pm.as_ref().expect("photon mapper stats");
+        let pm = first[0].pass.photons.as_ref().expect("photon mapper stats");
         assert!(pm.stats.photons_global > 0 && pm.stats.global_radius > 0.0);
-        assert_eq!(pm.radius_map.as_ref().map(Vec::len), Some(32 * 24));
-        assert!(pm.photons.global.len() <= 20_000 && !pm.photons.global.is_empty());
-        // A new camera: passes of the new generation only, new size honoured.
-        let mut j = job(&scene, (16, 12));
+        assert_eq!(first[0].radius_map.as_ref().map(Vec::len), Some(32 * 24));
+        let photons = first[0].photons.as_ref().expect("photons to draw");
+        assert!(photons.global.len() <= 20_000 && !photons.global.is_empty());
+        // A new camera: passes of the new generation only; pass 0's maps are
+        // the cached ones (same radii), the preview comes first.
+        let mut j = job(&scene, (32, 24));
         j.camera.position += photonmap::glam::Vec3::new(0.01, 0.0, 0.0);
         let g2 = worker.start(j);
         let second = wait_for(&worker, g2, 2);
-        assert!(second[0].preview && second[0].size == (4, 3));
-        assert_eq!(second[1].size, (16, 12));
+        assert!(second[0].preview && second[0].pass.size == (8, 6));
+        assert_eq!(second[1].pass.size, (32, 24));
+        let maps = |u: &PassUpdate| u.pass.photons.as_ref().map(|p| p.maps.clone()).expect("maps");
+        assert!(
+            Arc::ptr_eq(&maps(&first[0]), &maps(&second[1])),
+            "pass 0 was traced again"
+        );
         // The path tracer.
         let mut j = job(&scene, (16, 12));
-        j.config.method = Method::PathTracer;
+        j.settings.method = Method::PathTracer;
         let g3 = worker.start(j);
         let third = wait_for(&worker, g3, 1);
-        assert!(third[0].pm.is_none());
+        assert!(third[0].pass.photons.is_none());
     }
 
     #[test]
@@ -562,7 +466,7 @@ mod tests {
         assert!(g2 > g1);
         worker.hold().set(false);
         let got = wait_for(&worker, g2, 2);
-        assert_eq!(got[1].size, (16, 12));
+        assert_eq!(got[1].pass.size, (16, 12));
     }
 
     #[test]
@@ -570,7 +474,7 @@ mod tests {
         let scene = Arc::new(Scene::build(default_scene::description()));
         let worker = Worker::spawn(|| {});
         let mut j = job(&scene, (16, 12));
-        j.config.pass_limit = Some(2);
+        j.settings.budget = photonmap::Budget::Samples(2);
         let g = worker.start(j);
         let got = wait_for(&worker, g, 3);
         assert_eq!(got.iter().filter(|u| !u.preview).count(), 2);

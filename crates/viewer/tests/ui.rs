@@ -9,11 +9,10 @@
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use photonmap::glam::Vec2;
-use photonmap::integrator::{build_pass, initial_radii, render_pm_pass, trace_pass_maps};
-use photonmap_viewer::accumulation::PassData;
+use photonmap::integrator::ProgressiveRender;
 use photonmap_viewer::settings::RenderConfig;
 use photonmap_viewer::view::View;
-use photonmap_viewer::worker::{PassStats, PassUpdate, PmUpdate, sample_photons};
+use photonmap_viewer::worker::{PassUpdate, sample_photons};
 use photonmap_viewer::{LoadedScene, Startup, ViewerApp};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -23,27 +22,20 @@ const SIZE: (u32, u32) = (96, 72);
 /// One real photon-mapper pass of the default scene at `SIZE`, with fixed
 /// timings: the same bytes on every run.
 fn injected_pass(scene: &LoadedScene, generation: u64) -> PassUpdate {
-    let sc = &scene.scene;
-    let s = RenderConfig::for_scene(sc).photon_mapper(sc);
-    let traced = trace_pass_maps(sc, &s, 1, 0);
-    let radii = initial_radii(sc, &s, 1, SIZE, &traced);
-    let maps = build_pass(&s, traced, 0, radii);
-    let sums = render_pm_pass(sc, &sc.camera, &maps, &s, SIZE, 1, 0, &|| false).expect("not stopped");
-    let stats = PassStats::of(sc, &maps, false, Duration::from_millis(250));
-    let photons = Arc::new(sample_photons(&maps, 2_000));
+    let settings = RenderConfig::for_scene(&scene.scene).render_settings(View::Beauty, SIZE);
+    let mut render = ProgressiveRender::new(&scene.scene, settings).expect("valid settings");
+    let mut pass = render.next_pass(&|| false).expect("not stopped");
+    pass.time = Duration::from_millis(500);
+    let photons = pass.photons.as_mut().expect("photon mapper");
+    photons.stats.photon_time = Duration::from_millis(250);
+    let sample = Arc::new(sample_photons(&photons.maps, 2_000));
     PassUpdate {
         generation,
         preview: false,
-        size: SIZE,
-        data: PassData::PhotonMapper { sums, spp: 1 },
-        pass_time: Duration::from_millis(500),
-        pm: Some(PmUpdate {
-            stats,
-            maps: Arc::new(maps),
-            settings: s,
-            photons,
-            radius_map: None,
-        }),
+        pass,
+        photons: Some(sample),
+        radius_map: None,
+        photon_cache: render.photon_cache().cloned(),
     }
 }
 
@@ -60,7 +52,7 @@ fn harness(render: bool) -> Harness<'static, ViewerApp> {
                     open: None,
                 },
             );
-            app.deterministic = true;
+            app.state.deterministic = true;
             app
         })
 }
@@ -76,7 +68,7 @@ fn snapshot(h: &mut Harness<'static, ViewerApp>, name: &str) {
 /// A harness showing the injected pass, with no worker.
 fn injected() -> Harness<'static, ViewerApp> {
     let mut h = harness(false);
-    let scene = h.state().scene().clone();
+    let scene = h.state().state.scene.clone();
     let g = h.state_mut().begin_injected(SIZE);
     let pass = injected_pass(&scene, g);
     h.state_mut().inject(pass);
@@ -101,7 +93,7 @@ fn view_buttons_switch_the_view() {
     let before = h.state().display_pixels().expect("beauty pixels");
     h.get_by_label("Caustic").click();
     h.run();
-    assert_eq!(h.state().view, View::Caustic);
+    assert_eq!(h.state().state.view, View::Caustic);
     let after = h.state().display_pixels().expect("caustic pixels");
     assert_ne!(before, after, "the caustic view should differ from beauty");
     snapshot(&mut h, "caustic");
@@ -110,11 +102,11 @@ fn view_buttons_switch_the_view() {
 #[test]
 fn split_view_shows_caustic_and_global_sides() {
     let mut h = injected();
-    h.state_mut().view = View::Split;
-    h.state_mut().display.split = 0.35;
+    h.state_mut().state.view = View::Split;
+    h.state_mut().state.display.split = 0.35;
     h.run();
     snapshot(&mut h, "split");
-    h.state_mut().view = View::FalseColour;
+    h.state_mut().state.view = View::FalseColour;
     h.run();
     snapshot(&mut h, "false_colour");
 }
@@ -122,11 +114,18 @@ fn split_view_shows_caustic_and_global_sides() {
 #[test]
 fn probe_on_a_known_pixel() {
     let mut h = injected();
-    h.state_mut().display.probe = true;
+    h.state_mut().state.display.probe = true;
     // The floor below the glass sphere, where the caustic is.
     h.state_mut().probe_at(Vec2::new(66.5, 62.5));
     h.run();
-    let p = h.state().probe().expect("the floor is hit").clone();
+    let p = h
+        .state()
+        .state
+        .probe
+        .as_ref()
+        .map(|p| &p.1)
+        .expect("the floor is hit")
+        .clone();
     assert!(!p.global.photons.is_empty(), "no global photons found");
     assert!(p.global.radius > 0.0 && p.caustic.radius > 0.0);
     assert!(
@@ -143,7 +142,7 @@ fn probe_on_a_known_pixel() {
 #[test]
 fn photons_overlay_draws() {
     let mut h = injected();
-    h.state_mut().display.show_photons = true;
+    h.state_mut().state.display.show_photons = true;
     h.run();
     snapshot(&mut h, "photons");
 }
@@ -153,17 +152,22 @@ fn a_broken_file_shows_an_error_and_keeps_the_scene() {
     let mut h = injected();
     // A committed file (a fixed path keeps the snapshot's text fixed).
     let bad = std::path::PathBuf::from("tests/data/broken.glb");
+    let scene_id = h.state().state.scene.id();
     h.state_mut().open_blocking(bad.clone());
     h.run();
-    let err = h.state().error.clone().expect("an error");
+    let err = h.state().state.error.clone().expect("an error");
     assert!(err.contains("broken.glb"), "{err}");
-    assert_eq!(h.state().scene().id, 0, "the default scene must stay loaded");
+    assert_eq!(
+        h.state().state.scene.id(),
+        scene_id,
+        "the default scene must stay loaded"
+    );
     assert_eq!(h.state().accumulation().passes, 1, "nothing rendered is lost");
     h.get_by_label_contains("broken.glb");
     snapshot(&mut h, "bad_file");
     h.get_by_label("Dismiss").click();
     h.run();
-    assert!(h.state().error.is_none());
+    assert!(h.state().state.error.is_none());
 }
 
 #[test]
@@ -189,7 +193,7 @@ fn the_ui_never_waits_on_a_held_render() {
     for _ in 0..5 {
         h.step();
     }
-    assert_eq!(h.state().view, View::PathTracer);
+    assert_eq!(h.state().state.view, View::PathTracer);
     assert_eq!(h.state().accumulation().passes, 0);
     h.state().worker().expect("worker").hold().set(false);
     // Released, the restarted render delivers.

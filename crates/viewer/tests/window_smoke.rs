@@ -1,8 +1,10 @@
 //! The real binary in a real X window (Xvfb), drawn by wgpu on Mesa's
 //! lavapipe: it must show a rendered image, and a click on a view button
 //! must change it. Needs `Xvfb`, `xdotool` and ImageMagick's `import`
-//! (`.ci/run` installs them); set `PHOTONMAP_SKIP_WINDOW_TEST=1` to skip
-//! on a machine without them.
+//! (Debian: `apt-get install xvfb xauth xdotool imagemagick
+//! mesa-vulkan-drivers`, or `scripts/install-test-packages.sh`). Without
+//! them the test says so and passes, unless `PHOTONMAP_REQUIRE_SYSTEM_TESTS`
+//! is set (CI sets it), where a missing tool fails it.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -52,15 +54,18 @@ fn centre_stats(png: &Path) -> (f64, f64) {
 
 #[test]
 fn the_window_shows_a_render_and_a_view_button_changes_it() {
-    if std::env::var_os("PHOTONMAP_SKIP_WINDOW_TEST").is_some() {
-        eprintln!("window smoke test skipped (PHOTONMAP_SKIP_WINDOW_TEST set)");
-        return;
-    }
-    for t in ["Xvfb", "xdotool", "import"] {
-        assert!(
-            tool(t),
-            "{t} is not installed (apt-get install xvfb xdotool imagemagick, or set PHOTONMAP_SKIP_WINDOW_TEST=1)"
+    let missing: Vec<&str> = ["Xvfb", "xdotool", "import"].into_iter().filter(|t| !tool(t)).collect();
+    if !missing.is_empty() {
+        let msg = format!(
+            "window smoke test needs {} (Debian packages: xvfb xauth xdotool imagemagick mesa-vulkan-drivers; \
+             scripts/install-test-packages.sh installs them)",
+            missing.join(", ")
         );
+        assert!(std::env::var_os("PHOTONMAP_REQUIRE_SYSTEM_TESTS").is_none(), "{msg}");
+        // Past the test harness's output capture, so a plain `cargo test` shows it.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
+        return;
     }
     let display = format!(":{}", 40 + std::process::id() % 50);
     let _xvfb = Killed(

@@ -25,11 +25,9 @@ fn kit_scenes_trip_no_nonfinite_guard() {
                 height: 24,
                 seed: 9,
                 budget: Budget::Samples(n),
-                method,
-                path_tracer: Default::default(),
-                photon_mapper: None,
+                ..RenderSettings::for_scene(&scene, method)
             };
-            let out = render(&scene, &s, &RenderControl::default());
+            let out = render(&scene, &s, &RenderControl::default()).expect("valid settings");
             assert!(out.film.image().pixels.iter().all(|p| p.is_finite()));
         }
         assert_eq!(nonfinite_count(), 0, "{name}: non-finite values were caught");

@@ -13,7 +13,6 @@
 //! light units, missed emitter side…) fails. On failure the render, the
 //! reference and a difference image are written to `target/render_tests/`.
 
-use photonmap::integrator::PathTracerSettings;
 use photonmap::{Budget, Image, RenderControl, RenderSettings};
 use std::path::{Path, PathBuf};
 
@@ -43,11 +42,10 @@ fn check_scene(name: &str, spp: u64, reference_floor: f64) {
         height: 60,
         seed: 1,
         budget: Budget::Samples(spp),
-        path_tracer: PathTracerSettings::default(),
-        method: photonmap::Method::PathTracer,
-        photon_mapper: None,
+        ..RenderSettings::for_scene(&scene, photonmap::Method::PathTracer)
     };
     let image = photonmap::render(&scene, &settings, &RenderControl::default())
+        .expect("valid settings")
         .film
         .image();
     let reference = photonmap::image_io::read_image(&scenes().join(format!("{name}.ref.exr")))

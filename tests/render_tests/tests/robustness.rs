@@ -4,7 +4,7 @@
 //! `#[ignore]`d (see docs/robustness.md).
 
 use photonmap::glam::{Vec2, Vec3, vec3};
-use photonmap::integrator::{PathTracerSettings, PhotonMapperSettings};
+use photonmap::integrator::PhotonMapperSettings;
 use photonmap::material::Material;
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, PunctualLight, SceneDescription, TriangleDesc, load_gltf};
@@ -19,20 +19,18 @@ fn settings(scene: &Scene, method: Method, size: (u32, u32), budget: u64, seed: 
     let mut pm = PhotonMapperSettings::for_scene(scene);
     pm.photons.global_photons = pm.photons.global_photons.min(40_000);
     pm.photons.caustic_photons = pm.photons.caustic_photons.min(40_000);
-    pm.photons.seed = seed;
     RenderSettings {
         width: size.0,
         height: size.1,
         seed,
         budget: Budget::Samples(budget),
-        method,
-        path_tracer: PathTracerSettings::default(),
-        photon_mapper: Some(pm),
+        photon_mapper: pm,
+        ..RenderSettings::for_scene(scene, method)
     }
 }
 
 fn render_image(scene: &Scene, s: &RenderSettings) -> Image {
-    let out = render(scene, s, &RenderControl::default());
+    let out = render(scene, s, &RenderControl::default()).expect("valid settings");
     let img = out.film.image();
     assert!(
         img.pixels.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
@@ -452,10 +450,8 @@ fn degenerate_scenes_render_without_panic() {
         ..SceneDescription::default()
     });
     let mut s = settings(&scene, Method::PhotonMapper, (16, 12), 1, 1);
-    if let Some(pm) = &mut s.photon_mapper {
-        pm.photons.global_photons = 0;
-        pm.photons.caustic_photons = 0;
-    }
+    s.photon_mapper.photons.global_photons = 0;
+    s.photon_mapper.photons.caustic_photons = 0;
     let img = render_image(&scene, &s);
     assert!(img.mean().x > 0.0, "direct light needs no photons");
 }
@@ -624,7 +620,10 @@ mod generated {
         fn random_scenes_render_finite(desc in scene()) {
             let scene = Scene::build(desc);
             for m in [Method::PathTracer, Method::PhotonMapper] {
-                let img = render(&scene, &settings(&scene, m, (12, 9), 1, 1), &RenderControl::default()).film.image();
+                let img = render(&scene, &settings(&scene, m, (12, 9), 1, 1), &RenderControl::default())
+                    .expect("valid settings")
+                    .film
+                    .image();
                 prop_assert!(img.pixels.iter().all(|p| p.is_finite() && p.min_element() >= 0.0));
             }
         }

@@ -20,7 +20,11 @@ pub struct InfoArgs {
 fn photon_mapping_summary(o: &mut String, scene: &Scene) -> Result<()> {
     let settings = RenderSettings::for_scene(scene, Method::PhotonMapper);
     let budget = settings.photon_mapper.photons;
-    outln!(o, "pm photons per pass (default): global {} photon paths", budget.global_photons);
+    outln!(
+        o,
+        "pm photons per pass (default): global {} photon paths",
+        budget.global_photons
+    );
     if scene.caustics_possible() {
         outln!(
             o,
@@ -29,7 +33,10 @@ fn photon_mapping_summary(o: &mut String, scene: &Scene) -> Result<()> {
             scene.specular_bounds.len()
         );
     } else {
-        outln!(o, "caustic map: skipped (no specular surface reachable from a light): no caustic photons traced");
+        outln!(
+            o,
+            "caustic map: skipped (no specular surface reachable from a light): no caustic photons traced"
+        );
     }
     if scene.lights.is_empty() || scene.stats.triangles == 0 {
         return Ok(());

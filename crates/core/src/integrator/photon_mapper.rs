@@ -142,7 +142,14 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
             None => Rgb::ZERO,
         };
     }
-    fixed_radius_estimate(&maps.global, at.hit.p, n, maps.global_radius, |wi| at.eval(wi), &mut scratch.buf)
+    fixed_radius_estimate(
+        &maps.global,
+        at.hit.p,
+        n,
+        maps.global_radius,
+        |wi| at.eval(wi),
+        &mut scratch.buf,
+    )
 }
 
 /// One gather ray from `x` (reached with throughput `beta`): the indirect
@@ -263,7 +270,13 @@ pub fn render_pm_pass(
 ) -> Option<Vec<Components>> {
     let spp = s.spp_per_pass as u64;
     let samples = pass as u64 * spp..(pass as u64 + 1) * spp;
-    render_image(camera, size, seed ^ 0x0970_0000, samples, stop, Scratch::new, |scratch, ray, rng| {
-        camera_sample(scene, maps, s, ray, rng, scratch)
-    })
+    render_image(
+        camera,
+        size,
+        seed ^ 0x0970_0000,
+        samples,
+        stop,
+        Scratch::new,
+        |scratch, ray, rng| camera_sample(scene, maps, s, ray, rng, scratch),
+    )
 }

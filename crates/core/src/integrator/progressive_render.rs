@@ -290,9 +290,15 @@ impl<'s> ProgressiveRender<'s> {
     fn path_traced_pass(&self, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
         let (scene, pt) = (self.scene, &self.settings.path_tracer);
         let samples = self.samples..self.samples + spp;
-        let sums = render_image(&self.camera, size, self.settings.seed, samples, stop, || (), |_, ray, rng| {
-            path_radiance(scene, ray, pt, rng).as_dvec3()
-        })?;
+        let sums = render_image(
+            &self.camera,
+            size,
+            self.settings.seed,
+            samples,
+            stop,
+            || (),
+            |_, ray, rng| path_radiance(scene, ray, pt, rng).as_dvec3(),
+        )?;
         Some(Pass {
             index: self.passes,
             spp,
@@ -369,7 +375,11 @@ impl<'s> ProgressiveRender<'s> {
         let (scene, seed, pm) = (self.scene, self.settings.seed, self.settings.photon_mapper);
         let cache = self.photons.as_mut().expect("prepared");
         if pass == 0 {
-            let maps = if retain { cache.pass0.clone() } else { cache.pass0.take() };
+            let maps = if retain {
+                cache.pass0.clone()
+            } else {
+                cache.pass0.take()
+            };
             if let Some(m) = maps {
                 return m;
             }
@@ -480,6 +490,107 @@ pub struct RenderOutput {
 
 /// Renders `settings` with the current rayon pool until the budget is met
 /// or `control.cancel` is set; whatever complete passes exist are returned.
-pub fn render(scene: &Scene, settings: &RenderSettings, control: &RenderControl) -> Result<RenderOutput, SettingsError> {
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    control: &RenderControl,
+) -> Result<RenderOutput, SettingsError> {
     Ok(ProgressiveRender::new(scene, settings.clone())?.run(control))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::default_scene;
+
+    fn small(scene: &Scene, method: Method) -> RenderSettings {
+        let mut s = RenderSettings::for_scene(scene, method);
+        (s.width, s.height, s.budget) = (24, 18, Budget::Samples(3));
+        s.photon_mapper.photons.global_photons = 10_000;
+        s.photon_mapper.photons.caustic_photons = 10_000;
+        s.photon_mapper.gather_rays = 2;
+        s
+    }
+
+    fn bits(f: &Film) -> Vec<[u32; 3]> {
+        f.image()
+            .pixels
+            .iter()
+            .map(|p| p.to_array().map(f32::to_bits))
+            .collect()
+    }
+
+    #[test]
+    fn render_is_the_passes_added_up() {
+        let scene = Scene::build(default_scene::description());
+        for method in [Method::PathTracer, Method::PhotonMapper] {
+            let s = small(&scene, method);
+            let out = render(&scene, &s, &RenderControl::default()).unwrap();
+            let mut r = ProgressiveRender::new(&scene, s).unwrap();
+            let mut acc = Accumulation::new((24, 18));
+            while r.budget_left() {
+                let p = r.next_pass(&|| false).unwrap();
+                assert!(acc.add(&p.sums, p.spp));
+            }
+            assert_eq!(bits(&out.film), bits(&acc.beauty), "{method:?}");
+            assert_eq!(out.film.samples_per_pixel(), 3);
+            assert_eq!(out.components.is_some(), method == Method::PhotonMapper);
+        }
+    }
+
+    #[test]
+    fn pass_zero_photons_are_reused_only_for_the_same_photon_settings() {
+        let scene = Scene::build(default_scene::description());
+        let s = small(&scene, Method::PhotonMapper);
+        let mut first = ProgressiveRender::new(&scene, s.clone())
+            .unwrap()
+            .retain_first_pass(true);
+        let a = first.next_pass(&|| false).unwrap();
+        let cache = first.photon_cache().cloned();
+        // Another camera and more gather rays: the same pass-0 maps.
+        let mut moved = s.clone();
+        moved.photon_mapper.gather_rays = 4;
+        let mut camera = scene.camera;
+        camera.position.x += 0.05;
+        let mut second = ProgressiveRender::new(&scene, moved)
+            .unwrap()
+            .with_camera(camera)
+            .reuse_photons(cache.clone());
+        let b = second.next_pass(&|| false).unwrap();
+        let maps = |p: &Pass| p.photons.as_ref().unwrap().maps.clone();
+        assert!(Arc::ptr_eq(&maps(&a), &maps(&b)));
+        // Another seed traces its own.
+        let mut reseeded = s.clone();
+        reseeded.seed = 2;
+        let third = ProgressiveRender::new(&scene, reseeded).unwrap().reuse_photons(cache);
+        assert!(third.photon_cache().is_none());
+    }
+
+    #[test]
+    fn a_stopped_pass_is_discarded_and_the_render_goes_on() {
+        let scene = Scene::build(default_scene::description());
+        let mut r = ProgressiveRender::new(&scene, small(&scene, Method::PhotonMapper)).unwrap();
+        assert!(r.next_pass(&|| true).is_none());
+        assert_eq!(r.passes(), 0);
+        assert_eq!(r.next_pass(&|| false).unwrap().index, 0);
+        assert_eq!(r.passes(), 1);
+    }
+
+    #[test]
+    fn a_time_budget_always_renders_one_pass_and_then_stops() {
+        let scene = Scene::build(default_scene::description());
+        let mut s = small(&scene, Method::PathTracer);
+        s.budget = Budget::Time(Duration::from_nanos(1));
+        let out = render(&scene, &s, &RenderControl::default()).unwrap();
+        assert_eq!(out.passes, 1);
+        assert!(!out.cancelled);
+    }
+
+    #[test]
+    fn invalid_settings_never_start() {
+        let scene = Scene::build(default_scene::description());
+        let mut s = small(&scene, Method::PhotonMapper);
+        s.photon_mapper.alpha = 0.0;
+        assert!(ProgressiveRender::new(&scene, s).is_err());
+    }
 }

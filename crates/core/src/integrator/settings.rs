@@ -75,7 +75,9 @@ pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
 /// flag and the viewer label both call it.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SettingsError {
-    #[error("image size {width}x{height} is out of range (1 to {MAX_IMAGE_SIDE} pixels a side, {MAX_IMAGE_PIXELS} in all)")]
+    #[error(
+        "image size {width}x{height} is out of range (1 to {MAX_IMAGE_SIDE} pixels a side, {MAX_IMAGE_PIXELS} in all)"
+    )]
     ImageSize { width: u32, height: u32 },
     #[error("the sample budget must be at least 1 sample (or pass) per pixel")]
     NoSamples,
@@ -245,7 +247,10 @@ mod tests {
     fn presets_are_valid_and_preview_is_lighter() {
         let scene = scene();
         for m in [Method::PathTracer, Method::PhotonMapper] {
-            let (p, f) = (RenderSettings::preview(&scene, m), RenderSettings::final_quality(&scene, m));
+            let (p, f) = (
+                RenderSettings::preview(&scene, m),
+                RenderSettings::final_quality(&scene, m),
+            );
             assert_eq!(p.validate_within(None), Ok(()));
             assert_eq!(f.validate_within(None), Ok(()));
             assert!(p.photon_mapper.photons.global_photons < f.photon_mapper.photons.global_photons);

@@ -1,0 +1,33 @@
+//! What a panel asks for. Panels read the state and return commands; the
+//! app applies them in one place (`ViewerApp::apply`), so every change of
+//! scene, settings, camera or view goes through the same code.
+
+use crate::camera_control::OrbitCamera;
+use crate::settings::{DisplayConfig, RenderConfig};
+use crate::view::View;
+use photonmap::glam::Vec2;
+use std::path::PathBuf;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Load a scene file in the background (the current one stays until it has).
+    OpenScene(PathBuf),
+    OpenDefaultScene,
+    /// Load a reference image: the render switches to its size and the
+    /// scene camera, and relMSE is plotted against time.
+    LoadReference(PathBuf),
+    SaveImage(PathBuf),
+    CopyCommandLine,
+    Quit,
+    SetPaused(bool),
+    SetView(View),
+    /// New render settings (applied only when valid; otherwise the error is shown).
+    SetConfig(Box<RenderConfig>),
+    /// The scene's default render settings.
+    ResetConfig,
+    SetDisplay(DisplayConfig),
+    SetCamera(OrbitCamera),
+    /// Probe the render pixel at this film position.
+    Probe(Vec2),
+    DismissError,
+}

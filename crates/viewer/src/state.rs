@@ -1,0 +1,277 @@
+//! The viewer's plain state, apart from any panel: the loaded scene, the
+//! user's settings, and the render on screen with what its passes brought.
+//! Panels read it and return [`crate::command::Command`]s; only the app
+//! changes it, in one place (`app.rs`).
+
+use crate::camera_control::OrbitCamera;
+use crate::settings::{DisplayConfig, RenderConfig};
+use crate::view::View;
+use crate::worker::{PassUpdate, PhotonSample};
+use photonmap::glam::Vec2;
+use photonmap::integrator::{Accumulation, PhotonCache, PhotonPass, Probe};
+use photonmap::metrics::compare;
+use photonmap::scene::{Camera, default_scene};
+use photonmap::{Image, RenderSettings, Scene};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// A scene the viewer has loaded.
+#[derive(Clone)]
+pub struct LoadedScene {
+    pub scene: Arc<Scene>,
+    /// `None` for the embedded default scene.
+    pub path: Option<PathBuf>,
+}
+
+impl LoadedScene {
+    pub fn default_scene() -> LoadedScene {
+        LoadedScene {
+            scene: Arc::new(Scene::build(default_scene::description())),
+            path: None,
+        }
+    }
+
+    /// Unique per loaded scene.
+    pub fn id(&self) -> u64 {
+        self.scene.id()
+    }
+
+    pub fn name(&self) -> String {
+        match &self.path {
+            Some(p) => p.display().to_string(),
+            None => "embedded default scene".into(),
+        }
+    }
+
+    /// The orbit camera that starts where `camera` is, about this scene.
+    pub fn orbit_from(&self, camera: &Camera) -> OrbitCamera {
+        OrbitCamera::from_camera(camera, &self.scene.bounds)
+    }
+
+    /// The scene's own camera as an orbit camera.
+    pub fn home(&self) -> OrbitCamera {
+        self.orbit_from(&self.scene.camera)
+    }
+}
+
+/// Running totals of the current render.
+#[derive(Clone, Debug, Default)]
+pub struct RunStats {
+    pub passes: u32,
+    pub photons_global: u64,
+    pub photons_caustic: u64,
+    pub photon_time: Duration,
+    pub last_pass: Duration,
+    pub render_time: Duration,
+    /// From the start of this render to its first pass on screen.
+    pub first_image: Option<Duration>,
+}
+
+/// A reference image for the convergence plot.
+pub struct Reference {
+    pub path: PathBuf,
+    pub image: Image,
+}
+
+/// What the current render is of; a change restarts it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobKey {
+    pub scene_id: u64,
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    pub radius_map: bool,
+}
+
+/// The photon mapper's latest pass: its maps and what was drawn from them.
+#[derive(Clone)]
+pub struct PhotonView {
+    pub pass: PhotonPass,
+    pub sample: Arc<PhotonSample>,
+    /// Per-pixel k-NN radius of the global map, when asked for.
+    pub radius_map: Option<Vec<f32>>,
+    pub cache: Option<PhotonCache>,
+}
+
+/// The render on screen: one generation of the worker.
+pub struct RenderState {
+    pub generation: u64,
+    pub job: Option<JobKey>,
+    pub started: Instant,
+    pub acc: Accumulation,
+    /// The low-resolution preview shown until the first pass is in.
+    pub preview: Option<Accumulation>,
+    pub latest: Option<PhotonView>,
+    pub stats: RunStats,
+    /// (seconds, relMSE) against the reference.
+    pub convergence: Vec<[f64; 2]>,
+}
+
+impl RenderState {
+    pub fn new() -> RenderState {
+        RenderState {
+            generation: 0,
+            job: None,
+            started: Instant::now(),
+            acc: Accumulation::new((1, 1)),
+            preview: None,
+            latest: None,
+            stats: RunStats::default(),
+            convergence: Vec::new(),
+        }
+    }
+
+    /// Starts over for generation `generation` at `size`.
+    pub fn restart(&mut self, generation: u64, size: (u32, u32), job: Option<JobKey>) {
+        *self = RenderState {
+            generation,
+            job,
+            acc: Accumulation::new(size),
+            ..RenderState::new()
+        };
+    }
+
+    /// What is on screen: the accumulation, or the preview before the
+    /// first pass.
+    pub fn shown(&self) -> &Accumulation {
+        match &self.preview {
+            Some(p) if self.acc.passes == 0 => p,
+            _ => &self.acc,
+        }
+    }
+
+    /// Adds a pass of the current generation; true when the image changed.
+    /// `clock` is false for deterministic snapshots (no wall-clock stats).
+    pub fn apply(&mut self, u: PassUpdate, clock: bool) -> bool {
+        if u.generation != self.generation {
+            return false;
+        }
+        let photons = u.pass.photons.clone().map(|pass| PhotonView {
+            pass,
+            sample: u.photons.clone().unwrap_or_default(),
+            radius_map: u.radius_map,
+            cache: u.photon_cache,
+        });
+        if u.preview {
+            let mut p = Accumulation::new(u.pass.size);
+            if !(p.add(&u.pass.sums, u.pass.spp) && self.acc.passes == 0) {
+                return false;
+            }
+            self.preview = Some(p);
+            self.latest = photons.or(self.latest.take());
+        } else {
+            if !self.acc.add(&u.pass.sums, u.pass.spp) {
+                return false;
+            }
+            let s = &mut self.stats;
+            s.passes = self.acc.passes;
+            s.last_pass = u.pass.time;
+            s.render_time += u.pass.time;
+            if let Some(p) = &photons {
+                s.photons_global += p.pass.stats.photons_global;
+                s.photons_caustic += p.pass.stats.photons_caustic;
+                s.photon_time += p.pass.stats.photon_time;
+                self.latest = photons;
+            }
+        }
+        if self.stats.first_image.is_none() && clock {
+            self.stats.first_image = Some(self.started.elapsed());
+        }
+        true
+    }
+
+    /// Records the error against `reference` after a pass.
+    pub fn measure(&mut self, reference: &Image) {
+        if (reference.width, reference.height) != self.acc.size || self.acc.passes == 0 {
+            return;
+        }
+        let m = compare(&self.acc.beauty.image(), reference);
+        if m.relmse.is_finite() && m.relmse > 0.0 {
+            self.convergence.push([self.started.elapsed().as_secs_f64(), m.relmse]);
+        }
+    }
+}
+
+impl Default for RenderState {
+    fn default() -> Self {
+        RenderState::new()
+    }
+}
+
+/// Everything the viewer shows and the user has chosen.
+pub struct ViewerState {
+    pub scene: LoadedScene,
+    pub config: RenderConfig,
+    pub display: DisplayConfig,
+    pub view: View,
+    pub orbit: OrbitCamera,
+    pub paused: bool,
+    pub render: RenderState,
+    pub reference: Option<Reference>,
+    pub recent: Vec<PathBuf>,
+    pub probe: Option<(Vec2, Probe)>,
+    /// The last error (bad file, failed save, invalid settings), shown
+    /// until dismissed.
+    pub error: Option<String>,
+    pub notice: Option<String>,
+    /// Hide wall-clock readings (frame times, time to first image) so a
+    /// snapshot of injected state is the same on every run.
+    pub deterministic: bool,
+}
+
+/// Recent files kept at most.
+pub const MAX_RECENT: usize = 8;
+
+impl ViewerState {
+    pub fn new(scene: LoadedScene) -> ViewerState {
+        ViewerState {
+            config: RenderConfig::for_scene(&scene.scene),
+            orbit: scene.home(),
+            scene,
+            display: DisplayConfig::default(),
+            view: View::Beauty,
+            paused: false,
+            render: RenderState::new(),
+            reference: None,
+            recent: Vec::new(),
+            probe: None,
+            error: None,
+            notice: None,
+            deterministic: false,
+        }
+    }
+
+    /// The one way to switch scenes (a file, the default scene): the
+    /// scene's own settings and camera, the resolution choices kept.
+    pub fn switch_scene(&mut self, scene: LoadedScene) {
+        self.config = RenderConfig {
+            fixed_size: self.config.fixed_size,
+            resolution_scale: self.config.resolution_scale,
+            ..RenderConfig::for_scene(&scene.scene)
+        };
+        self.orbit = scene.home();
+        if let Some(p) = &scene.path {
+            self.recent.retain(|r| r != p);
+            self.recent.insert(0, p.clone());
+            self.recent.truncate(MAX_RECENT);
+        }
+        self.scene = scene;
+        self.probe = None;
+        self.render.job = None;
+    }
+
+    pub fn camera(&self) -> Camera {
+        self.orbit.camera()
+    }
+
+    /// The render the state asks for at an image area of `area` pixels.
+    pub fn wanted_job(&self, area: (f32, f32)) -> JobKey {
+        let size = self.config.render_size(area);
+        JobKey {
+            scene_id: self.scene.id(),
+            camera: self.camera(),
+            settings: self.config.render_settings(self.view, size),
+            radius_map: self.view == View::RadiusHeat,
+        }
+    }
+}
