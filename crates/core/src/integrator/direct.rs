@@ -45,10 +45,11 @@ pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_sample
 /// Light-sampling density (solid angle at `p`) of the emitter point `hit`;
 /// 0 when `hit` is not on an area light.
 pub(crate) fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
-    match hit.light.map(|l| (l, scene.lights[l as usize])) {
-        Some((l, Light::Triangle { area, .. })) => {
-            scene.light_sampler.pdf_triangle(l as usize, area, p, hit.p, hit.n_geo)
-        }
+    let Some(l) = hit.light else {
+        return 0.0;
+    };
+    match &scene.lights[l as usize] {
+        Light::Triangle { area, .. } => scene.light_sampler.pdf_triangle(l as usize, *area, p, hit.p, hit.n_geo),
         _ => 0.0,
     }
 }
