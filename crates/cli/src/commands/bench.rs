@@ -138,6 +138,167 @@ struct Job {
     plot: Option<PathBuf>,
 }
 
+/// The jobs the flags ask for: one scene, or every scene of a suite.
+fn jobs(args: &BenchArgs) -> Result<Vec<Job>> {
+    if let Some(dir) = &args.suite {
+        return suite_jobs(dir, &args.out_dir);
+    }
+    let scene = args.scene.clone().expect("clap requires SCENE without --suite");
+    Ok(vec![Job {
+        name: scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        reference: args
+            .reference
+            .clone()
+            .expect("clap requires --reference without --suite"),
+        scene,
+        sidecar: args.sidecar.clone(),
+        csv: args.csv.clone(),
+        plot: args.plot.clone(),
+    }])
+}
+
+/// What every run of a bench shares.
+struct Bench<'a> {
+    args: &'a BenchArgs,
+    methods: Vec<Method>,
+    pool: rayon::ThreadPool,
+    bar: ProgressBar,
+}
+
+impl Bench<'_> {
+    /// All repeats of one (method, budget) on `job`.
+    fn row(&self, job: &Job, reference: &Image, m: Method, b: f64) -> Result<Row> {
+        let mut runs = Vec::new();
+        for rep in 0..self.args.repeat {
+            self.bar.set_message(format!("{} {} {b}s", job.name, method_name(m)));
+            let seed = self.args.seed + rep as u64;
+            let budget = Budget::Time(Duration::from_secs_f64(b));
+            let run = self
+                .pool
+                .install(|| timed_run(&job.scene, reference, m, budget, seed))
+                .with_context(|| format!("benchmarking scene {}", job.scene.display()))?;
+            if let Some(dir) = &self.args.save_images {
+                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                let p = dir.join(format!("{}-{}-{b}s-{rep}.exr", job.name, method_name(m)));
+                photonmap::image_io::write_image(&p, &run.image, 0.0).context("saving a run's image")?;
+            }
+            runs.push(run);
+            self.bar.inc(1);
+        }
+        Ok(Row {
+            scene: job.name.clone(),
+            method: method_name(m).to_string(),
+            budget_s: b,
+            runs,
+        })
+    }
+
+    fn print_row(&self, row: &Row) {
+        let spread = if self.args.repeat > 1 {
+            let v: Vec<f64> = row.runs.iter().map(|r| r.error.relmse).collect();
+            format!(
+                "  [{:.3e} … {:.3e}]",
+                v.iter().cloned().fold(f64::INFINITY, f64::min),
+                v.iter().cloned().fold(0.0, f64::max)
+            )
+        } else {
+            String::new()
+        };
+        say(
+            &self.bar,
+            format!(
+                "{:<8} {:>9.2} {:>9.2} {:>7} {:>10} {:>11.4e} {:>10.4e}{spread}",
+                row.method,
+                row.budget_s,
+                row.med(|r| r.elapsed_s),
+                row.med(|r| r.passes as f64),
+                row.med(|r| r.samples_or_photons as f64),
+                row.relmse(),
+                row.med(|r| r.error.rmse)
+            ),
+        );
+    }
+
+    /// Every method and budget on `job`, with its table, CSV and plot.
+    fn job(&self, job: &Job) -> Result<Vec<Row>> {
+        let (reference, factor) = load_reference(&job.reference, self.args.width, self.args.height)?;
+        let floor = job.sidecar.as_deref().map(|s| noise_floor(s, factor)).transpose()?;
+        let threads = self.pool.current_num_threads();
+        let floor_note = floor.map_or(String::new(), |f| format!(", reference noise floor {f:.2e}"));
+        say(
+            &self.bar,
+            format!(
+                "{}: {}x{}, {threads} threads{floor_note}",
+                job.name, reference.width, reference.height
+            ),
+        );
+        say(
+            &self.bar,
+            format!(
+                "{:<8} {:>9} {:>9} {:>7} {:>10} {:>11} {:>10}",
+                "method", "budget_s", "elapsed", "passes", "spp/phot", "relMSE", "RMSE"
+            ),
+        );
+        let mut rows = Vec::new();
+        for &m in &self.methods {
+            for &b in &self.args.budgets {
+                let row = self.row(job, &reference, m, b)?;
+                self.print_row(&row);
+                rows.push(row);
+            }
+        }
+        let series = self.series(&rows);
+        for s in &series {
+            say(&self.bar, slope_line(s, floor));
+        }
+        if let Some(csv) = &job.csv {
+            write_csv(csv, &rows)?;
+            say(&self.bar, format!("csv -> {}", csv.display()));
+        }
+        if let Some(plot) = &job.plot {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let title = format!("{}: relMSE vs time ({threads} threads, {cores} cores)", job.name);
+            write_convergence_plot(plot, &title, &series, floor)?;
+            say(&self.bar, format!("plot -> {}", plot.display()));
+        }
+        Ok(rows)
+    }
+
+    /// One (elapsed, relMSE) curve per method.
+    fn series(&self, rows: &[Row]) -> Vec<Series> {
+        self.methods
+            .iter()
+            .map(|&m| Series {
+                label: method_name(m).to_string(),
+                points: rows
+                    .iter()
+                    .filter(|r| r.method == method_name(m))
+                    .map(|r| (r.med(|x| x.elapsed_s), r.relmse()))
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
+/// The curve's log-log slope over its budgets, on relMSE less the
+/// reference's own noise floor where known (what long budgets must
+/// compare: an unbiased method keeps −1).
+fn slope_line(s: &Series, floor: Option<f64>) -> String {
+    let excess: Vec<(f64, f64)> = s.points.iter().map(|&(t, e)| (t, e - floor.unwrap_or(0.0))).collect();
+    let span = match (excess.first(), excess.last()) {
+        (Some(a), Some(b)) => format!("{:.0}–{:.0} s", a.0, b.0),
+        _ => String::new(),
+    };
+    let what = if floor.is_some() { "excess relMSE" } else { "relMSE" };
+    match photonmap::benchmark::log_log_slope(&excess) {
+        Some(k) => format!("slope {}: {k:.2} ({what}, {span})", s.label),
+        None => format!("slope {}: – (needs two budgets above the floor)", s.label),
+    }
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
     let methods: Vec<Method> = args.methods.iter().map(|m| parse_method(m)).collect::<Result<_>>()?;
     if args.budgets.is_empty() || args.budgets.iter().any(|b| !(b.is_finite() && *b > 0.0)) {
@@ -146,141 +307,30 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if args.repeat == 0 {
         bail!("--repeat must be at least 1");
     }
-    let jobs = match &args.suite {
-        Some(dir) => suite_jobs(dir, &args.out_dir)?,
-        None => {
-            let scene = args.scene.clone().expect("clap requires SCENE without --suite");
-            vec![Job {
-                name: scene
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
-                reference: args
-                    .reference
-                    .clone()
-                    .expect("clap requires --reference without --suite"),
-                scene,
-                sidecar: args.sidecar.clone(),
-                csv: args.csv.clone(),
-                plot: args.plot.clone(),
-            }]
-        }
-    };
+    let jobs = jobs(&args)?;
     let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("bench-{i}"));
     if let Some(t) = args.threads {
         builder = builder.num_threads(t.max(1));
     }
     let pool = builder.build().context("starting worker threads")?;
-    let threads = pool.current_num_threads();
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let total_runs = jobs.len() * methods.len() * args.budgets.len() * args.repeat as usize;
     let bar = ProgressBar::new(total_runs as u64).with_style(
         ProgressStyle::with_template("{spinner} bench [{bar:30}] {pos}/{len} runs, elapsed {elapsed} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    let bench = Bench {
+        args: &args,
+        methods,
+        pool,
+        bar,
+    };
     let mut all_rows: Vec<Row> = Vec::new();
     for job in &jobs {
-        let (reference, factor) = load_reference(&job.reference, args.width, args.height)?;
-        let floor = job.sidecar.as_deref().map(|s| noise_floor(s, factor)).transpose()?;
-        say(
-            &bar,
-            format!(
-                "{}: {}x{}, {threads} threads{}",
-                job.name,
-                reference.width,
-                reference.height,
-                floor.map_or(String::new(), |f| format!(", reference noise floor {f:.2e}"))
-            ),
-        );
-        say(
-            &bar,
-            format!(
-                "{:<8} {:>9} {:>9} {:>7} {:>10} {:>11} {:>10}",
-                "method", "budget_s", "elapsed", "passes", "spp/phot", "relMSE", "RMSE"
-            ),
-        );
-        let mut rows = Vec::new();
-        for &m in &methods {
-            for &b in &args.budgets {
-                let mut runs = Vec::new();
-                for rep in 0..args.repeat {
-                    bar.set_message(format!("{} {} {b}s", job.name, method_name(m)));
-                    let run = pool
-                        .install(|| {
-                            timed_run(
-                                &job.scene,
-                                &reference,
-                                m,
-                                Budget::Time(Duration::from_secs_f64(b)),
-                                args.seed + rep as u64,
-                            )
-                        })
-                        .with_context(|| format!("loading scene {}", job.scene.display()))?;
-                    if let Some(dir) = &args.save_images {
-                        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-                        let p = dir.join(format!("{}-{}-{b}s-{rep}.exr", job.name, method_name(m)));
-                        photonmap::image_io::write_image(&p, &run.image, 0.0).context("saving a run's image")?;
-                    }
-                    runs.push(run);
-                    bar.inc(1);
-                }
-                let row = Row {
-                    scene: job.name.clone(),
-                    method: method_name(m).to_string(),
-                    budget_s: b,
-                    runs,
-                };
-                let spread = if args.repeat > 1 {
-                    let v: Vec<f64> = row.runs.iter().map(|r| r.error.relmse).collect();
-                    format!(
-                        "  [{:.3e} … {:.3e}]",
-                        v.iter().cloned().fold(f64::INFINITY, f64::min),
-                        v.iter().cloned().fold(0.0, f64::max)
-                    )
-                } else {
-                    String::new()
-                };
-                say(
-                    &bar,
-                    format!(
-                        "{:<8} {:>9.2} {:>9.2} {:>7} {:>10} {:>11.4e} {:>10.4e}{spread}",
-                        row.method,
-                        b,
-                        row.med(|r| r.elapsed_s),
-                        row.med(|r| r.passes as f64),
-                        row.med(|r| r.samples_or_photons as f64),
-                        row.relmse(),
-                        row.med(|r| r.error.rmse)
-                    ),
-                );
-                rows.push(row);
-            }
-        }
-        if let Some(csv) = &job.csv {
-            write_csv(csv, &rows)?;
-            say(&bar, format!("csv -> {}", csv.display()));
-        }
-        if let Some(plot) = &job.plot {
-            let series: Vec<Series> = methods
-                .iter()
-                .map(|&m| Series {
-                    label: method_name(m).to_string(),
-                    points: rows
-                        .iter()
-                        .filter(|r| r.method == method_name(m))
-                        .map(|r| (r.med(|x| x.elapsed_s), r.relmse()))
-                        .collect(),
-                })
-                .collect();
-            let title = format!("{}: relMSE vs time ({threads} threads, {cores} cores)", job.name);
-            write_convergence_plot(plot, &title, &series, floor)?;
-            say(&bar, format!("plot -> {}", plot.display()));
-        }
-        all_rows.extend(rows);
+        all_rows.extend(bench.job(job)?);
     }
-    bar.finish_and_clear();
+    bench.bar.finish_and_clear();
     if args.suite.is_some() {
-        let summary = summary_table(&all_rows, &methods, &args.budgets);
+        let summary = summary_table(&all_rows, &bench.methods, &args.budgets);
         super::emit(&format!("{summary}\n"))?;
         let path = args.out_dir.join("summary.md");
         std::fs::write(&path, &summary).with_context(|| format!("writing {}", path.display()))?;

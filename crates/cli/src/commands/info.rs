@@ -14,6 +14,24 @@ pub struct InfoArgs {
     pub scene: Option<PathBuf>,
 }
 
+/// A material in a few words.
+fn material_kind(m: &photonmap::material::Material) -> String {
+    if m.is_transmissive() {
+        format!("glass (ior {})", m.ior)
+    } else if m.is_ideal_specular() {
+        "mirror (ideal specular)".to_string()
+    } else if m.is_emissive() {
+        format!("emitter (radiance {:.3?})", m.emission.to_array())
+    } else if m.metallic <= 0.0 && m.specular <= 0.0 {
+        format!("diffuse (albedo {:.3?})", m.base_color.to_array())
+    } else {
+        format!(
+            "metallic-roughness (metallic {}, roughness {})",
+            m.metallic, m.roughness
+        )
+    }
+}
+
 /// What `render --method pm` does on this scene by default: photons per
 /// pass, the automatic first-pass radii (from pass 0's photons, seed 1) and
 /// whether final gathering is needed.
@@ -70,21 +88,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
     }
     outln!(o, "materials: {}", scene.materials.len());
     for m in &scene.materials {
-        let kind = if m.is_transmissive() {
-            format!("glass (ior {})", m.ior)
-        } else if m.is_ideal_specular() {
-            "mirror (ideal specular)".to_string()
-        } else if m.is_emissive() {
-            format!("emitter (radiance {:.3?})", m.emission.to_array())
-        } else if m.metallic <= 0.0 && m.specular <= 0.0 {
-            format!("diffuse (albedo {:.3?})", m.base_color.to_array())
-        } else {
-            format!(
-                "metallic-roughness (metallic {}, roughness {})",
-                m.metallic, m.roughness
-            )
-        };
-        outln!(o, "  {}: {kind}", m.name);
+        outln!(o, "  {}: {}", m.name, material_kind(m));
     }
     outln!(
         o,

@@ -47,20 +47,7 @@ pub fn write_convergence_plot(path: &Path, title: &str, series: &[Series], floor
         if all.is_empty() {
             return Err(anyhow!("nothing to plot"));
         }
-        let (mut x0, mut x1) = all
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (mut y0, mut y1) = all
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        if let Some(f) = floor {
-            y0 = y0.min(f);
-            y1 = y1.max(f);
-        }
-        x0 /= 1.5;
-        x1 *= 1.5;
-        y0 /= 2.0;
-        y1 *= 2.0;
+        let ((x0, x1), (y0, y1)) = axis_ranges(&all, floor);
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
         let mut chart = ChartBuilder::on(&root)
@@ -117,6 +104,21 @@ pub fn write_convergence_plot(path: &Path, title: &str, series: &[Series], floor
     let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow!("plot buffer size"))?;
     img.save_with_format(path, image::ImageFormat::Png)
         .with_context(|| format!("writing plot {}", path.display()))
+}
+
+/// Log-axis ranges around the points (and the floor), with some margin.
+fn axis_ranges(points: &[(f64, f64)], floor: Option<f64>) -> ((f64, f64), (f64, f64)) {
+    let (x0, x1) = points
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (mut y0, mut y1) = points
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    if let Some(f) = floor {
+        y0 = y0.min(f);
+        y1 = y1.max(f);
+    }
+    ((x0 / 1.5, x1 * 1.5), (y0 / 2.0, y1 * 2.0))
 }
 
 /// `0.25`, `1`, `16`: axis labels without trailing zeros.

@@ -128,116 +128,159 @@ fn sample_cones(cones: &[(Vec3, f32, f32)], u_pick: f32, u: Vec2) -> Option<(Vec
 
 fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<Emission> {
     let (li, pmf, _) = scene.light_sampler.choose(rng.uniform())?;
-    let scale = 1.0 / (n_emitted as f32 * pmf);
-    let aim = kind == MapKind::Caustic;
-    let spheres = &scene.specular_bounds;
+    let e = EmitFrom {
+        scene,
+        scale: 1.0 / (n_emitted as f32 * pmf),
+        aim: kind == MapKind::Caustic,
+    };
     match scene.lights[li] {
-        Light::Triangle { prim, le, area } => {
-            let b = uniform_triangle(rng.uniform2());
-            let x = scene.accel.point(prim, b.x, b.y);
-            let n = scene.accel.geometric_normal(prim);
-            let emitted = scene.emitted(&scene.surface_at(prim, b.x, b.y), n).max(Rgb::ZERO);
-            let le = if emitted.max_element() > 0.0 { emitted } else { le };
-            let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let cones = if aim { aim_cones(x, spheres) } else { None };
-            let (dir, pdf_dir) = match cones {
-                Some(c) => sample_cones(&c, u_pick, u)?,
-                None => {
-                    let d = Frame::from_normal(n).to_world(cosine_hemisphere(u));
-                    (d, cosine_hemisphere_pdf(d.dot(n)))
-                }
-            };
-            let cos = dir.dot(n);
-            if cos <= 0.0 || pdf_dir <= 0.0 {
-                return None;
-            }
-            Some(Emission {
-                origin: x,
-                n,
-                dir,
-                flux: le * (cos * area / pdf_dir * scale),
-            })
-        }
-        Light::Point { position, intensity } => {
-            let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let (dir, pdf) = match if aim { aim_cones(position, spheres) } else { None } {
-                Some(c) => sample_cones(&c, u_pick, u)?,
-                None => (uniform_sphere(u), UNIFORM_SPHERE_PDF),
-            };
-            Some(Emission {
-                origin: position,
-                n: Vec3::ZERO,
-                dir,
-                flux: intensity * (scale / pdf),
-            })
-        }
+        Light::Triangle { prim, le, area } => e.triangle(prim, le, area, rng),
+        Light::Point { position, intensity } => e.point(position, intensity, rng),
         Light::Spot {
             position,
             direction,
             intensity,
             cos_inner,
             cos_outer,
-        } => {
-            let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let (dir, pdf) = match if aim { aim_cones(position, spheres) } else { None } {
-                Some(c) => sample_cones(&c, u_pick, u)?,
-                None => (
-                    Frame::from_normal(direction).to_world(uniform_cone(u, cos_outer)),
-                    uniform_cone_pdf(cos_outer),
-                ),
-            };
-            let fall = crate::scene::spot_falloff(dir.dot(direction), cos_inner, cos_outer);
-            (fall > 0.0).then_some(Emission {
-                origin: position,
-                n: Vec3::ZERO,
-                dir,
-                flux: intensity * (fall * scale / pdf),
-            })
-        }
-        Light::Directional { direction, irradiance } => {
-            // A disc perpendicular to the light, covering the scene (or, aimed,
-            // the specular objects' projected discs), placed before it.
-            let frame = Frame::from_normal(direction);
-            let r_scene = scene.bounds.radius().max(1e-6);
-            let c_scene = scene.bounds.center();
-            let start = c_scene - direction * (2.0 * r_scene);
-            let (u_pick, u) = (rng.uniform(), rng.uniform2());
-            let (offset, pdf_area) = if aim && !spheres.is_empty() {
-                let total: f32 = spheres.iter().map(|s| PI * s.radius * s.radius).sum();
-                let mut acc = 0.0;
-                let mut pick = spheres.len() - 1;
-                for (i, s) in spheres.iter().enumerate() {
-                    acc += PI * s.radius * s.radius / total;
-                    if u_pick < acc {
-                        pick = i;
-                        break;
-                    }
-                }
-                let s = spheres[pick];
-                let rel = s.center - c_scene;
-                let centre2 = Vec2::new(rel.dot(frame.s), rel.dot(frame.t));
-                let q = centre2 + concentric_disc(u) * s.radius;
-                // Mixture density: (πr²/total)·1/(πr²) for every disc containing q.
-                let covering = spheres
-                    .iter()
-                    .filter(|t| {
-                        let r = t.center - c_scene;
-                        (Vec2::new(r.dot(frame.s), r.dot(frame.t)) - q).length_squared() <= t.radius * t.radius
-                    })
-                    .count();
-                let pdf = covering as f32 / total;
-                (q, pdf)
-            } else {
-                (concentric_disc(u) * r_scene, 1.0 / (PI * r_scene * r_scene))
-            };
-            (pdf_area > 0.0).then_some(Emission {
-                origin: start + frame.s * offset.x + frame.t * offset.y,
-                n: Vec3::ZERO,
-                dir: direction,
-                flux: irradiance * (scale / pdf_area),
-            })
+        } => e.spot(position, direction, intensity, (cos_inner, cos_outer), rng),
+        Light::Directional { direction, irradiance } => e.directional(direction, irradiance, rng),
+    }
+}
+
+/// Emission from one chosen light: `scale` = 1 / (paths · light pmf);
+/// `aim` restricts directions to the cones towards the specular objects.
+struct EmitFrom<'a> {
+    scene: &'a Scene,
+    scale: f32,
+    aim: bool,
+}
+
+impl EmitFrom<'_> {
+    /// The aimed cones from `x`, when aiming and there are any.
+    fn cones(&self, x: Vec3) -> Option<Vec<(Vec3, f32, f32)>> {
+        if self.aim {
+            aim_cones(x, &self.scene.specular_bounds)
+        } else {
+            None
         }
     }
+
+    fn triangle(&self, prim: u32, le: Rgb, area: f32, rng: &mut Rng) -> Option<Emission> {
+        let scene = self.scene;
+        let b = uniform_triangle(rng.uniform2());
+        let x = scene.accel.point(prim, b.x, b.y);
+        let n = scene.accel.geometric_normal(prim);
+        let emitted = scene.emitted(&scene.surface_at(prim, b.x, b.y), n).max(Rgb::ZERO);
+        let le = if emitted.max_element() > 0.0 { emitted } else { le };
+        let (u_pick, u) = (rng.uniform(), rng.uniform2());
+        let (dir, pdf_dir) = match self.cones(x) {
+            Some(c) => sample_cones(&c, u_pick, u)?,
+            None => {
+                let d = Frame::from_normal(n).to_world(cosine_hemisphere(u));
+                (d, cosine_hemisphere_pdf(d.dot(n)))
+            }
+        };
+        let cos = dir.dot(n);
+        if cos <= 0.0 || pdf_dir <= 0.0 {
+            return None;
+        }
+        Some(Emission {
+            origin: x,
+            n,
+            dir,
+            flux: le * (cos * area / pdf_dir * self.scale),
+        })
+    }
+
+    fn point(&self, position: Vec3, intensity: Rgb, rng: &mut Rng) -> Option<Emission> {
+        let (u_pick, u) = (rng.uniform(), rng.uniform2());
+        let (dir, pdf) = match self.cones(position) {
+            Some(c) => sample_cones(&c, u_pick, u)?,
+            None => (uniform_sphere(u), UNIFORM_SPHERE_PDF),
+        };
+        Some(Emission {
+            origin: position,
+            n: Vec3::ZERO,
+            dir,
+            flux: intensity * (self.scale / pdf),
+        })
+    }
+
+    fn spot(
+        &self,
+        position: Vec3,
+        direction: Vec3,
+        intensity: Rgb,
+        cos: (f32, f32),
+        rng: &mut Rng,
+    ) -> Option<Emission> {
+        let (cos_inner, cos_outer) = cos;
+        let (u_pick, u) = (rng.uniform(), rng.uniform2());
+        let (dir, pdf) = match self.cones(position) {
+            Some(c) => sample_cones(&c, u_pick, u)?,
+            None => (
+                Frame::from_normal(direction).to_world(uniform_cone(u, cos_outer)),
+                uniform_cone_pdf(cos_outer),
+            ),
+        };
+        let fall = crate::scene::spot_falloff(dir.dot(direction), cos_inner, cos_outer);
+        (fall > 0.0).then_some(Emission {
+            origin: position,
+            n: Vec3::ZERO,
+            dir,
+            flux: intensity * (fall * self.scale / pdf),
+        })
+    }
+
+    /// A disc perpendicular to the light, covering the scene (or, aimed,
+    /// the specular objects' projected discs), placed before it.
+    fn directional(&self, direction: Vec3, irradiance: Rgb, rng: &mut Rng) -> Option<Emission> {
+        let scene = self.scene;
+        let spheres = &scene.specular_bounds;
+        let frame = Frame::from_normal(direction);
+        let r_scene = scene.bounds.radius().max(1e-6);
+        let c_scene = scene.bounds.center();
+        let start = c_scene - direction * (2.0 * r_scene);
+        let (u_pick, u) = (rng.uniform(), rng.uniform2());
+        let (offset, pdf_area) = if self.aim && !spheres.is_empty() {
+            aimed_disc_point(spheres, &frame, c_scene, u_pick, u)
+        } else {
+            (concentric_disc(u) * r_scene, 1.0 / (PI * r_scene * r_scene))
+        };
+        (pdf_area > 0.0).then_some(Emission {
+            origin: start + frame.s * offset.x + frame.t * offset.y,
+            n: Vec3::ZERO,
+            dir: direction,
+            flux: irradiance * (self.scale / pdf_area),
+        })
+    }
+}
+
+/// A point on the specular objects' discs projected along a directional
+/// light (in `frame`'s plane through `centre`), picked by disc area, with
+/// its mixture density: (πr²/total)·1/(πr²) for every disc containing it.
+fn aimed_disc_point(spheres: &[Sphere], frame: &Frame, centre: Vec3, u_pick: f32, u: Vec2) -> (Vec2, f32) {
+    let total: f32 = spheres.iter().map(|s| PI * s.radius * s.radius).sum();
+    let mut acc = 0.0;
+    let mut pick = spheres.len() - 1;
+    for (i, s) in spheres.iter().enumerate() {
+        acc += PI * s.radius * s.radius / total;
+        if u_pick < acc {
+            pick = i;
+            break;
+        }
+    }
+    let project = |p: Vec3| {
+        let r = p - centre;
+        Vec2::new(r.dot(frame.s), r.dot(frame.t))
+    };
+    let s = spheres[pick];
+    let q = project(s.center) + concentric_disc(u) * s.radius;
+    let covering = spheres
+        .iter()
+        .filter(|t| (project(t.center) - q).length_squared() <= t.radius * t.radius)
+        .count();
+    (q, covering as f32 / total)
 }
 
 /// Traces one photon path; stored photons go to `out`.

@@ -133,7 +133,18 @@ fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
 /// Index and count checks the gltf crate's validation relies on without
 /// checking them itself (it indexes with them).
 fn precheck(root: &gltf::json::Root) -> Result<(), String> {
-    let n_acc = root.accessors.len();
+    precheck_accessors(root)?;
+    precheck_buffer_views(root)?;
+    precheck_images(root)?;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            precheck_primitive(root, prim).map_err(|e| format!("mesh {m} primitive {p}{e}"))?;
+        }
+    }
+    Ok(())
+}
+
+fn precheck_accessors(root: &gltf::json::Root) -> Result<(), String> {
     for (i, a) in root.accessors.iter().enumerate() {
         if a.count.0 == 0 {
             return Err(format!("accessor {i} has count 0 (glTF requires at least 1)"));
@@ -145,6 +156,10 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
             ));
         }
     }
+    Ok(())
+}
+
+fn precheck_buffer_views(root: &gltf::json::Root) -> Result<(), String> {
     for (i, v) in root.buffer_views.iter().enumerate() {
         let Some(buffer) = root.buffers.get(v.buffer.value()) else {
             return Err(format!(
@@ -163,6 +178,10 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
             ));
         }
     }
+    Ok(())
+}
+
+fn precheck_images(root: &gltf::json::Root) -> Result<(), String> {
     for (i, img) in root.images.iter().enumerate() {
         match (&img.buffer_view, &img.uri) {
             (Some(v), _) if v.value() >= root.buffer_views.len() => {
@@ -178,55 +197,56 @@ fn precheck(root: &gltf::json::Root) -> Result<(), String> {
             _ => {}
         }
     }
-    for (m, mesh) in root.meshes.iter().enumerate() {
-        for (p, prim) in mesh.primitives.iter().enumerate() {
-            let bad = prim
-                .attributes
-                .values()
-                .map(|a| a.value())
-                .chain(prim.indices.as_ref().map(|a| a.value()))
-                .find(|&a| a >= n_acc);
-            if let Some(a) = bad {
-                return Err(format!(
-                    "mesh {m} primitive {p} refers to accessor {a}, but the file has {n_acc} accessor(s)"
-                ));
+    Ok(())
+}
+
+/// A primitive's accessor indices and layouts; the error continues
+/// "mesh M primitive P".
+fn precheck_primitive(root: &gltf::json::Root, prim: &gltf::json::mesh::Primitive) -> Result<(), String> {
+    use gltf::json::accessor::{ComponentType as C, GenericComponentType as G, Type as T};
+    use gltf::json::mesh::Semantic;
+    use gltf::json::validation::Checked;
+    let n_acc = root.accessors.len();
+    let bad = prim
+        .attributes
+        .values()
+        .map(|a| a.value())
+        .chain(prim.indices.as_ref().map(|a| a.value()))
+        .find(|&a| a >= n_acc);
+    if let Some(a) = bad {
+        return Err(format!(" refers to accessor {a}, but the file has {n_acc} accessor(s)"));
+    }
+    // The readers we use assume these layouts (debug assertions in
+    // the gltf crate; garbage in release builds; found by cargo-fuzz).
+    for (sem, acc) in &prim.attributes {
+        let a = &root.accessors[acc.value()];
+        let (ty, ct) = (&a.type_, &a.component_type);
+        let ok = match sem {
+            Checked::Valid(Semantic::Positions | Semantic::Normals) => {
+                matches!((ty, ct), (Checked::Valid(T::Vec3), Checked::Valid(G(C::F32))))
             }
-            use gltf::json::accessor::{ComponentType as C, GenericComponentType as G, Type as T};
-            use gltf::json::mesh::Semantic;
-            use gltf::json::validation::Checked;
-            // The readers we use assume these layouts (debug assertions in
-            // the gltf crate; garbage in release builds; found by cargo-fuzz).
-            for (sem, acc) in &prim.attributes {
-                let a = &root.accessors[acc.value()];
-                let (ty, ct) = (&a.type_, &a.component_type);
-                let ok = match sem {
-                    Checked::Valid(Semantic::Positions | Semantic::Normals) => {
-                        matches!((ty, ct), (Checked::Valid(T::Vec3), Checked::Valid(G(C::F32))))
-                    }
-                    Checked::Valid(Semantic::TexCoords(_)) => matches!(
-                        (ty, ct),
-                        (Checked::Valid(T::Vec2), Checked::Valid(G(C::F32 | C::U8 | C::U16)))
-                    ),
-                    _ => true,
-                };
-                if !ok {
-                    return Err(format!(
-                        "mesh {m} primitive {p}: accessor {} has the wrong type or component type for its attribute",
-                        acc.value()
-                    ));
-                }
-            }
-            if let Some(ix) = &prim.indices {
-                let a = &root.accessors[ix.value()];
-                let ok = matches!(a.type_, Checked::Valid(T::Scalar))
-                    && matches!(a.component_type, Checked::Valid(G(C::U8 | C::U16 | C::U32)));
-                if !ok {
-                    return Err(format!(
-                        "mesh {m} primitive {p}: index accessor {} is not a scalar of unsigned byte, short or int",
-                        ix.value()
-                    ));
-                }
-            }
+            Checked::Valid(Semantic::TexCoords(_)) => matches!(
+                (ty, ct),
+                (Checked::Valid(T::Vec2), Checked::Valid(G(C::F32 | C::U8 | C::U16)))
+            ),
+            _ => true,
+        };
+        if !ok {
+            return Err(format!(
+                ": accessor {} has the wrong type or component type for its attribute",
+                acc.value()
+            ));
+        }
+    }
+    if let Some(ix) = &prim.indices {
+        let a = &root.accessors[ix.value()];
+        let ok = matches!(a.type_, Checked::Valid(T::Scalar))
+            && matches!(a.component_type, Checked::Valid(G(C::U8 | C::U16 | C::U32)));
+        if !ok {
+            return Err(format!(
+                ": index accessor {} is not a scalar of unsigned byte, short or int",
+                ix.value()
+            ));
         }
     }
     Ok(())
@@ -582,8 +602,6 @@ impl Loader<'_> {
     }
 
     fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), LoadError> {
-        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-        let flip = Mat3::from_mat4(world).determinant() < 0.0;
         for prim in mesh.primitives() {
             let label = format!(
                 "mesh {} ({}) primitive {}",
@@ -591,95 +609,123 @@ impl Loader<'_> {
                 mesh.name().unwrap_or("unnamed"),
                 prim.index()
             );
-            use gltf::mesh::Mode;
-            let mode = prim.mode();
-            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-                self.desc
-                    .warnings
-                    .push(format!("{label}: {mode:?} primitives are not rendered"));
-                continue;
-            }
-            let buffers = self.buffers;
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
-            let positions: Vec<Vec3> = match reader.read_positions() {
-                Some(it) => it.map(Vec3::from).collect(),
-                None if prim.get(&gltf::Semantic::Positions).is_some() => {
-                    return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
-                }
-                None => return Err(self.invalid(format!("{label}: has no POSITION attribute"))),
-            };
-            let declared = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
-            if positions.len() != declared {
-                return Err(self.invalid(format!(
-                    "{label}: POSITION accessor declares {declared} vertices but its buffer holds {}",
-                    positions.len()
-                )));
-            }
-            let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
-            let normals = match normals {
-                Some(n) if n.len() == positions.len() => Some(n),
-                Some(_) => {
-                    self.desc
-                        .warnings
-                        .push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
-                    None
-                }
-                None => None,
-            };
-            let uvs: Option<Vec<Vec2>> = reader
-                .read_tex_coords(0)
-                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
-                .filter(|t| t.len() == positions.len());
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(it) => it.into_u32().collect(),
-                None if prim.indices().is_some() => {
-                    return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
-                }
-                None => (0..positions.len() as u32).collect(),
-            };
-            if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
-                return Err(self.invalid(format!(
-                    "{label}: vertex index {bad} out of range ({} vertices)",
-                    positions.len()
-                )));
-            }
-            let tris: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-                Mode::TriangleStrip => (2..indices.len())
-                    .map(|i| {
-                        if i % 2 == 0 {
-                            [indices[i - 2], indices[i - 1], indices[i]]
-                        } else {
-                            [indices[i - 1], indices[i - 2], indices[i]]
-                        }
-                    })
-                    .collect(),
-                _ => (2..indices.len())
-                    .map(|i| [indices[0], indices[i - 1], indices[i]])
-                    .collect(),
-            };
-            let material = match prim.material().index() {
-                Some(i) if i < self.desc.materials.len() => i as u32,
-                _ => self.default_material(),
-            };
-            self.instances += 1;
-            let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
-            let world_n: Option<Vec<Vec3>> =
-                normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
-            for mut t in tris {
-                if flip {
-                    t.swap(1, 2);
-                }
-                let idx = t.map(|i| i as usize);
-                self.desc.triangles.push(TriangleDesc {
-                    positions: idx.map(|i| world_pos[i]),
-                    normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
-                    uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
-                    material,
-                    instance: self.instances,
-                });
-            }
+            self.primitive(&prim, &label, world)?;
         }
         Ok(())
+    }
+
+    /// One primitive's triangles, in world space.
+    fn primitive(&mut self, prim: &gltf::Primitive, label: &str, world: Mat4) -> Result<(), LoadError> {
+        use gltf::mesh::Mode;
+        let mode = prim.mode();
+        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+            self.desc
+                .warnings
+                .push(format!("{label}: {mode:?} primitives are not rendered"));
+            return Ok(());
+        }
+        let buffers = self.buffers;
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+        let positions = self.positions(prim, &reader, label)?;
+        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
+        let normals = match normals {
+            Some(n) if n.len() == positions.len() => Some(n),
+            Some(_) => {
+                self.desc
+                    .warnings
+                    .push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
+                None
+            }
+            None => None,
+        };
+        let uvs: Option<Vec<Vec2>> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
+            .filter(|t| t.len() == positions.len());
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(it) => it.into_u32().collect(),
+            None if prim.indices().is_some() => {
+                return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
+            }
+            None => (0..positions.len() as u32).collect(),
+        };
+        if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+            return Err(self.invalid(format!(
+                "{label}: vertex index {bad} out of range ({} vertices)",
+                positions.len()
+            )));
+        }
+        let material = match prim.material().index() {
+            Some(i) if i < self.desc.materials.len() => i as u32,
+            _ => self.default_material(),
+        };
+        self.instances += 1;
+        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+        let flip = Mat3::from_mat4(world).determinant() < 0.0;
+        let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
+        let world_n: Option<Vec<Vec3>> =
+            normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
+        for mut t in triangle_indices(mode, &indices) {
+            if flip {
+                t.swap(1, 2);
+            }
+            let idx = t.map(|i| i as usize);
+            self.desc.triangles.push(TriangleDesc {
+                positions: idx.map(|i| world_pos[i]),
+                normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
+                uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
+                material,
+                instance: self.instances,
+            });
+        }
+        Ok(())
+    }
+
+    /// A primitive's POSITION attribute, all of it.
+    fn positions<'a, 's, F>(
+        &self,
+        prim: &gltf::Primitive,
+        reader: &gltf::mesh::Reader<'a, 's, F>,
+        label: &str,
+    ) -> Result<Vec<Vec3>, LoadError>
+    where
+        F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+    {
+        let positions: Vec<Vec3> = match reader.read_positions() {
+            Some(it) => it.map(Vec3::from).collect(),
+            None if prim.get(&gltf::Semantic::Positions).is_some() => {
+                return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
+            }
+            None => return Err(self.invalid(format!("{label}: has no POSITION attribute"))),
+        };
+        let declared = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
+        if positions.len() != declared {
+            return Err(self.invalid(format!(
+                "{label}: POSITION accessor declares {declared} vertices but its buffer holds {}",
+                positions.len()
+            )));
+        }
+        Ok(positions)
+    }
+}
+
+/// The triangles of a triangle list, strip or fan (strips alternate their
+/// winding back to the first triangle's).
+fn triangle_indices(mode: gltf::mesh::Mode, indices: &[u32]) -> Vec<[u32; 3]> {
+    use gltf::mesh::Mode;
+    match mode {
+        Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        Mode::TriangleStrip => (2..indices.len())
+            .map(|i| {
+                if i % 2 == 0 {
+                    [indices[i - 2], indices[i - 1], indices[i]]
+                } else {
+                    [indices[i - 1], indices[i - 2], indices[i]]
+                }
+            })
+            .collect(),
+        _ => (2..indices.len())
+            .map(|i| [indices[0], indices[i - 1], indices[i]])
+            .collect(),
     }
 }

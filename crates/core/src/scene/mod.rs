@@ -126,6 +126,120 @@ pub struct SceneDescription {
     pub warnings: Vec<String>,
 }
 
+/// The triangles worth tracing: degenerate and non-finite ones are dropped
+/// (counted, with a warning), unknown materials become material 0.
+fn valid_triangles(
+    triangles: Vec<TriangleDesc>,
+    materials: usize,
+    stats: &mut SceneStats,
+    warnings: &mut Vec<String>,
+) -> Vec<TriangleDesc> {
+    let mut kept: Vec<TriangleDesc> = Vec::with_capacity(triangles.len());
+    for mut t in triangles {
+        let [a, b, c] = t.positions;
+        let finite = a.is_finite() && b.is_finite() && c.is_finite();
+        let area2 = (b - a).cross(c - a).length();
+        if !finite || area2.is_nan() || area2 <= 0.0 || !area2.is_finite() {
+            stats.dropped_triangles += 1;
+            continue;
+        }
+        if t.material as usize >= materials {
+            t.material = 0;
+        }
+        kept.push(t);
+    }
+    if stats.dropped_triangles > 0 {
+        warnings.push(format!(
+            "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
+            stats.dropped_triangles
+        ));
+    }
+    kept
+}
+
+/// Everything with a position in a scene being built, to move together.
+///
+/// A scene far from the origin relative to its size is moved to it: f32
+/// positions there have spacing comparable to the scene's details and ray
+/// offsets (a fixed number of ULPs) become large. Rendering is translation
+/// invariant, so nothing else changes; everything in `Scene` (camera,
+/// lights, hits) is in the moved frame.
+struct Recentred<'a> {
+    triangles: &'a mut Vec<TriangleDesc>,
+    bounds: &'a mut Bounds,
+    camera: &'a mut Option<Camera>,
+    cameras: &'a mut Vec<(String, Camera)>,
+    lights: &'a mut Vec<PunctualLight>,
+}
+
+impl Recentred<'_> {
+    fn shift(&mut self, shift: Vec3) {
+        for t in self.triangles.iter_mut() {
+            t.positions = t.positions.map(|p| p - shift);
+        }
+        *self.bounds = Bounds {
+            min: self.bounds.min - shift,
+            max: self.bounds.max - shift,
+        };
+        if let Some(c) = self.camera {
+            c.position -= shift;
+        }
+        for (_, c) in self.cameras.iter_mut() {
+            c.position -= shift;
+        }
+        for l in self.lights.iter_mut() {
+            if let Some(p) = l.position_mut() {
+                *p -= shift;
+            }
+        }
+    }
+}
+
+/// Per-triangle shading data in BVH order, and the area lights of the
+/// emissive triangles (counted in `stats`, with the specular ones).
+fn triangle_shading(
+    accel: &Accel,
+    order: &[u32],
+    kept: &[TriangleDesc],
+    materials: &[Material],
+    stats: &mut SceneStats,
+) -> (Vec<TriangleShading>, Vec<Light>) {
+    let mut shading = Vec::with_capacity(order.len());
+    let mut lights = Vec::new();
+    for (slot, &orig) in order.iter().enumerate() {
+        let t = &kept[orig as usize];
+        let ng = accel.geometric_normal(slot as u32);
+        let normals = match t.normals {
+            Some(ns) => ns.map(|n| {
+                let n = n.try_normalize().unwrap_or(ng);
+                if n.dot(ng) < 0.0 { -n } else { n }
+            }),
+            None => [ng; 3],
+        };
+        let material = &materials[t.material as usize];
+        let mut light = u32::MAX;
+        if material.is_emissive() {
+            light = lights.len() as u32;
+            lights.push(Light::Triangle {
+                prim: slot as u32,
+                le: material.emission,
+                area: accel.area(slot as u32),
+            });
+            stats.emissive_triangles += 1;
+        }
+        if material.is_ideal_specular() {
+            stats.specular_triangles += 1;
+        }
+        shading.push(TriangleShading {
+            normals,
+            uvs: t.uvs.unwrap_or([Vec2::ZERO; 3]),
+            material: t.material,
+            light,
+        });
+    }
+    (shading, lights)
+}
+
 /// How far to move a scene to bring it to the origin: its centre when that
 /// is more than 8 scene radii away (else none, so ordinary scenes keep
 /// their exact coordinates).
@@ -264,103 +378,31 @@ impl Scene {
             materials.push(Material::default());
         }
         let mut stats = SceneStats::default();
-        let mut kept: Vec<TriangleDesc> = Vec::with_capacity(triangles.len());
-        for mut t in triangles {
-            let [a, b, c] = t.positions;
-            let finite = a.is_finite() && b.is_finite() && c.is_finite();
-            let area2 = (b - a).cross(c - a).length();
-            if !finite || area2.is_nan() || area2 <= 0.0 || !area2.is_finite() {
-                stats.dropped_triangles += 1;
-                continue;
-            }
-            if t.material as usize >= materials.len() {
-                t.material = 0;
-            }
-            kept.push(t);
-        }
-        if stats.dropped_triangles > 0 {
-            warnings.push(format!(
-                "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
-                stats.dropped_triangles
-            ));
-        }
+        let mut kept = valid_triangles(triangles, materials.len(), &mut stats, &mut warnings);
         let mut bounds = Bounds::EMPTY;
         for t in &kept {
             for p in t.positions {
                 bounds.grow(p);
             }
         }
-        // A scene far from the origin relative to its size is moved to it:
-        // f32 positions there have spacing comparable to the scene's
-        // details and ray offsets (a fixed number of ULPs) become large.
-        // Rendering is translation invariant, so nothing else changes;
-        // everything in `Scene` (camera, lights, hits) is in the moved frame.
+        let mut camera = camera;
+        let mut punctual = punctual;
         let shift = recentring_shift(&bounds);
-        let (camera, punctual) = if shift != Vec3::ZERO {
-            for t in &mut kept {
-                t.positions = t.positions.map(|p| p - shift);
-            }
-            bounds = Bounds {
-                min: bounds.min - shift,
-                max: bounds.max - shift,
+        if shift != Vec3::ZERO {
+            let mut world = Recentred {
+                triangles: &mut kept,
+                bounds: &mut bounds,
+                camera: &mut camera,
+                cameras: &mut cameras,
+                lights: &mut punctual,
             };
+            world.shift(shift);
             warnings.push(format!(
                 "the scene lies far from the origin (centre {shift}); it is rendered moved to the origin"
             ));
-            let camera = camera.map(|c| Camera {
-                position: c.position - shift,
-                ..c
-            });
-            for (_, c) in &mut cameras {
-                c.position -= shift;
-            }
-            let punctual = punctual
-                .into_iter()
-                .map(|mut l| {
-                    if let Some(p) = l.position_mut() {
-                        *p -= shift;
-                    }
-                    l
-                })
-                .collect();
-            (camera, punctual)
-        } else {
-            (camera, punctual)
-        };
-        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
-        let mut shading = Vec::with_capacity(order.len());
-        let mut lights = Vec::new();
-        for (slot, &orig) in order.iter().enumerate() {
-            let t = &kept[orig as usize];
-            let ng = accel.geometric_normal(slot as u32);
-            let normals = match t.normals {
-                Some(ns) => ns.map(|n| {
-                    let n = n.try_normalize().unwrap_or(ng);
-                    if n.dot(ng) < 0.0 { -n } else { n }
-                }),
-                None => [ng; 3],
-            };
-            let material = &materials[t.material as usize];
-            let mut light = u32::MAX;
-            if material.is_emissive() {
-                light = lights.len() as u32;
-                lights.push(Light::Triangle {
-                    prim: slot as u32,
-                    le: material.emission,
-                    area: accel.area(slot as u32),
-                });
-                stats.emissive_triangles += 1;
-            }
-            if material.is_ideal_specular() {
-                stats.specular_triangles += 1;
-            }
-            shading.push(TriangleShading {
-                normals,
-                uvs: t.uvs.unwrap_or([Vec2::ZERO; 3]),
-                material: t.material,
-                light,
-            });
         }
+        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
+        let (shading, mut lights) = triangle_shading(&accel, &order, &kept, &materials, &mut stats);
         for p in punctual {
             match p {
                 PunctualLight::Point { .. } => stats.point_lights += 1,
