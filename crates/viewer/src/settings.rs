@@ -81,7 +81,7 @@ impl RenderConfig {
         }
         s.photon_mapper.visualize_global_map = view == View::GlobalMap;
         let spp_per_pass = match s.method {
-            Method::PhotonMapper => s.photon_mapper.spp_per_pass as u64,
+            Method::PhotonMapper | Method::Hybrid => s.photon_mapper.spp_per_pass as u64,
             Method::PathTracer => s.path_tracer.max_spp_per_pass as u64,
         };
         s.budget = match self.limit {
@@ -114,12 +114,12 @@ impl RenderConfig {
         flag("height", s.height.to_string());
         flag("seed", s.seed.to_string());
         match (self.limit, s.method) {
-            (Limit::Passes(n), Method::PhotonMapper) => flag("passes", n.to_string()),
             (Limit::Passes(n), Method::PathTracer) => flag("spp", n.to_string()),
+            (Limit::Passes(n), _) => flag("passes", n.to_string()),
             (Limit::Seconds(t), _) => flag("time", format!("{t}")),
             (Limit::None, _) => flag("time", "10".into()),
         }
-        if s.method == Method::PhotonMapper {
+        if s.method.uses_photons() {
             let pm = &s.photon_mapper;
             flag("global-photons", pm.photons.global_photons.to_string());
             flag("caustic-photons", pm.photons.caustic_photons.to_string());

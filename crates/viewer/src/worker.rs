@@ -16,7 +16,7 @@
 
 use photonmap::integrator::{Pass, PassMaps, PhotonCache, ProgressiveRender, knn_radius_image};
 use photonmap::scene::Camera;
-use photonmap::{Method, RenderSettings, Scene};
+use photonmap::{RenderSettings, Scene};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
@@ -292,7 +292,7 @@ impl WorkerState {
             }
             self.busy.store(true, Ordering::Relaxed);
             let stop = self.stop_fn(g);
-            if render.passes() == 0 && job.settings.method == Method::PhotonMapper {
+            if render.passes() == 0 && job.settings.method.uses_photons() {
                 let preview = render.preview_pass(preview_size(job.size()), &stop);
                 if let Some(p) = preview {
                     self.send(update(g, true, p, None, &render));
@@ -443,7 +443,7 @@ mod tests {
         );
         // The path tracer.
         let mut j = job(&scene, (16, 12));
-        j.settings.method = Method::PathTracer;
+        j.settings.method = photonmap::Method::PathTracer;
         let g3 = worker.start(j);
         let third = wait_for(&worker, g3, 1);
         assert!(third[0].pass.photons.is_none());

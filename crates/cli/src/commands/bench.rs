@@ -23,7 +23,7 @@ pub struct BenchArgs {
     /// (and `X.json` for the noise floor).
     #[arg(long, value_name = "DIR")]
     pub suite: Option<PathBuf>,
-    /// Comma-separated methods: pt (path tracer), pm (photon mapper).
+    /// Comma-separated methods: pt (path tracer), pm (photon mapper), ptc (path tracing + caustic map).
     #[arg(long, default_value = "pt", value_delimiter = ',')]
     pub methods: Vec<String>,
     /// Comma-separated wall-time budgets in seconds.
@@ -87,7 +87,7 @@ fn say(bar: &ProgressBar, line: impl std::fmt::Display) {
 }
 
 fn parse_method(m: &str) -> Result<Method> {
-    Method::from_short_name(m.trim()).with_context(|| format!("unknown method {:?} (known: pt, pm)", m.trim()))
+    Method::from_short_name(m.trim()).with_context(|| format!("unknown method {:?} (known: pt, pm, ptc)", m.trim()))
 }
 
 fn method_name(m: Method) -> &'static str {

@@ -35,6 +35,9 @@ pub enum MethodArg {
     Pt,
     /// Progressive photon mapping: direct light, caustic map, final gathering.
     Pm,
+    /// Path tracing with a progressive caustic map: the path tracer for all
+    /// but caustics (experimental).
+    Ptc,
 }
 
 impl From<MethodArg> for Method {
@@ -42,6 +45,7 @@ impl From<MethodArg> for Method {
         match m {
             MethodArg::Pt => Method::PathTracer,
             MethodArg::Pm => Method::PhotonMapper,
+            MethodArg::Ptc => Method::Hybrid,
         }
     }
 }
@@ -215,10 +219,10 @@ fn parse_range(s: &str) -> Result<(u64, u64), String> {
 /// Flags that only make sense together.
 fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
     check_output_path(&a.output)?;
-    if a.method != MethodArg::Pm {
+    if a.method == MethodArg::Pt {
         for (set, flag) in [(a.pass_range.is_some(), "--pass-range"), (a.aov.is_some(), "--aov")] {
             if set {
-                bail!("{flag} needs --method pm");
+                bail!("{flag} needs --method pm or ptc");
             }
         }
     }

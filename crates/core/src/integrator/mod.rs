@@ -4,11 +4,13 @@
 //! every method; a method renders a pass of the image (`image_pass.rs`)
 //! from per-sample radiance: the reference path tracer (`path_tracer.rs`)
 //! or the photon mapper's camera paths (`photon_mapper.rs`) over a pass's
-//! photon maps (`pass_maps.rs`). Both share next-event estimation
+//! photon maps (`pass_maps.rs`), or path tracing with the caustic map
+//! (`hybrid.rs`). They share next-event estimation
 //! (`direct.rs`) and specular-chain following (`specular_chain.rs`).
 
 mod components;
 mod direct;
+mod hybrid;
 mod image_pass;
 mod pass_maps;
 mod path_tracer;

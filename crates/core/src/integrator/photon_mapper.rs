@@ -107,11 +107,11 @@ impl PhotonMapperSettings {
 /// Per-thread scratch of the density estimates.
 pub(super) struct Scratch {
     heap: KnnHeap,
-    buf: Vec<Neighbor>,
+    pub(super) buf: Vec<Neighbor>,
 }
 
 impl Scratch {
-    fn new() -> Scratch {
+    pub(super) fn new() -> Scratch {
         Scratch {
             heap: KnnHeap::new(4),
             buf: Vec::new(),
@@ -120,7 +120,13 @@ impl Scratch {
 }
 
 /// `beta ×` the estimate of `map` with radius `r` at the diffuse hit `at`.
-fn map_estimate(map: &crate::photon::PhotonMap, r: f32, at: &ShadedHit, beta: Rgb, buf: &mut Vec<Neighbor>) -> Rgb {
+pub(super) fn map_estimate(
+    map: &crate::photon::PhotonMap,
+    r: f32,
+    at: &ShadedHit,
+    beta: Rgb,
+    buf: &mut Vec<Neighbor>,
+) -> Rgb {
     beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi| at.eval(wi), buf)
 }
 

@@ -9,10 +9,11 @@
 //! all drive it; a new method plugs in at [`ProgressiveRender::render_pass`].
 
 use super::components::{Accumulation, ComponentFilms, Components};
+use super::hybrid;
 use super::image_pass::render_image;
 use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
 use super::path_tracer::radiance as path_radiance;
-use super::photon_mapper::{PhotonMapperSettings, render_pm_pass};
+use super::photon_mapper::{PhotonMapperSettings, Scratch, render_pm_pass};
 use super::settings::{Budget, Method, RenderSettings, SettingsError};
 use crate::film::Film;
 use crate::scene::{Camera, Scene};
@@ -159,6 +160,12 @@ impl<'s> ProgressiveRender<'s> {
             // No light reaches a specular surface: a caustic map stays empty.
             settings.photon_mapper.photons.caustic_photons = 0;
         }
+        if settings.method == Method::Hybrid {
+            // The path tracer does all but caustics, whose photons must be
+            // classified as its paths are: by ideal specular bounces only.
+            settings.photon_mapper.photons.global_photons = 0;
+            settings.photon_mapper.glossy_threshold = 0.0;
+        }
         Ok(ProgressiveRender {
             scene,
             settings,
@@ -189,7 +196,7 @@ impl<'s> ProgressiveRender<'s> {
     /// Reuses a previous render's pass-0 photons when they are the ones
     /// these settings would trace (same scene, seed, size, photon settings).
     pub fn reuse_photons(mut self, cache: Option<PhotonCache>) -> Self {
-        if self.settings.method == Method::PhotonMapper {
+        if self.settings.method.uses_photons() {
             let key = CacheKey::new(self.scene, &self.settings);
             self.photons = cache.filter(|c| c.key == key);
         }
@@ -220,8 +227,8 @@ impl<'s> ProgressiveRender<'s> {
             Budget::Time(_) if self.passes == 0 => true,
             Budget::Time(t) => {
                 let left = t.saturating_sub(self.start.elapsed());
-                match (self.settings.method, self.last_pass) {
-                    (Method::PhotonMapper, Some((last, _))) => left >= last.mul_f64(0.5),
+                match (self.settings.method.uses_photons(), self.last_pass) {
+                    (true, Some((last, _))) => left >= last.mul_f64(0.5),
                     _ => !left.is_zero(),
                 }
             }
@@ -232,7 +239,7 @@ impl<'s> ProgressiveRender<'s> {
     fn next_spp(&self) -> u64 {
         let pt = &self.settings.path_tracer;
         match (self.settings.method, self.settings.budget) {
-            (Method::PhotonMapper, _) => self.settings.photon_mapper.spp_per_pass as u64,
+            (Method::PhotonMapper | Method::Hybrid, _) => self.settings.photon_mapper.spp_per_pass as u64,
             (Method::PathTracer, Budget::Samples(total)) => (total - self.samples).min(pt.max_spp_per_pass as u64),
             (Method::PathTracer, Budget::Unlimited) => pt.max_spp_per_pass as u64,
             (Method::PathTracer, Budget::Time(t)) => {
@@ -281,7 +288,7 @@ impl<'s> ProgressiveRender<'s> {
         let t = Instant::now();
         let mut pass = match self.settings.method {
             Method::PathTracer => self.path_traced_pass(spp, size, stop)?,
-            Method::PhotonMapper => self.photon_mapped_pass(n, size, stop)?,
+            Method::PhotonMapper | Method::Hybrid => self.photon_mapped_pass(n, size, stop)?,
         };
         pass.time = t.elapsed();
         Some(pass)
@@ -324,7 +331,23 @@ impl<'s> ProgressiveRender<'s> {
             return None;
         }
         let seed = self.settings.seed;
-        let sums = render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop)?;
+        let sums = match self.settings.method {
+            Method::Hybrid => {
+                let (scene, pt) = (self.scene, &self.settings.path_tracer);
+                let spp = s.spp_per_pass as u64;
+                let samples = index as u64 * spp..(index as u64 + 1) * spp;
+                render_image(
+                    &self.camera,
+                    size,
+                    seed ^ 0x4b1d_0000,
+                    samples,
+                    stop,
+                    Scratch::new,
+                    |scratch, ray, rng| hybrid::radiance(scene, &maps, pt, ray, rng, scratch),
+                )?
+            }
+            _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop)?,
+        };
         let stats = PassStats {
             photons_global: maps.traced_global,
             photons_caustic: maps.traced_caustic,
@@ -393,7 +416,7 @@ impl<'s> ProgressiveRender<'s> {
     pub fn run(mut self, control: &RenderControl) -> RenderOutput {
         let (w, h) = (self.settings.width, self.settings.height);
         let mut acc = Accumulation::new((w, h));
-        let mut stats = (self.settings.method == Method::PhotonMapper).then(PhotonMapperStats::default);
+        let mut stats = self.settings.method.uses_photons().then(PhotonMapperStats::default);
         let mut cancelled = false;
         let deadline = match self.settings.budget {
             Budget::Time(t) => Some(self.start + t),

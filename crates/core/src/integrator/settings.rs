@@ -14,6 +14,9 @@ pub enum Method {
     PathTracer,
     /// Progressive photon mapping with final gathering.
     PhotonMapper,
+    /// Path tracing with a progressive caustic photon map
+    /// (`integrator/hybrid.rs`): unbiased except for caustics.
+    Hybrid,
 }
 
 impl Method {
@@ -22,12 +25,18 @@ impl Method {
         match self {
             Method::PathTracer => "pt",
             Method::PhotonMapper => "pm",
+            Method::Hybrid => "ptc",
         }
+    }
+
+    /// True for the methods that trace photons each pass.
+    pub fn uses_photons(self) -> bool {
+        matches!(self, Method::PhotonMapper | Method::Hybrid)
     }
 
     /// The method of a short name.
     pub fn from_short_name(name: &str) -> Option<Method> {
-        [Method::PathTracer, Method::PhotonMapper]
+        [Method::PathTracer, Method::PhotonMapper, Method::Hybrid]
             .into_iter()
             .find(|m| m.short_name() == name)
     }
@@ -172,7 +181,7 @@ impl RenderSettings {
         if self.path_tracer.max_spp_per_pass == 0 {
             return Err(out_of_range("path-tracer samples per pass", "at least 1", 0));
         }
-        if self.method == Method::PhotonMapper {
+        if self.method.uses_photons() {
             validate_photon_mapper(&self.photon_mapper, available)?;
         }
         Ok(())

@@ -80,6 +80,12 @@ fn render_section(ui: &mut egui::Ui, state: &ViewerState, c: &mut RenderConfig) 
         ui.radio_value(&mut r.method, Method::PathTracer, "Path tracer")
             .on_hover_text("The unbiased reference path tracer: slow to converge on caustics.");
     });
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut r.method, Method::Hybrid, "PT + caustic map")
+            .on_hover_text(
+                "Path tracing for all but caustics, which come from the progressive caustic map (experimental).",
+            );
+    });
     let pm = &mut r.photon_mapper;
     labelled_drag(
         ui,

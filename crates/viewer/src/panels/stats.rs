@@ -56,6 +56,7 @@ fn progress_rows(ui: &mut egui::Ui, state: &ViewerState, readings: &Readings) {
     let method = match r.job.as_ref().map(|j| j.settings.method) {
         Some(photonmap::Method::PathTracer) => "path tracer",
         Some(photonmap::Method::PhotonMapper) => "photon mapper",
+        Some(photonmap::Method::Hybrid) => "path tracer + caustic map",
         None => "–",
     };
     row(ui, "Method", method.to_string());

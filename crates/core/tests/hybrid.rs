@@ -1,0 +1,65 @@
+//! Path tracing with the caustic map (`Method::Hybrid`): with no caustic
+//! paths to take over it is the path tracer (same expectation), and with
+//! them its image keeps the reference's brightness.
+
+use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene};
+use std::path::Path;
+
+fn kit(name: &str) -> (Scene, Image) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
+    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
+    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr")))
+        .unwrap()
+        .downsample(5);
+    (scene, reference)
+}
+
+fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {
+    let mut s = RenderSettings::for_scene(scene, method);
+    (s.width, s.height, s.budget) = (64, 48, Budget::Samples(samples));
+    s.photon_mapper.photons.caustic_photons = 20_000;
+    photonmap::render(scene, &s, &RenderControl::default()).expect("valid settings")
+}
+
+/// Largest per-channel relative difference of the image means.
+fn mean_error(a: &Image, b: &Image) -> f64 {
+    let (ma, mb) = (a.mean(), b.mean());
+    ((ma - mb).abs() / mb).max_element()
+}
+
+#[test]
+fn without_caustic_paths_it_is_the_path_tracer() {
+    // No specular surface: no caustic map, every path is the path tracer's.
+    let (scene, reference) = kit("cornell-diffuse");
+    let ptc = render(&scene, Method::Hybrid, 256);
+    assert_eq!(ptc.pm_stats.as_ref().unwrap().photons_caustic, 0);
+    let pt = render(&scene, Method::PathTracer, 256);
+    let (a, b) = (ptc.film.image(), pt.film.image());
+    // The image mean at 256 spp has ≈0.2% noise (measured: ptc +0.13%, pt
+    // −0.18% from the reference); 0.5% is the bound.
+    assert!(mean_error(&a, &b) < 0.005, "ptc {:?} vs pt {:?}", a.mean(), b.mean());
+    assert!(
+        mean_error(&a, &reference) < 0.01,
+        "ptc {:?} vs ref {:?}",
+        a.mean(),
+        reference.mean()
+    );
+    // The components sum to the image.
+    let sum: f64 = ptc.components.unwrap().iter().map(|(_, f)| f.image().mean().x).sum();
+    assert!((sum - a.mean().x).abs() < 1e-5 * a.mean().x, "{sum} vs {}", a.mean().x);
+}
+
+#[test]
+fn caustic_scenes_keep_the_references_brightness() {
+    for name in ["cornell-glass", "sds"] {
+        let (scene, reference) = kit(name);
+        let ptc = render(&scene, Method::Hybrid, 48).film.image();
+        let err = mean_error(&ptc, &reference);
+        assert!(
+            err < 0.02,
+            "{name}: ptc mean {:?} vs reference {:?}",
+            ptc.mean(),
+            reference.mean()
+        );
+    }
+}
