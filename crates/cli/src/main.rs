@@ -14,7 +14,8 @@ use std::process::ExitCode;
 
 /// A physically based renderer built on photon mapping: progressive photon
 /// mapping with caustic and global maps and final gathering (`--method pm`),
-/// and a reference path tracer (`--method pt`). Scenes are glTF 2.0.
+/// a reference path tracer (`--method pt`), and path tracing with the caustic
+/// map (`--method ptc`, experimental). Scenes are glTF 2.0.
 ///
 /// With no command, renders the embedded default scene for 10 s.
 #[derive(Parser, Debug)]
