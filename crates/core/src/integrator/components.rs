@@ -84,6 +84,18 @@ impl Components {
         }
     }
 
+    /// Zeroes every component that is not finite (counted in debug builds),
+    /// so one bad sample never poisons the film.
+    pub(crate) fn zero_nonfinite(&mut self) {
+        for c in Component::ALL {
+            let v = self.get_mut(c);
+            if !v.is_finite() {
+                super::note_nonfinite();
+                *v = Rgb::ZERO;
+            }
+        }
+    }
+
     /// The beauty value: the components summed in [`Component::ALL`]'s order.
     pub fn total(&self) -> Rgb {
         self.emitted + self.direct + self.caustic + self.indirect + self.specular_chain

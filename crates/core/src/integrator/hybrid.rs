@@ -21,7 +21,6 @@ use super::direct::{bsdf_hit_weight, sample_light};
 use super::pass_maps::PassMaps;
 use super::path_tracer::{PathTracerSettings, Throughput, continue_path};
 use super::photon_mapper::{Scratch, map_estimate};
-use crate::Rgb;
 use crate::geometry::Ray;
 use crate::rng::Rng;
 use crate::scene::{Scene, ShadedHit};
@@ -118,13 +117,7 @@ pub(super) fn radiance(
         prev = mis;
         ray = next;
     }
-    for k in Component::ALL {
-        let v = c.get_mut(k);
-        if !v.is_finite() {
-            super::note_nonfinite();
-            *v = Rgb::ZERO;
-        }
-    }
+    c.zero_nonfinite();
     c
 }
 

@@ -75,6 +75,13 @@ pub struct PhotonMapperSettings {
 }
 
 impl PhotonMapperSettings {
+    /// Sample indices of pass `pass` (each pass has its own, so passes of
+    /// any range add up to the render of their union).
+    pub(crate) fn pass_samples(&self, pass: u32) -> std::ops::Range<u64> {
+        let spp = self.spp_per_pass as u64;
+        pass as u64 * spp..(pass as u64 + 1) * spp
+    }
+
     /// The defaults for `scene`; a scene that no light can reach a
     /// specular surface of gets no caustic photons.
     pub fn for_scene(scene: &Scene) -> Self {
@@ -250,13 +257,7 @@ fn camera_sample(
             (c.direct, c.caustic, c.indirect) = (lit.direct, lit.caustic, lit.indirect);
         }
     }
-    for k in super::components::Component::ALL {
-        let v = c.get_mut(k);
-        if !v.is_finite() {
-            super::note_nonfinite();
-            *v = Rgb::ZERO;
-        }
-    }
+    c.zero_nonfinite();
     c
 }
 

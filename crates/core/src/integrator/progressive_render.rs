@@ -334,13 +334,11 @@ impl<'s> ProgressiveRender<'s> {
         let sums = match self.settings.method {
             Method::Hybrid => {
                 let (scene, pt) = (self.scene, &self.settings.path_tracer);
-                let spp = s.spp_per_pass as u64;
-                let samples = index as u64 * spp..(index as u64 + 1) * spp;
                 render_image(
                     &self.camera,
                     size,
                     seed ^ 0x4b1d_0000,
-                    samples,
+                    s.pass_samples(index),
                     stop,
                     Scratch::new,
                     |scratch, ray, rng| hybrid::radiance(scene, &maps, pt, ray, rng, scratch),
