@@ -67,11 +67,9 @@ pub fn timed_run(
         b => b,
     };
     let settings = RenderSettings {
-        width: reference.width,
-        height: reference.height,
         seed,
         budget: render_budget,
-        ..RenderSettings::for_scene(&scene, method)
+        ..RenderSettings::for_scene(&scene, method).with_size(&scene, (reference.width, reference.height))
     };
     let t = Instant::now();
     let out = render(&scene, &settings, &RenderControl::default())?;

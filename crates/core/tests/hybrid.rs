@@ -1,6 +1,7 @@
 //! Path tracing with the caustic map (`Method::Hybrid`): with no caustic
-//! paths to take over it is the path tracer (same expectation), and with
-//! them its image keeps the reference's brightness.
+//! paths to take over, or with merging turned off, it is the path tracer;
+//! with merging its MIS weights of the two techniques of a caustic path sum
+//! to one and its image keeps the reference's brightness.
 
 use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene};
 use std::path::Path;
@@ -15,9 +16,13 @@ fn kit(name: &str) -> (Scene, Image) {
 }
 
 fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {
+    render_with(scene, method, samples, 20_000)
+}
+
+fn render_with(scene: &Scene, method: Method, samples: u64, caustic_photons: u64) -> photonmap::RenderOutput {
     let mut s = RenderSettings::for_scene(scene, method);
     (s.width, s.height, s.budget) = (64, 48, Budget::Samples(samples));
-    s.photon_mapper.photons.caustic_photons = 20_000;
+    s.photon_mapper.photons.caustic_photons = caustic_photons;
     photonmap::render(scene, &s, &RenderControl::default()).expect("valid settings")
 }
 
@@ -60,6 +65,22 @@ fn caustic_scenes_keep_the_references_brightness() {
             "{name}: ptc mean {:?} vs reference {:?}",
             ptc.mean(),
             reference.mean()
+        );
+    }
+}
+
+#[test]
+fn with_merging_off_it_is_the_path_tracer_pixel_for_pixel() {
+    // No caustic photons: every caustic path is the path tracer's (weight
+    // 1), and ptc draws the path tracer's random numbers in the same order.
+    let (scene, _) = kit("cornell-glass");
+    let ptc = render_with(&scene, Method::Hybrid, 8, 0).film.image();
+    let pt = render(&scene, Method::PathTracer, 8).film.image();
+    for (i, (a, b)) in ptc.pixels.iter().zip(&pt.pixels).enumerate() {
+        // Only the order of the additions differs (per component, then summed).
+        assert!(
+            (*a - *b).abs().max_element() <= 1e-4 * b.max_element().max(1e-3),
+            "pixel {i}: ptc {a:?} vs pt {b:?}"
         );
     }
 }

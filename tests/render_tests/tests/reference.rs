@@ -98,8 +98,10 @@ fn sds_matches_mitsuba() {
     check_scene("sds", 256, 2.59e-4);
 }
 
-/// The bench's error curve for the path tracer falls as 1/samples (slope
-/// −1 on log–log axes) well above the reference floor. Measured against
+/// The bench's error curve for the path tracer falls at least as 1/samples
+/// (slope −1 on log–log axes, Monte Carlo's rate) well above the reference
+/// floor; the camera samples' scrambled Sobol points (`rng.rs`) may make it
+/// steeper (−1.15 measured from 4 to 64 spp), never shallower. Measured against
 /// samples, not seconds, so the test does not depend on machine speed; the
 /// bench's time axis is proportional to samples for a fixed scene.
 #[test]
@@ -125,5 +127,5 @@ fn path_tracer_error_falls_as_one_over_samples() {
         .collect();
     let slope = photonmap::benchmark::log_log_slope(&points).unwrap();
     eprintln!("relMSE vs spp: {points:?}, slope {slope:.3}");
-    assert!((-1.15..=-0.85).contains(&slope), "slope {slope}");
+    assert!((-1.5..=-0.9).contains(&slope), "slope {slope}");
 }

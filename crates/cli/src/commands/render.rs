@@ -280,9 +280,9 @@ fn render_settings(scene: &Scene, a: &RenderArgs) -> Result<RenderSettings> {
         PresetArg::Preview => Preset::Preview,
         PresetArg::Final => Preset::Final,
     };
-    let mut s = RenderSettings::preset(scene, a.method.into(), preset);
-    s.width = a.width.unwrap_or(s.width);
-    s.height = a.height.unwrap_or(s.height);
+    let s = RenderSettings::preset(scene, a.method.into(), preset);
+    let size = (a.width.unwrap_or(s.width), a.height.unwrap_or(s.height));
+    let mut s = s.with_size(scene, size);
     s.seed = a.seed;
     s.budget = budget(a)?;
     s.path_tracer.max_bounces = a.max_bounces.unwrap_or(s.path_tracer.max_bounces);

@@ -10,20 +10,22 @@
 
 use super::MIN_NORMAL_COS;
 use crate::Rgb;
-use crate::photon::PhotonMap;
+use crate::photon::{PhotonMap, PhotonPayload};
 use crate::spatial::Neighbor;
 use glam::Vec3;
 use std::f32::consts::PI;
 
 /// Reflected radiance at `x` (normal `n`, on the side photons must arrive
 /// from) with radius `r`; `brdf` maps a photon's incoming direction (world,
-/// pointing away from the surface) to `f(x, ωo, wi)`. `buf` is scratch.
+/// pointing away from the surface) and the photon to `f(x, ωo, wi)` —
+/// times the photon's MIS weight, for an estimator that weights photons
+/// against another technique. `buf` is scratch.
 pub fn fixed_radius_estimate(
     map: &PhotonMap,
     x: Vec3,
     n: Vec3,
     r: f32,
-    brdf: impl Fn(Vec3) -> Rgb,
+    brdf: impl Fn(Vec3, &PhotonPayload) -> Rgb,
     buf: &mut Vec<Neighbor>,
 ) -> Rgb {
     if map.is_empty() || r <= 0.0 {
@@ -38,7 +40,7 @@ pub fn fixed_radius_estimate(
             continue;
         }
         let wi = p.wi();
-        l += brdf(wi) * p.flux();
+        l += brdf(wi, p) * p.flux();
     }
     l / (PI * r * r)
 }

@@ -39,7 +39,7 @@ where
             for (x, sum) in row.iter_mut().enumerate() {
                 let pixel = y as u64 * w as u64 + x as u64;
                 for s in samples.clone() {
-                    let mut rng = Rng::for_key(seed, pixel, s);
+                    let mut rng = Rng::for_pixel_sample(seed, pixel, s);
                     let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
                     let ray = camera.generate_ray(film, size);
                     *sum += radiance(scratch, ray, &mut rng);

@@ -134,7 +134,7 @@ pub(super) fn map_estimate(
     beta: Rgb,
     buf: &mut Vec<Neighbor>,
 ) -> Rgb {
-    beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi| at.eval(wi), buf)
+    beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi, _| at.eval(wi), buf)
 }
 
 /// Reflected radiance at a gather hit from the global map: the cached
@@ -160,7 +160,7 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
         at.hit.p,
         n,
         maps.global_radius,
-        |wi| at.eval(wi),
+        |wi, _| at.eval(wi),
         &mut scratch.buf,
     )
 }

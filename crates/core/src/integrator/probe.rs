@@ -61,7 +61,7 @@ fn probe_map(map: &PhotonMap, p: Vec3, n: Vec3, radius: f32, k: usize, brdf: imp
             flux: map.payload(nb.index).flux(),
         })
         .collect();
-    let estimate = fixed_radius_estimate(map, p, n, radius, brdf, &mut buf);
+    let estimate = fixed_radius_estimate(map, p, n, radius, |wi, _| brdf(wi), &mut buf);
     let knn_radius = knn_radius(map, p, k);
     MapProbe {
         radius,

@@ -334,10 +334,12 @@ impl<'s> ProgressiveRender<'s> {
         let sums = match self.settings.method {
             Method::Hybrid => {
                 let (scene, pt) = (self.scene, &self.settings.path_tracer);
+                // The path tracer's streams: without photons to merge,
+                // ptc renders the path tracer's image (tests/hybrid.rs).
                 render_image(
                     &self.camera,
                     size,
-                    seed ^ 0x4b1d_0000,
+                    seed,
                     s.pass_samples(index),
                     stop,
                     Scratch::new,

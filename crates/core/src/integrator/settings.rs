@@ -118,6 +118,14 @@ fn out_of_range(setting: &'static str, expected: &'static str, got: impl std::fm
     }
 }
 
+/// ptc's caustic photon paths per pass per image pixel (12.8k at
+/// 320×240: the best of 6k–100k on cornell-glass at 30 s).
+pub const HYBRID_CAUSTIC_PATHS_PER_PIXEL: f64 = 1.0 / 6.0;
+
+/// ptc's first-pass caustic radius gathers this many photons (2 measured
+/// best of 1–40 on cornell-glass at 30 s, with 12.5k photons a pass).
+pub const HYBRID_K_CAUSTIC: usize = 2;
+
 /// The radius shrink rate α must lie in this open interval.
 pub const ALPHA_RANGE: (f32, f32) = (0.0, 1.0);
 
@@ -147,7 +155,31 @@ impl RenderSettings {
             pm.gather_rays = pm.gather_rays.div_ceil(2);
             s.path_tracer.max_spp_per_pass = 1;
         }
+        s.fit_to_image(scene);
         s
+    }
+
+    /// These settings at image size `size`, with the defaults that depend
+    /// on it recomputed (set explicit photon counts after this).
+    pub fn with_size(mut self, scene: &Scene, size: (u32, u32)) -> RenderSettings {
+        (self.width, self.height) = size;
+        self.fit_to_image(scene);
+        self
+    }
+
+    /// The defaults that follow the image size. ptc's caustic batch is a
+    /// fixed number of photon paths per pixel, so photon tracing keeps its
+    /// share of a pass (about a tenth on the kit scenes) at any image
+    /// size, and a small merging radius: with MIS the path tracer covers
+    /// what a small radius misses, while a large one blurs and costs
+    /// lookups (docs/estimators.md has the measurements).
+    fn fit_to_image(&mut self, scene: &Scene) {
+        if self.method == Method::Hybrid && scene.caustics_possible() {
+            let pixels = self.width as f64 * self.height as f64;
+            let pm = &mut self.photon_mapper;
+            pm.photons.caustic_photons = ((pixels * HYBRID_CAUSTIC_PATHS_PER_PIXEL) as u64).max(1000);
+            pm.k_caustic = HYBRID_K_CAUSTIC;
+        }
     }
 
     /// Interactive settings (see [`Preset::Preview`]).

@@ -29,12 +29,12 @@ impl PhotonSettings {
     }
 
     /// Rough peak memory of one pass's photon maps (bytes): about four
-    /// stored photons per emitted path (a closed room), each 20 B as traced
-    /// plus 20 B in the map and 12 B of build scratch. Used to refuse
+    /// stored photons per emitted path (a closed room), each 24 B as traced
+    /// plus 22 B in the map and 12 B of build scratch. Used to refuse
     /// budgets that cannot fit before tracing starts.
     pub fn memory_estimate(&self) -> u64 {
         const STORED_PER_PATH: u64 = 4;
-        const BYTES_PER_PHOTON: u64 = 20 + 20 + 12;
+        const BYTES_PER_PHOTON: u64 = 24 + 22 + 12;
         self.global_photons
             .saturating_add(self.caustic_photons)
             .saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON)

@@ -1,6 +1,6 @@
 //! A photon map: the kd-tree over photon positions and the photons'
 //! payloads stored in the tree's point order (query index `i` ↔ payload
-//! `i`), so a query needs no indirection: 12 (tree) + 8 bytes a photon,
+//! `i`), so a query needs no indirection: 12 (tree) + 10 bytes a photon,
 //! ≈ 200 MB for 10⁷ photons.
 
 use super::record::{Photon, PhotonPayload};

@@ -1,15 +1,17 @@
 //! The compact photon record (Jensen): position `f32×3`, incoming direction
 //! as two bytes (θ, φ), flux in shared-exponent RGBE — plus the surface
 //! normal in two more bytes, for rejecting photons from other surfaces
-//! (thin walls, corners): 20 bytes. In a built map the position lives in
-//! the kd-tree and the rest (8 bytes) in [`PhotonPayload`].
+//! (thin walls, corners), and two bytes of the emission density the path
+//! was sampled with (for the MIS weights of `--method ptc`): 22 bytes. In
+//! a built map the position lives in the kd-tree and the rest (10 bytes) in
+//! [`PhotonPayload`].
 
 use crate::Rgb;
 use glam::Vec3;
 use std::f32::consts::PI;
 use std::sync::OnceLock;
 
-/// A photon as traced (before the map is built): 20 bytes.
+/// A photon as traced (before the map is built): 22 bytes, 24 aligned.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct Photon {
@@ -17,7 +19,7 @@ pub struct Photon {
     pub payload: PhotonPayload,
 }
 
-/// Everything but the position: 8 bytes.
+/// Everything but the position: 10 bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[repr(C)]
 pub struct PhotonPayload {
@@ -26,6 +28,9 @@ pub struct PhotonPayload {
     pub wi: [u8; 2],
     /// Surface normal on the side the photon arrived from (quantised).
     pub normal: [u8; 2],
+    /// [`encode_density`] of the photon's emission density per projected
+    /// area, `p(x₀) p(ω₀) / cos θ₀` (0 = not recorded, ∞ = a delta light).
+    pub density: [u8; 2],
 }
 
 impl Photon {
@@ -36,8 +41,15 @@ impl Photon {
                 flux: encode_rgbe(flux),
                 wi: encode_direction(wi),
                 normal: encode_direction(normal),
+                density: [0; 2],
             },
         }
+    }
+
+    /// The photon with its path's emission density recorded.
+    pub fn with_emission_density(mut self, density: f32) -> Photon {
+        self.payload.density = encode_density(density);
+        self
     }
 }
 
@@ -52,6 +64,11 @@ impl PhotonPayload {
 
     pub fn normal(&self) -> Vec3 {
         decode_direction(self.normal)
+    }
+
+    /// The emission density per projected area the photon was sampled with.
+    pub fn emission_density(&self) -> f32 {
+        decode_density(self.density)
     }
 
     /// True when the photon counts for a surface with normal `n`: it arrived
@@ -88,6 +105,30 @@ pub fn decode_rgbe(v: [u8; 4]) -> Rgb {
         (v[1] as f32 + 0.5) * f,
         (v[2] as f32 + 0.5) * f,
     )
+}
+
+/// A positive density in two bytes: log₂ in steps of 1/256 (0.14%
+/// relative precision over 2^±128), 0 for zero or NaN, `u16::MAX` for ∞.
+/// Whoever compares its density with a photon's rounds it through here
+/// too, so both sides of an MIS weight see the same number.
+pub fn encode_density(d: f32) -> [u8; 2] {
+    let v: u16 = if d == f32::INFINITY {
+        u16::MAX
+    } else if d > 0.0 {
+        (d.log2() * 256.0 + 32768.0).round().clamp(1.0, 65534.0) as u16
+    } else {
+        0
+    };
+    v.to_le_bytes()
+}
+
+/// Inverse of [`encode_density`].
+pub fn decode_density(v: [u8; 2]) -> f32 {
+    match u16::from_le_bytes(v) {
+        0 => 0.0,
+        u16::MAX => f32::INFINITY,
+        v => ((v as f32 - 32768.0) / 256.0).exp2(),
+    }
 }
 
 /// Quantises a unit direction to (θ, φ) bytes.
@@ -139,9 +180,22 @@ mod tests {
     use crate::rng::Rng;
 
     #[test]
-    fn record_is_twenty_bytes() {
-        assert_eq!(std::mem::size_of::<Photon>(), 20);
-        assert_eq!(std::mem::size_of::<PhotonPayload>(), 8);
+    fn record_is_twenty_two_bytes_and_two_of_alignment() {
+        assert_eq!(std::mem::size_of::<Photon>(), 24);
+        assert_eq!(std::mem::size_of::<PhotonPayload>(), 10);
+    }
+
+    #[test]
+    fn density_round_trip_within_a_seventh_of_a_percent() {
+        for d in [1e-30f32, 1e-6, 0.37, 1.0, 25.0, 3e7, 1e30] {
+            let e = decode_density(encode_density(d));
+            assert!((e / d - 1.0).abs() < 1.4e-3, "{d} -> {e}");
+            assert_eq!(decode_density(encode_density(e)), e, "rounding twice changes nothing");
+        }
+        assert_eq!(decode_density(encode_density(0.0)), 0.0);
+        assert_eq!(decode_density(encode_density(f32::NAN)), 0.0);
+        assert_eq!(decode_density(encode_density(-1.0)), 0.0);
+        assert_eq!(decode_density(encode_density(f32::INFINITY)), f32::INFINITY);
     }
 
     #[test]

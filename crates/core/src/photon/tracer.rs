@@ -78,6 +78,9 @@ struct Emission {
     n: Vec3,
     dir: Vec3,
     flux: Rgb,
+    /// `p(x₀) p(ω₀) / cos θ₀` including the light's pmf (∞ for delta
+    /// lights): what [`caustic_emission_density`] computes for the path.
+    density: f32,
 }
 
 /// Directions towards the specular objects from `x`: cones about each
@@ -117,13 +120,49 @@ fn sample_cones(cones: &[(Vec3, f32, f32)], u_pick: f32, u: Vec2) -> Option<(Vec
     let dir = Frame::from_normal(axis)
         .to_world(uniform_cone(u, cos_max))
         .try_normalize()?;
-    // Density of the mixture: every cone containing `dir` contributes.
-    let pdf: f32 = cones
+    let pdf = cones_pdf(cones, dir);
+    (pdf > 0.0).then_some((dir, pdf))
+}
+
+/// Density of the cone mixture at `dir`: every cone containing it
+/// contributes.
+fn cones_pdf(cones: &[(Vec3, f32, f32)], dir: Vec3) -> f32 {
+    let total: f32 = cones.iter().map(|c| c.2).sum();
+    cones
         .iter()
         .filter(|c| dir.dot(c.0) >= c.1)
         .map(|c| (c.2 / total) * uniform_cone_pdf(c.1))
-        .sum();
-    (pdf > 0.0).then_some((dir, pdf))
+        .sum()
+}
+
+/// Density of a caustic photon's direction `dir` from `x` on an area light
+/// of normal `n`: the aimed cones, or the cosine lobe when `x` is inside a
+/// specular object's bounding sphere.
+fn aimed_direction_pdf(spheres: &[Sphere], x: Vec3, n: Vec3, dir: Vec3) -> f32 {
+    match aim_cones(x, spheres) {
+        Some(c) => cones_pdf(&c, dir),
+        None => cosine_hemisphere_pdf(dir.dot(n)),
+    }
+}
+
+/// The density, per unit area and projected solid angle, with which the
+/// caustic tracer emits a photon from `x` (normal `n`) on light `light`
+/// in direction `dir`: `pmf · p(x) · p(ω) / cos θ`; ∞ for delta lights
+/// (no other technique samples their paths), 0 for a direction it never
+/// emits. The path tracer's MIS weight of a caustic path it finds needs
+/// this, and must compute it as the tracer does.
+pub fn caustic_emission_density(scene: &Scene, light: usize, x: Vec3, n: Vec3, dir: Vec3) -> f32 {
+    match scene.lights[light] {
+        Light::Triangle { area, .. } => {
+            let cos = dir.dot(n);
+            if cos <= 0.0 {
+                return 0.0;
+            }
+            let pdf_dir = aimed_direction_pdf(&scene.specular_bounds, x, n, dir);
+            scene.light_sampler.pmf(light) * pdf_dir / (area * cos)
+        }
+        _ => f32::INFINITY,
+    }
 }
 
 fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<Emission> {
@@ -131,6 +170,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
     let e = EmitFrom {
         scene,
         scale: 1.0 / (n_emitted as f32 * pmf),
+        pmf,
         aim: kind == MapKind::Caustic,
     };
     match scene.lights[li] {
@@ -152,6 +192,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
 struct EmitFrom<'a> {
     scene: &'a Scene,
     scale: f32,
+    pmf: f32,
     aim: bool,
 }
 
@@ -189,6 +230,7 @@ impl EmitFrom<'_> {
             n,
             dir,
             flux: le * (cos * area / pdf_dir * self.scale),
+            density: self.pmf * pdf_dir / (area * cos),
         })
     }
 
@@ -203,6 +245,7 @@ impl EmitFrom<'_> {
             n: Vec3::ZERO,
             dir,
             flux: intensity * (self.scale / pdf),
+            density: f32::INFINITY,
         })
     }
 
@@ -229,6 +272,7 @@ impl EmitFrom<'_> {
             n: Vec3::ZERO,
             dir,
             flux: intensity * (fall * self.scale / pdf),
+            density: f32::INFINITY,
         })
     }
 
@@ -252,6 +296,7 @@ impl EmitFrom<'_> {
             n: Vec3::ZERO,
             dir: direction,
             flux: irradiance * (self.scale / pdf_area),
+            density: f32::INFINITY,
         })
     }
 }
@@ -323,7 +368,8 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
                 }
                 MapKind::Caustic => {
                     if specular_bounces > 0 {
-                        out.photons.push(Photon::new(hit.p, wo, sp.n_geo, flux));
+                        let photon = Photon::new(hit.p, wo, sp.n_geo, flux);
+                        out.photons.push(photon.with_emission_density(e.density));
                     } else {
                         out.caustic_misses += 1;
                     }
@@ -393,4 +439,40 @@ pub fn trace_photons(scene: &Scene, kind: MapKind, settings: &TraceSettings) -> 
         all.indirect_photons += p.indirect_photons;
     }
     all
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The path tracer's MIS weight of a caustic path is only right if
+    /// `caustic_emission_density` gives, for the emission's point and
+    /// direction, the density the tracer sampled it with.
+    #[test]
+    fn caustic_emission_density_is_the_density_photons_are_emitted_with() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
+        for name in ["cornell-glass", "sds", "point-caustic"] {
+            let scene = crate::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
+            let mut checked = 0;
+            for i in 0..2000 {
+                let mut rng = Rng::for_key(11, i, 0);
+                let (light, _, _) = scene.light_sampler.choose(rng.clone().uniform()).unwrap();
+                let Some(e) = emit(&scene, MapKind::Caustic, 1000, &mut rng) else {
+                    continue;
+                };
+                let q = caustic_emission_density(&scene, light, e.origin, e.n, e.dir);
+                if scene.lights[light].is_delta() {
+                    assert_eq!((q, e.density), (f32::INFINITY, f32::INFINITY), "{name}");
+                } else {
+                    assert!(
+                        q > 0.0 && (q / e.density - 1.0).abs() < 1e-5,
+                        "{name}: {q} vs {}",
+                        e.density
+                    );
+                }
+                checked += 1;
+            }
+            assert!(checked > 1000, "{name}: only {checked} emissions");
+        }
+    }
 }
