@@ -181,7 +181,7 @@ fn bench_csv_relmse_equals_compare() {
     photonmap::image_io::write_image(&ref_path, &reference, 0.0).unwrap();
     let out = bin()
         .arg("compare")
-        .arg(dir.path().join("cornell-diffuse-pt-0.3s-0.exr"))
+        .arg(dir.path().join("cornell-diffuse-ptc-0.3s-0.exr"))
         .arg(&ref_path)
         .output()
         .unwrap();

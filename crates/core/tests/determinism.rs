@@ -2,14 +2,14 @@
 
 use photonmap::{Budget, Method, RenderControl, RenderSettings, Scene};
 
-fn render_with_threads(scene: &Scene, threads: usize, budget: Budget, seed: u64) -> photonmap::Image {
-    let settings = RenderSettings {
-        width: 64,
-        height: 48,
+fn render_with_threads(scene: &Scene, method: Method, threads: usize, budget: Budget, seed: u64) -> photonmap::Image {
+    let mut settings = RenderSettings {
         seed,
         budget,
-        ..RenderSettings::for_scene(scene, Method::PathTracer)
+        ..RenderSettings::for_scene(scene, method).with_size(scene, (64, 48))
     };
+    settings.photon_mapper.photons.global_photons = settings.photon_mapper.photons.global_photons.min(20_000);
+    settings.photon_mapper.photons.caustic_photons = settings.photon_mapper.photons.caustic_photons.min(20_000);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| photonmap::render(scene, &settings, &RenderControl::default()))
         .expect("valid settings")
@@ -20,18 +20,21 @@ fn render_with_threads(scene: &Scene, threads: usize, budget: Budget, seed: u64)
 #[test]
 fn same_seed_same_image_on_one_and_two_threads() {
     let scene = Scene::build(photonmap::scene::default_scene::description());
-    let a = render_with_threads(&scene, 1, Budget::Samples(8), 7);
-    let b = render_with_threads(&scene, 2, Budget::Samples(8), 7);
-    assert!(
-        a.pixels
-            .iter()
-            .zip(&b.pixels)
-            .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits))
-    );
-    // A different seed gives a different image (the test can fail).
-    let c = render_with_threads(&scene, 2, Budget::Samples(8), 8);
-    assert_ne!(a, c);
-    assert!(a.pixels.iter().all(|p| p.is_finite()));
+    for (method, n) in [(Method::PathTracer, 8), (Method::Hybrid, 4), (Method::PhotonMapper, 2)] {
+        let a = render_with_threads(&scene, method, 1, Budget::Samples(n), 7);
+        let b = render_with_threads(&scene, method, 2, Budget::Samples(n), 7);
+        assert!(
+            a.pixels
+                .iter()
+                .zip(&b.pixels)
+                .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)),
+            "{method:?}"
+        );
+        // A different seed gives a different image (the test can fail).
+        let c = render_with_threads(&scene, method, 2, Budget::Samples(n), 8);
+        assert_ne!(a, c, "{method:?}");
+        assert!(a.pixels.iter().all(|p| p.is_finite()), "{method:?}");
+    }
 }
 
 #[test]

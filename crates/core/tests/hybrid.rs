@@ -58,7 +58,15 @@ fn without_caustic_paths_it_is_the_path_tracer() {
 fn caustic_scenes_keep_the_references_brightness() {
     for name in ["cornell-glass", "sds"] {
         let (scene, reference) = kit(name);
-        let ptc = render(&scene, Method::Hybrid, 48).film.image();
+        let out = render(&scene, Method::Hybrid, 48);
+        let ptc = out.film.image();
+        // The components (merged caustics included) sum to the image.
+        let sum: f64 = out.components.unwrap().iter().map(|(_, f)| f.image().mean().x).sum();
+        assert!(
+            (sum - ptc.mean().x).abs() < 1e-5 * ptc.mean().x,
+            "{name}: {sum} vs {}",
+            ptc.mean().x
+        );
         let err = mean_error(&ptc, &reference);
         assert!(
             err < 0.02,

@@ -19,7 +19,7 @@ fn kit_scenes_trip_no_nonfinite_guard() {
     ] {
         let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes").join(name);
         let scene = Scene::build(load_gltf(&path).expect("kit scene"));
-        for (method, n) in [(Method::PathTracer, 4), (Method::PhotonMapper, 2)] {
+        for (method, n) in [(Method::PathTracer, 4), (Method::Hybrid, 2), (Method::PhotonMapper, 2)] {
             let s = RenderSettings {
                 width: 32,
                 height: 24,

@@ -23,8 +23,8 @@ pub struct BenchArgs {
     /// (and `X.json` for the noise floor).
     #[arg(long, value_name = "DIR")]
     pub suite: Option<PathBuf>,
-    /// Comma-separated methods: pt (path tracer), pm (photon mapper), ptc (path tracing + caustic map).
-    #[arg(long, default_value = "pt", value_delimiter = ',')]
+    /// Comma-separated methods: ptc (path tracing + caustic map, the default), pm (photon mapper), pt (path tracer).
+    #[arg(long, default_value = "ptc", value_delimiter = ',')]
     pub methods: Vec<String>,
     /// Comma-separated wall-time budgets in seconds.
     #[arg(long, default_value = "1,2,4,8,16,32,64", value_delimiter = ',')]

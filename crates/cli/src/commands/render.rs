@@ -35,8 +35,9 @@ pub enum MethodArg {
     Pt,
     /// Progressive photon mapping: direct light, caustic map, final gathering.
     Pm,
-    /// Path tracing with a progressive caustic map: the path tracer for all
-    /// but caustics (experimental).
+    /// The default: path tracing with a progressive caustic map, caustic
+    /// photons MIS-weighted against the path tracer's own caustic paths
+    /// (docs/estimators.md).
     Ptc,
 }
 
@@ -63,7 +64,7 @@ pub struct RenderArgs {
     /// glTF 2.0 scene (.gltf or .glb). Omit to render the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Rendering method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Pt)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Ptc)]
     pub method: MethodArg,
     /// Defaults for photons per pass and gather rays (flags below override them).
     #[arg(long, value_enum, default_value_t = PresetArg::Final)]

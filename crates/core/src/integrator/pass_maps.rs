@@ -136,6 +136,29 @@ fn median_knn_radius(
     Some(radii[radii.len() / 2])
 }
 
+/// Median distance from a photon of `map` to its k-th nearest other
+/// photon, over up to 2000 photons spread through the map: the radius that
+/// gathers about k photons where the photons are.
+fn median_photon_knn_radius(map: &PhotonMap, k: usize) -> Option<f32> {
+    if map.len() <= k {
+        return None;
+    }
+    let mut heap = KnnHeap::new(k + 1);
+    let stride = (map.len() / 2000).max(1);
+    let mut radii: Vec<f32> = (0..map.len())
+        .step_by(stride)
+        .filter_map(|i| {
+            map.tree.nearest_k(map.tree.point(i), k + 1, f32::INFINITY, &mut heap);
+            heap.is_full().then(|| heap.max_dist2().sqrt())
+        })
+        .collect();
+    if radii.is_empty() {
+        return None;
+    }
+    radii.sort_by(f32::total_cmp);
+    Some(radii[radii.len() / 2])
+}
+
 /// The first-pass radii (global, caustic): the given ones, or from the
 /// photon density of pass 0's maps (`pilot`) at the surfaces the scene's
 /// camera sees at `size`.
@@ -154,7 +177,10 @@ pub fn initial_radii(
         .unwrap_or(fallback);
     let c = s
         .caustic_radius
-        .or_else(|| auto(&pilot.caustic, s.k_caustic))
+        .or_else(|| match s.caustic_radius_at_photons {
+            true => median_photon_knn_radius(&pilot.caustic, s.k_caustic),
+            false => auto(&pilot.caustic, s.k_caustic),
+        })
         .unwrap_or(fallback * 0.5);
     (g, c)
 }

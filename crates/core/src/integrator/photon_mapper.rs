@@ -47,6 +47,14 @@ pub struct PhotonMapperSettings {
     pub global_radius: Option<f32>,
     /// Photons the automatic radii aim to gather in the first pass.
     pub k_caustic: usize,
+    /// Measure the automatic caustic radius around the caustic photons
+    /// themselves (the median distance from a photon to its k-th
+    /// neighbour) instead of around the surfaces the camera sees. For ptc:
+    /// where the caustic is seen only in a mirror, the visible surfaces'
+    /// median is the sparse fringe of the caustic and the radius came out
+    /// 3–6× too large (sds); where a small radius finds few photons, MIS
+    /// hands the paths to the path tracer.
+    pub caustic_radius_at_photons: bool,
     pub k_global: usize,
     /// Knaus–Zwicker α in `r²_{i+1} = r²_i (i+α)/(i+1)`.
     pub alpha: f32,
@@ -98,6 +106,7 @@ impl PhotonMapperSettings {
             caustic_radius: None,
             global_radius: None,
             k_caustic: 40,
+            caustic_radius_at_photons: false,
             k_global: 60,
             alpha: 2.0 / 3.0,
             gather_rays: 8,

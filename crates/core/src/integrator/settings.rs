@@ -122,9 +122,10 @@ fn out_of_range(setting: &'static str, expected: &'static str, got: impl std::fm
 /// 320×240: the best of 6k–100k on cornell-glass at 30 s).
 pub const HYBRID_CAUSTIC_PATHS_PER_PIXEL: f64 = 1.0 / 6.0;
 
-/// ptc's first-pass caustic radius gathers this many photons (2 measured
-/// best of 1–40 on cornell-glass at 30 s, with 12.5k photons a pass).
-pub const HYBRID_K_CAUSTIC: usize = 2;
+/// ptc's first-pass caustic radius gathers this many photons around each
+/// caustic photon (4 measured best of 4, 16, 48 on sds and cornell-glass
+/// at 30 s; docs/estimators.md).
+pub const HYBRID_K_CAUSTIC: usize = 4;
 
 /// The radius shrink rate α must lie in this open interval.
 pub const ALPHA_RANGE: (f32, f32) = (0.0, 1.0);
@@ -179,6 +180,7 @@ impl RenderSettings {
             let pm = &mut self.photon_mapper;
             pm.photons.caustic_photons = ((pixels * HYBRID_CAUSTIC_PATHS_PER_PIXEL) as u64).max(1000);
             pm.k_caustic = HYBRID_K_CAUSTIC;
+            pm.caustic_radius_at_photons = true;
         }
     }
 
