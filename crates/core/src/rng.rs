@@ -6,12 +6,13 @@
 //!
 //! A camera sample's stream ([`Rng::for_pixel_sample`]) is quasi-random:
 //! Owen-scrambled Sobol points (Burley 2020, "Practical Hash-based Owen
-//! Scrambling", the `sobol_burley` crate) in 4-D sets padded with
-//! independent per-pixel scrambles, the sample index as the point index.
+//! Scrambling", the `sobol_burley` crate) in 4-D sets, each with its own
+//! per-pixel seed (padding), the sample index as the point index.
 //! A pixel's first samples then stratify the pixel, the light and the
 //! first bounces jointly, which lowers the error at equal samples wherever
 //! those dimensions matter (direct light above all), and stays unbiased
-//! (randomised QMC). Past 2¹⁶ samples a pixel falls back to PCG.
+//! (randomised QMC). Past 2¹⁶ samples a pixel, and past the first 16
+//! dimensions of a sample (about two bounces), the stream is PCG.
 
 /// Mixes a 64-bit value (splitmix64's finaliser): a bijection with good
 /// avalanche, used to turn structured keys into independent-looking seeds.
@@ -41,29 +42,42 @@ struct Sobol {
     set: [f32; 4],
 }
 
+/// Quasi-random dimensions per camera sample; later ones come from PCG.
+/// The first bounces are where stratification pays (pixel, light, first
+/// directions). On cornell-diffuse at 64 spp, 16, 32 and 64 dimensions
+/// gave the same error (1.96e-3–1.98e-3, against 4.33e-3 for PCG alone),
+/// while Sobol points for every dimension of a closed room's 16+-bounce
+/// paths cost 26 % of the path tracer's time.
+const SOBOL_DIMENSIONS: u32 = 16;
+
 impl Sobol {
+    /// The next quasi-random value, `None` past [`SOBOL_DIMENSIONS`].
     #[inline]
-    fn next(&mut self) -> f32 {
+    fn next(&mut self) -> Option<f32> {
+        if self.dim >= SOBOL_DIMENSIONS {
+            return None;
+        }
         let d = self.dim % 4;
         if d == 0 {
-            // A new 4-D set: Sobol dimensions 4k..4k+3 (wrapping past the
-            // crate's 256), each set with its own scramble.
+            // A new 4-D set: Sobol's first four dimensions, with a seed of
+            // its own, which shuffles the point order and the scramble
+            // (Burley's padding): sets are independent, each stratified.
             let set = self.dim / 4;
             let seed = mix64(self.seed as u64 ^ ((set as u64) << 32)) as u32;
-            self.set = sobol_burley::sample_4d(self.index, set % sobol_burley::NUM_DIMENSION_SETS_4D, seed);
+            self.set = sobol_burley::sample_4d(self.index, 0, seed);
         }
         self.dim += 1;
-        self.set[d as usize]
+        Some(self.set[d as usize])
     }
 
-    /// Aligns to a pair within one 4-D set (dimensions 0–1 or 2–3), so a
-    /// 2-D sample (a pixel position, a point on a light, a BSDF direction)
-    /// is stratified jointly.
+    /// Moves to the start of the next 4-D set (unless at one), so a 2-D
+    /// sample (a pixel position, a point on a light, a BSDF direction)
+    /// takes a set's dimensions 0–1, a (0, 2)-sequence: jointly
+    /// stratified. (Dimensions 2–3 are not: 16 points fell in 4 of 16
+    /// cells.) Single values take the set's remaining dimensions.
     #[inline]
     fn align_pair(&mut self) {
-        if self.dim % 2 == 1 {
-            self.dim += 1;
-        }
+        self.dim = self.dim.next_multiple_of(4);
     }
 }
 
@@ -118,8 +132,8 @@ impl Rng {
     /// Uniform in `[0, 1)`; never returns 1.0.
     #[inline]
     pub fn uniform(&mut self) -> f32 {
-        if let Some(s) = &mut self.sobol {
-            return s.next();
+        if let Some(u) = self.sobol.as_mut().and_then(Sobol::next) {
+            return u;
         }
         // 24 random mantissa bits: exactly representable, strictly below 1.
         (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
@@ -162,5 +176,51 @@ mod tests {
         assert!(a.iter().all(|&x| x == a[0]));
         assert_ne!(a[0], b);
         assert_ne!(a[0], c);
+    }
+
+    #[test]
+    fn a_pixels_first_samples_stratify_the_pixel_and_each_pair() {
+        // Scrambled Sobol pairs are (0, 2)-sequences: 16 consecutive samples
+        // put exactly one point in each cell of a 4×4 grid, for the pixel
+        // position and for each later aligned pair (here a light sample
+        // after one single dimension, as the path tracer draws them).
+        for pixel in [0u64, 17, 123_456] {
+            let mut cells = [[0u32; 16]; 3];
+            for sample in 0..16 {
+                let mut rng = Rng::for_pixel_sample(3, pixel, sample);
+                let film = rng.uniform2();
+                let _lobe = rng.uniform();
+                let light = rng.uniform2();
+                let bsdf = rng.uniform2();
+                for (c, p) in cells.iter_mut().zip([film, light, bsdf]) {
+                    c[(p.x * 4.0) as usize * 4 + (p.y * 4.0) as usize] += 1;
+                }
+            }
+            assert_eq!(cells, [[1; 16]; 3], "pixel {pixel}");
+        }
+    }
+
+    #[test]
+    fn quasi_random_streams_are_uniform_and_independent_across_pixels() {
+        // Randomised QMC is unbiased: over pixels every dimension, the
+        // ones past the quasi-random prefix included, averages 1/2.
+        let n = 20_000;
+        let mut sums = [0.0f64; 40];
+        for pixel in 0..n {
+            let mut rng = Rng::for_pixel_sample(9, pixel, 5);
+            for s in sums.iter_mut() {
+                let u = rng.uniform();
+                assert!((0.0..1.0).contains(&u));
+                *s += u as f64;
+            }
+        }
+        for (d, s) in sums.iter().enumerate() {
+            // σ of the mean = 1/√(12 n) ≈ 0.002.
+            assert!(
+                (s / n as f64 - 0.5).abs() < 0.01,
+                "dimension {d}: mean {}",
+                s / n as f64
+            );
+        }
     }
 }
