@@ -35,7 +35,7 @@ impl RenderConfig {
     /// The interactive preset for `scene`, photon mapper.
     pub fn for_scene(scene: &Scene) -> RenderConfig {
         RenderConfig {
-            render: RenderSettings::preview(scene, Method::PhotonMapper),
+            render: RenderSettings::preview(scene, Method::Hybrid),
             resolution_scale: 0.5,
             limit: Limit::None,
             fixed_size: None,
@@ -247,10 +247,10 @@ mod tests {
     fn defaults_are_the_preview_preset_and_the_command_line_says_so() {
         let scene = Scene::build(default_scene::description());
         let cfg = RenderConfig::for_scene(&scene);
-        assert_eq!(cfg.render, RenderSettings::preview(&scene, Method::PhotonMapper));
+        assert_eq!(cfg.render, RenderSettings::preview(&scene, Method::Hybrid));
         let cmd = cfg.command_line(&view(&scene, scene.camera, None));
         assert!(
-            cmd.starts_with("photonmap render --method pm --width 320 --height 240 --seed 1 --time 10"),
+            cmd.starts_with("photonmap render --method ptc --width 320 --height 240 --seed 1 --time 10"),
             "{cmd}"
         );
         assert!(
@@ -261,7 +261,7 @@ mod tests {
         let mut v = view(&scene, moved, Some(Path::new("my scene.glb")));
         v.exposure = 1.5;
         let cmd = cfg.command_line(&v);
-        assert!(cmd.starts_with("photonmap render 'my scene.glb' --method pm"), "{cmd}");
+        assert!(cmd.starts_with("photonmap render 'my scene.glb' --method ptc"), "{cmd}");
         assert!(
             cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"),
             "{cmd}"

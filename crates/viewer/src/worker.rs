@@ -394,6 +394,8 @@ mod tests {
 
     fn job(scene: &Arc<Scene>, size: (u32, u32)) -> Job {
         let mut config = RenderConfig::for_scene(scene);
+        // The photon mapper: these tests read its global map too.
+        config.render = photonmap::RenderSettings::preview(scene, photonmap::Method::PhotonMapper);
         let pm = &mut config.render.photon_mapper;
         pm.photons.global_photons = 20_000;
         pm.photons.caustic_photons = 20_000;

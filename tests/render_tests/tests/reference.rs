@@ -129,3 +129,34 @@ fn path_tracer_error_falls_as_one_over_samples() {
     eprintln!("relMSE vs spp: {points:?}, slope {slope:.3}");
     assert!((-1.5..=-0.9).contains(&slope), "slope {slope}");
 }
+
+/// The default method (ptc) keeps every kit scene's image mean within
+/// 0.5 % of the reference's, per channel, after 30 s at the scene's own
+/// size: its unbiased part must not drift, and its merged caustics (a
+/// shrinking-radius estimate) must already be close. Two minutes of
+/// rendering, so not in CI: `cargo test -p render_tests --test reference
+/// -- --ignored`.
+#[test]
+#[ignore = "renders 4 × 30 s"]
+fn default_method_keeps_the_reference_mean_at_30_seconds() {
+    let mut bad = Vec::new();
+    for name in ["cornell-glass", "sds", "point-caustic", "cornell-diffuse"] {
+        let scene = photonmap::load_scene(&scenes().join(format!("{name}.gltf"))).unwrap();
+        let settings = RenderSettings {
+            budget: Budget::Time(std::time::Duration::from_secs(30)),
+            ..RenderSettings::for_scene(&scene, photonmap::Method::Hybrid)
+        };
+        let image = photonmap::render(&scene, &settings, &RenderControl::default())
+            .expect("valid settings")
+            .film
+            .image();
+        let reference = photonmap::image_io::read_image(&scenes().join(format!("{name}.ref.exr"))).unwrap();
+        let (mean, ref_mean) = (image.mean(), reference.mean());
+        let err = ((mean - ref_mean) / ref_mean).abs().max_element();
+        eprintln!("{name}: mean {mean:?} vs reference {ref_mean:?}: {:.3} %", err * 100.0);
+        if err > 0.005 {
+            bad.push(format!("{name}: {:.3} % off", err * 100.0));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
