@@ -3,16 +3,13 @@
 //! with merging its MIS weights of the two techniques of a caustic path sum
 //! to one and its image keeps the reference's brightness.
 
-use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene};
-use std::path::Path;
+mod common;
 
+use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene};
+
+/// The kit scene and its reference at this file's render size.
 fn kit(name: &str) -> (Scene, Image) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
-    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr")))
-        .unwrap()
-        .downsample(5);
-    (scene, reference)
+    common::kit(name, 5)
 }
 
 fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {

@@ -2,9 +2,10 @@
 //! beauty image, results are deterministic, and the kit scenes come out
 //! with the reference's brightness and a small error.
 
+mod common;
+
 use photonmap::integrator::{Component, PhotonMapperSettings};
 use photonmap::{Budget, Image, Method, RenderControl, RenderOutput, RenderSettings, Scene};
-use std::path::Path;
 
 fn render_pm(
     scene: &Scene,
@@ -27,13 +28,9 @@ fn render_pm(
         .expect("valid settings")
 }
 
+/// The kit scene and its reference at this file's render size.
 fn kit(name: &str) -> (Scene, Image) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
-    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr")))
-        .unwrap()
-        .downsample(4);
-    (scene, reference)
+    common::kit(name, 4)
 }
 
 #[test]
