@@ -1,11 +1,13 @@
-//! Error against time: one render from scratch per budget, every phase
-//! timed, the image compared with a reference. The `photonmap bench`
-//! command and the tests share this code, and the error comes from
+//! Error against time: one render from scratch per curve, its image taken
+//! as each budget is spent, every phase timed, each image compared with a
+//! reference. The `photonmap bench` command and the tests share this code, and the error comes from
 //! [`crate::metrics::compare`], so the CSV's relMSE is what `compare` prints.
 
 use crate::LoadError;
 use crate::film::Image;
-use crate::integrator::{Budget, Method, RenderControl, RenderSettings, SettingsError, render};
+use crate::integrator::{
+    Budget, Method, ProgressiveRender, RenderControl, RenderOutput, RenderSettings, SettingsError,
+};
 use crate::metrics::{ErrorMetrics, compare};
 use crate::scene::{Scene, load_gltf};
 use std::path::Path;
@@ -56,24 +58,62 @@ pub fn timed_run(
     budget: Budget,
     seed: u64,
 ) -> Result<TimedRun, BenchError> {
+    let mut runs = timed_runs(scene_path, reference, method, &[budget], seed)?;
+    Ok(runs.remove(0))
+}
+
+/// [`timed_run`] for each of `budgets` (ascending, all of one kind) from a
+/// single render: the image is taken as each budget is spent, which is the
+/// image a run with that budget alone would have made
+/// ([`ProgressiveRender::run_with_checkpoints`]). A curve to 600 s thus
+/// costs 600 s, not the sum of its budgets.
+pub fn timed_runs(
+    scene_path: &Path,
+    reference: &Image,
+    method: Method,
+    budgets: &[Budget],
+    seed: u64,
+) -> Result<Vec<TimedRun>, BenchError> {
     let start = Instant::now();
     let desc = load_gltf(scene_path)?;
     let load_s = start.elapsed().as_secs_f64();
     let t = Instant::now();
     let scene = Scene::build(desc);
     let accel_s = t.elapsed().as_secs_f64();
-    let render_budget = match budget {
-        Budget::Time(total) => Budget::Time(total.saturating_sub(start.elapsed()).max(Duration::from_millis(1))),
-        b => b,
-    };
+    // Time budgets count loading and the BVH build.
+    let setup = start.elapsed();
+    let render_budgets: Vec<Budget> = budgets
+        .iter()
+        .map(|&b| match b {
+            Budget::Time(total) => Budget::Time(total.saturating_sub(setup).max(Duration::from_millis(1))),
+            b => b,
+        })
+        .collect();
     let settings = RenderSettings {
         seed,
-        budget: render_budget,
+        budget: render_budgets.last().copied().unwrap_or(Budget::Samples(1)),
         ..RenderSettings::for_scene(&scene, method).with_size(&scene, (reference.width, reference.height))
     };
-    let t = Instant::now();
-    let out = render(&scene, &settings, &RenderControl::default())?;
-    let render_total_s = t.elapsed().as_secs_f64();
+    let mut runs = Vec::with_capacity(budgets.len());
+    let render = ProgressiveRender::new(&scene, settings)?;
+    render.run_with_checkpoints(&render_budgets, &RenderControl::default(), |out| {
+        let budget = budgets[runs.len()];
+        runs.push(checkpoint_run(method, budget, start, (load_s, accel_s), out, reference));
+    });
+    Ok(runs)
+}
+
+/// One checkpoint of [`timed_runs`] as a [`TimedRun`].
+fn checkpoint_run(
+    method: Method,
+    budget: Budget,
+    start: Instant,
+    (load_s, accel_s): (f64, f64),
+    out: RenderOutput,
+    reference: &Image,
+) -> TimedRun {
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let render_total_s = out.elapsed.as_secs_f64();
     // The photon mapper reports its photon time; the rest is rendering.
     let (photon_trace_s, render_s) = match &out.pm_stats {
         Some(st) => (st.photon_trace_s, (render_total_s - st.photon_trace_s).max(0.0)),
@@ -81,13 +121,13 @@ pub fn timed_run(
     };
     let image = out.film.image();
     let error = compare(&image, reference);
-    Ok(TimedRun {
+    TimedRun {
         method,
         budget_s: match budget {
             Budget::Time(d) => Some(d.as_secs_f64()),
             Budget::Samples(_) | Budget::Unlimited => None,
         },
-        elapsed_s: start.elapsed().as_secs_f64(),
+        elapsed_s,
         passes: out.passes,
         samples_or_photons: match &out.pm_stats {
             Some(st) => st.photons_global + st.photons_caustic,
@@ -103,7 +143,7 @@ pub fn timed_run(
         },
         image,
         error,
-    })
+    }
 }
 
 /// Least-squares slope of `ln y` against `ln x` (points with non-positive

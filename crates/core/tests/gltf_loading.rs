@@ -176,6 +176,29 @@ fn malformed_files_give_clear_errors() {
     });
     error_of(&p);
 
+    // glTF 7.0, or a file that needs more than 2.0, is refused; 2.1 reads.
+    for (version, min, refused) in [
+        ("7.0", None, Some("7.0")),
+        ("2.1", Some("2.1"), Some("minVersion")),
+        ("two", None, Some("MAJOR.MINOR")),
+        ("2.1", None, None),
+        ("2.0", Some("2.0"), None),
+    ] {
+        let p = broken_copy(d, "cornell-diffuse", |j| {
+            j["asset"]["version"] = version.into();
+            if let Some(m) = min {
+                j["asset"]["minVersion"] = m.into();
+            }
+        });
+        match refused {
+            Some(what) => {
+                let msg = error_of(&p);
+                assert!(msg.contains(what) && msg.contains("asset."), "{version} {min:?}: {msg}");
+            }
+            None => assert!(load_gltf(&p).is_ok(), "{version} {min:?}"),
+        }
+    }
+
     // A required extension we do not support is refused by name…
     let p = broken_copy(d, "cornell-diffuse", |j| {
         j["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
@@ -292,4 +315,27 @@ fn every_perspective_camera_is_kept_with_its_name() {
     assert_eq!(scene.cameras[1].0, "second");
     assert!((scene.cameras[1].1.yfov - 0.5).abs() < 1e-6);
     assert!((scene.cameras[1].1.position - photonmap::glam::Vec3::new(0.0, 1.0, 5.0)).length() < 1e-5);
+}
+
+#[test]
+fn alpha_modes_are_read_and_a_bad_cutoff_is_repaired_with_a_warning() {
+    use photonmap::material::AlphaMode;
+    let dir = tempfile::tempdir().unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        let m = &mut j["materials"];
+        m[0]["alphaMode"] = "MASK".into();
+        m[0]["alphaCutoff"] = 1.5.into();
+        m[1]["alphaMode"] = "BLEND".into();
+        m[1]["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([1.0, 1.0, 1.0, 0.25]);
+    });
+    let desc = load_gltf(&p).unwrap();
+    assert_eq!(desc.materials[0].alpha_mode, AlphaMode::Mask { cutoff: 1.0 });
+    assert!(
+        desc.warnings.iter().any(|w| w.contains("alphaCutoff 1.5")),
+        "{:?}",
+        desc.warnings
+    );
+    assert_eq!(desc.materials[1].alpha_mode, AlphaMode::Blend);
+    assert_eq!(desc.materials[1].alpha, 0.25);
+    assert_eq!(desc.materials[2].alpha_mode, AlphaMode::Opaque);
 }

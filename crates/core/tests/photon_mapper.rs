@@ -112,6 +112,9 @@ fn no_final_gathering_without_indirect_light() {
         positions: p,
         normals: None,
         uvs: None,
+        tangents: None,
+        uvs1: None,
+        colors: None,
         material: 0,
         instance: 0,
     };

@@ -28,6 +28,9 @@ fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32, instance: u32) -> [Tr
         positions: p,
         normals: None,
         uvs: None,
+        tangents: None,
+        uvs1: None,
+        colors: None,
         material,
         instance,
     };

@@ -11,7 +11,7 @@ use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, PhotonCache, PhotonPass, Probe};
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, default_scene};
-use photonmap::{Image, RenderSettings, Scene};
+use photonmap::{Image, Method, RenderSettings, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -267,11 +267,49 @@ impl ViewerState {
     /// The render the state asks for at an image area of `area` pixels.
     pub fn wanted_job(&self, area: (f32, f32)) -> JobKey {
         let size = self.config.render_size(area);
+        let mut settings = self.config.render_settings(self.view, size);
+        if settings.method == Method::Hybrid {
+            // ptc traces no global map unless a photon view shows it (the
+            // view then restarts the render; under pm it only redraws).
+            settings.photon_mapper.global_map_for_display = self.shows_global_photons();
+        }
         JobKey {
             scene_id: self.scene.id(),
             camera: self.camera(),
-            settings: self.config.render_settings(self.view, size),
+            settings,
             radius_map: self.view == View::RadiusHeat,
         }
+    }
+
+    /// True when something on screen draws the global photon map: the
+    /// photon points, the probe's gather disc, the radius heat map.
+    pub fn shows_global_photons(&self) -> bool {
+        self.display.show_photons || self.display.probe || self.view == View::RadiusHeat
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use photonmap::integrator::ProgressiveRender;
+
+    /// Under ptc (the default) the global map exists only while a view
+    /// draws it, and then it is traced as pm would trace it.
+    #[test]
+    fn ptc_traces_a_global_map_only_while_a_photon_view_shows_it() {
+        let mut state = ViewerState::new(LoadedScene::default_scene());
+        assert_eq!(state.config.render.method, Method::Hybrid);
+        let global_photons = |state: &ViewerState| {
+            let job = state.wanted_job((64.0, 48.0));
+            let mut r = ProgressiveRender::new(&state.scene.scene, job.settings).expect("valid");
+            let pass = r.next_pass(&|| false).expect("not stopped");
+            pass.photons.expect("ptc traces photons").maps.global.len()
+        };
+        assert_eq!(global_photons(&state), 0);
+        state.display.show_photons = true;
+        assert!(global_photons(&state) > 0);
+        state.display.show_photons = false;
+        state.view = View::RadiusHeat;
+        assert!(global_photons(&state) > 0);
     }
 }

@@ -184,6 +184,9 @@ fn inward_sphere(radius: f32, subdivisions: u32, material: u32, instance: u32) -
             positions: [v[a] * radius, v[c] * radius, v[b] * radius],
             normals: None,
             uvs: None,
+            tangents: None,
+            uvs1: None,
+            colors: None,
             material,
             instance,
         })
@@ -302,6 +305,9 @@ fn quad(y: f32, size: f32, material: u32, up: bool) -> Vec<TriangleDesc> {
         positions: if up { [p[0], p[2], p[1]] } else { p },
         normals: None,
         uvs: None,
+        tangents: None,
+        uvs1: None,
+        colors: None,
         material,
         instance: material,
     };
@@ -494,6 +500,9 @@ fn random_scenes_render_finite() {
                     positions: [p(&mut r), p(&mut r), p(&mut r)],
                     normals: (r() < 0.3).then(|| [vec3(r(), r() - 0.5, r()), Vec3::ZERO, -Vec3::Y]),
                     uvs: (r() < 0.3).then_some([Vec2::ZERO, Vec2::X, Vec2::Y]),
+                    tangents: None,
+                    uvs1: None,
+                    colors: None,
                     material: (r() * n_mat as f32) as u32,
                     instance: i as u32 % 3,
                 }
@@ -535,6 +544,9 @@ fn ten_million_triangles() {
                 positions: p,
                 normals: None,
                 uvs: None,
+                tangents: None,
+                uvs1: None,
+                colors: None,
                 material: 0,
                 instance: 0,
             };
@@ -604,6 +616,9 @@ mod generated {
                         positions: [a * scale, b * scale, c * scale],
                         normals: bad_normals.then_some([Vec3::ZERO, Vec3::NAN, -a]),
                         uvs: None,
+                        tangents: None,
+                        uvs1: None,
+                        colors: None,
                         material: m,
                         instance: i as u32 % 2,
                     })

@@ -1,11 +1,13 @@
-//! `photonmap bench`: relMSE against wall time, per method and budget,
-//! every run from scratch (load, BVH, photons and render all counted).
+//! `photonmap bench`: relMSE against wall time, per method and budget.
+//! Each method renders once per repeat from scratch (load, BVH, photons and
+//! render all counted), its image taken as each budget is spent: what a run
+//! with that budget alone would have made, at the cost of the longest.
 
 use super::plot::{Series, write_convergence_plot};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use photonmap::benchmark::{TimedRun, median, timed_run};
+use photonmap::benchmark::{TimedRun, median, timed_runs};
 use photonmap::{Budget, Image, Method};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -26,7 +28,8 @@ pub struct BenchArgs {
     /// Comma-separated methods: ptc (path tracing + caustic map, the default), pm (photon mapper), pt (path tracer).
     #[arg(long, default_value = "ptc", value_delimiter = ',')]
     pub methods: Vec<String>,
-    /// Comma-separated wall-time budgets in seconds.
+    /// Comma-separated wall-time budgets in seconds, ascending: one render
+    /// per method and repeat, its image taken as each budget is spent.
     #[arg(long, default_value = "1,2,4,8,16,32,64", value_delimiter = ',')]
     pub budgets: Vec<f64>,
     /// Render width; must divide the reference's (the reference is then box-filtered down).
@@ -169,31 +172,46 @@ struct Bench<'a> {
 }
 
 impl Bench<'_> {
-    /// All repeats of one (method, budget) on `job`.
-    fn row(&self, job: &Job, reference: &Image, m: Method, b: f64) -> Result<Row> {
-        let mut runs = Vec::new();
+    /// Every budget of `m` on `job`, all repeats: one render per repeat,
+    /// its image taken as each budget is spent (`timed_runs`).
+    fn rows(&self, job: &Job, reference: &Image, m: Method) -> Result<Vec<Row>> {
+        let budgets: Vec<Budget> = self
+            .args
+            .budgets
+            .iter()
+            .map(|&b| Budget::Time(Duration::from_secs_f64(b)))
+            .collect();
+        let mut rows: Vec<Row> = self
+            .args
+            .budgets
+            .iter()
+            .map(|&b| Row {
+                scene: job.name.clone(),
+                method: method_name(m).to_string(),
+                budget_s: b,
+                runs: Vec::new(),
+            })
+            .collect();
         for rep in 0..self.args.repeat {
-            self.bar.set_message(format!("{} {} {b}s", job.name, method_name(m)));
+            let last = self.args.budgets.last().copied().unwrap_or(0.0);
+            self.bar
+                .set_message(format!("{} {} to {last}s", job.name, method_name(m)));
             let seed = self.args.seed + rep as u64;
-            let budget = Budget::Time(Duration::from_secs_f64(b));
-            let run = self
+            let runs = self
                 .pool
-                .install(|| timed_run(&job.scene, reference, m, budget, seed))
+                .install(|| timed_runs(&job.scene, reference, m, &budgets, seed))
                 .with_context(|| format!("benchmarking scene {}", job.scene.display()))?;
-            if let Some(dir) = &self.args.save_images {
-                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-                let p = dir.join(format!("{}-{}-{b}s-{rep}.exr", job.name, method_name(m)));
-                photonmap::image_io::write_image(&p, &run.image, 0.0).context("saving a run's image")?;
+            for (row, run) in rows.iter_mut().zip(runs) {
+                if let Some(dir) = &self.args.save_images {
+                    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                    let p = dir.join(format!("{}-{}-{}s-{rep}.exr", job.name, method_name(m), row.budget_s));
+                    photonmap::image_io::write_image(&p, &run.image, 0.0).context("saving a run's image")?;
+                }
+                row.runs.push(run);
             }
-            runs.push(run);
             self.bar.inc(1);
         }
-        Ok(Row {
-            scene: job.name.clone(),
-            method: method_name(m).to_string(),
-            budget_s: b,
-            runs,
-        })
+        Ok(rows)
     }
 
     fn print_row(&self, row: &Row) {
@@ -244,8 +262,7 @@ impl Bench<'_> {
         );
         let mut rows = Vec::new();
         for &m in &self.methods {
-            for &b in &self.args.budgets {
-                let row = self.row(job, &reference, m, b)?;
+            for row in self.rows(job, &reference, m)? {
                 self.print_row(&row);
                 rows.push(row);
             }
@@ -313,7 +330,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         builder = builder.num_threads(t.max(1));
     }
     let pool = builder.build().context("starting worker threads")?;
-    let total_runs = jobs.len() * methods.len() * args.budgets.len() * args.repeat as usize;
+    if args.budgets.windows(2).any(|w| w[1] <= w[0]) {
+        bail!("--budgets must be ascending (one render per method takes its image at each)");
+    }
+    let total_runs = jobs.len() * methods.len() * args.repeat as usize;
     let bar = ProgressBar::new(total_runs as u64).with_style(
         ProgressStyle::with_template("{spinner} bench [{bar:30}] {pos}/{len} runs, elapsed {elapsed} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),

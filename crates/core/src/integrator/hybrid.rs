@@ -125,15 +125,20 @@ impl<'a> Merging<'a> {
     /// emitter `hit` (reached along `dir`) from the non-specular vertex
     /// `from`, `1/(1+R)`.
     fn continue_weight(&self, scene: &Scene, hit: &SurfaceHit, dir: Vec3, from: DiffuseVertex) -> f32 {
-        let Some(light) = hit.light else {
-            return 1.0;
-        };
-        let n = scene.accel.geometric_normal(hit.prim);
-        let q = caustic_emission_density(scene, light as usize, hit.p, n, -dir);
-        // Rounded as the photons record it, so both weights sum to one.
-        let q = decode_density(encode_density(q));
-        1.0 - merge_weight(merge_ratio(q, from.cos, from.pdf, self.area))
+        continue_weight(scene, hit, dir, from, self.area)
     }
+}
+
+/// [`Merging::continue_weight`] for merging area `π r² N` = `area`.
+fn continue_weight(scene: &Scene, hit: &SurfaceHit, dir: Vec3, from: DiffuseVertex, area: f32) -> f32 {
+    let Some(light) = hit.light else {
+        return 1.0;
+    };
+    let n = scene.accel.geometric_normal(hit.prim);
+    let q = caustic_emission_density(scene, light as usize, hit.p, n, -dir);
+    // Rounded as the photons record it, so both weights sum to one.
+    let q = decode_density(encode_density(q));
+    1.0 - merge_weight(merge_ratio(q, from.cos, from.pdf, area))
 }
 
 /// The last non-specular vertex's sampled direction: its density and
@@ -224,6 +229,91 @@ pub(super) fn radiance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Follows the path tracer's continuation from the diffuse vertex `at`
+    /// through ideal specular bounces: the emitter hit that ends a caustic
+    /// path, its direction, the sampled direction at `at` with its density,
+    /// and the number of specular bounces; `None` if the path ends
+    /// elsewhere.
+    fn caustic_path(scene: &Scene, at: &ShadedHit, rng: &mut Rng) -> Option<(SurfaceHit, Vec3, Vec3, f32, u32)> {
+        let s = at.bsdf.sample(at.wo_l, rng.uniform(), rng.uniform2())?;
+        let wk = at.sp.frame.to_world(s.wi);
+        let mut ray = at.spawn(wk);
+        for chain in 0..8 {
+            let hit = scene.intersect(&ray)?;
+            if hit.light.is_some() {
+                return (chain > 0).then_some((hit, ray.dir, wk, s.pdf, chain));
+            }
+            let next = ShadedHit::new(scene, hit, -ray.dir);
+            if !next.bsdf.is_delta() {
+                return None;
+            }
+            let sd = next.bsdf.sample(next.wo_l, rng.uniform(), rng.uniform2())?;
+            ray = next.spawn(next.sp.frame.to_world(sd.wi));
+        }
+        None
+    }
+
+    /// Each caustic path `x₀ … x_k` found by continuing from a diffuse
+    /// camera vertex is also a photon path (emitted at `x₀` along the
+    /// reversed chain, recording its emission density) that merges at
+    /// `x_k`. The two weights, computed as `radiance` computes them (the
+    /// continuation's sampled density, the photon's rounded density and the
+    /// BSDF's density of its direction), must sum to one, for every length
+    /// of the specular chain.
+    #[test]
+    fn the_two_techniques_weights_sum_to_one_per_path_length() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-glass.gltf");
+        let scene = crate::load_scene(&path).unwrap();
+        let size = (64, 48);
+        let mut per_length = [0u32; 9];
+        // Balanced weights test more than saturated ones (0 + 1).
+        let mut balanced = 0;
+        for i in 0..400_000u64 {
+            let mut rng = Rng::for_key(3, i, 0);
+            let film = glam::Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
+            let Some(hit) = scene.intersect(&scene.camera.generate_ray(film, size)) else {
+                continue;
+            };
+            let wo = -scene.camera.generate_ray(film, size).dir;
+            let at = ShadedHit::new(&scene, hit, wo);
+            if at.bsdf.is_delta() {
+                continue;
+            }
+            let Some((light_hit, dir, wk, pdf, chain)) = caustic_path(&scene, &at, &mut rng) else {
+                continue;
+            };
+            let cos = wk.dot(at.sp.n_geo).abs();
+            // π r² N across radii from a tenth to ten times the kit's.
+            let merging_area = PI * 1e-4 * 10f32.powi((i % 5) as i32 - 2) * 1e5;
+            let w_continue = continue_weight(&scene, &light_hit, dir, DiffuseVertex { pdf, cos }, merging_area);
+            // The photon: emitted at x₀ towards the chain, arriving along −wk.
+            let light = light_hit.light.unwrap() as usize;
+            let n0 = scene.accel.geometric_normal(light_hit.prim);
+            let q = decode_density(encode_density(caustic_emission_density(
+                &scene,
+                light,
+                light_hit.p,
+                n0,
+                -dir,
+            )));
+            let pdf_merge = at.bsdf.pdf(at.wo_l, at.sp.frame.to_local(wk));
+            let w_merge = merge_weight(merge_ratio(q, cos, pdf_merge, merging_area));
+            assert!(
+                (w_continue + w_merge - 1.0).abs() < 1e-4,
+                "chain of {chain}: {w_continue} + {w_merge}"
+            );
+            per_length[chain as usize] += 1;
+            balanced += u32::from((0.05..0.95).contains(&w_merge));
+        }
+        assert!(balanced > 20, "only {balanced} paths with both weights above 5%");
+        // Reflection off the sphere (1), through it (2), with internal
+        // reflections (3 and more) all occur and were checked.
+        assert!(
+            per_length[1] > 0 && per_length[2] > 20 && per_length[3..].iter().sum::<u32>() > 0,
+            "{per_length:?}"
+        );
+    }
 
     #[test]
     fn contributions_land_in_the_component_the_photon_mapper_uses() {

@@ -80,6 +80,11 @@ pub struct PhotonMapperSettings {
     /// first non-specular hit replaces direct light, caustics and final
     /// gathering (a diagnostic view; it is blotchy and biased by design).
     pub visualize_global_map: bool,
+    /// ptc only: trace the global map as pm would, for a viewer's photon
+    /// views (points, radius heat map, probe). ptc's image never reads it,
+    /// so it costs time and nothing else; off, ptc traces caustic photons
+    /// alone.
+    pub global_map_for_display: bool,
 }
 
 impl PhotonMapperSettings {
@@ -116,6 +121,7 @@ impl PhotonMapperSettings {
             irradiance_stride: 4,
             first_pass: 0,
             visualize_global_map: false,
+            global_map_for_display: false,
         }
     }
 }

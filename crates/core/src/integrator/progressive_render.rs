@@ -163,7 +163,10 @@ impl<'s> ProgressiveRender<'s> {
         if settings.method == Method::Hybrid {
             // The path tracer does all but caustics, whose photons must be
             // classified as its paths are: by ideal specular bounces only.
-            settings.photon_mapper.photons.global_photons = 0;
+            // A global map is traced only to be looked at.
+            if !settings.photon_mapper.global_map_for_display {
+                settings.photon_mapper.photons.global_photons = 0;
+            }
             settings.photon_mapper.glossy_threshold = 0.0;
         }
         Ok(ProgressiveRender {
@@ -413,47 +416,92 @@ impl<'s> ProgressiveRender<'s> {
     /// Renders until the budget is spent or `control.cancel` is set (the
     /// pass in flight is then discarded, finished passes kept), adding the
     /// passes up.
-    pub fn run(mut self, control: &RenderControl) -> RenderOutput {
-        let (w, h) = (self.settings.width, self.settings.height);
-        let mut acc = Accumulation::new((w, h));
-        let mut stats = self.settings.method.uses_photons().then(PhotonMapperStats::default);
-        let mut cancelled = false;
+    pub fn run(self, control: &RenderControl) -> RenderOutput {
+        let budget = self.settings.budget;
+        let mut out = None;
+        self.run_with_checkpoints(&[budget], control, |o| out = Some(o));
+        out.expect("one checkpoint, always reached")
+    }
+
+    /// Renders to the last of `checkpoints` (all time budgets or all sample
+    /// budgets, ascending), handing `at` the render as it stands each time
+    /// one of them is spent: the output a run with that budget would have
+    /// returned. The photon methods' passes do not depend on the budget, so
+    /// their checkpoints are exactly those runs; a time-budgeted path tracer
+    /// sizes its passes to fit the next checkpoint as it would its deadline.
+    /// One run thus gives a whole error-against-time curve (`bench`).
+    /// Cancelling ends the run; checkpoints not reached are not reported.
+    pub fn run_with_checkpoints(
+        mut self,
+        checkpoints: &[Budget],
+        control: &RenderControl,
+        mut at: impl FnMut(RenderOutput),
+    ) {
+        let mut state = RunState {
+            acc: Accumulation::new((self.settings.width, self.settings.height)),
+            stats: self.settings.method.uses_photons().then(PhotonMapperStats::default),
+            cancelled: false,
+        };
+        for &budget in checkpoints {
+            self.settings.budget = budget;
+            self.advance(&mut state, control);
+            at(self.output(&state));
+            if state.cancelled {
+                return;
+            }
+        }
+    }
+
+    /// Adds passes to `state` until the current budget is spent or the
+    /// render is cancelled.
+    fn advance(&mut self, state: &mut RunState, control: &RenderControl) {
+        let (w, h) = (self.settings.width as u64, self.settings.height as u64);
         let deadline = match self.settings.budget {
             Budget::Time(t) => Some(self.start + t),
             _ => None,
         };
         while self.budget_left() {
             if control.cancel.load(Ordering::Relaxed) {
-                cancelled = true;
-                break;
+                state.cancelled = true;
+                return;
             }
             let first = self.passes == 0;
             let stop =
                 || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
             let Some(pass) = self.next_pass(&stop) else {
-                cancelled = control.cancel.load(Ordering::Relaxed);
-                break;
+                state.cancelled = control.cancel.load(Ordering::Relaxed);
+                return;
             };
-            acc.add(&pass.sums, pass.spp);
-            if let (Some(st), Some(p)) = (&mut stats, &pass.photons) {
+            state.acc.add(&pass.sums, pass.spp);
+            if let (Some(st), Some(p)) = (&mut state.stats, &pass.photons) {
                 st.add_pass(p, pass.time);
             }
-            control
-                .samples_done
-                .fetch_add(pass.spp * w as u64 * h as u64, Ordering::Relaxed);
+            control.samples_done.fetch_add(pass.spp * w * h, Ordering::Relaxed);
         }
+    }
+
+    /// The render so far, as [`Self::run`] returns it.
+    fn output(&self, state: &RunState) -> RenderOutput {
+        let mut stats = state.stats.clone();
         if let (Some(st), Some(cache)) = (&mut stats, &self.photons) {
             (st.initial_global_radius, st.initial_caustic_radius) = cache.radii;
         }
         RenderOutput {
-            film: acc.beauty,
+            film: state.acc.beauty.clone(),
             elapsed: self.start.elapsed(),
             passes: self.passes,
-            cancelled,
-            components: acc.components,
+            cancelled: state.cancelled,
+            components: state.acc.components.clone(),
             pm_stats: stats,
         }
     }
+}
+
+/// What [`ProgressiveRender::run_with_checkpoints`] has added up so far.
+struct RunState {
+    acc: Accumulation,
+    stats: Option<PhotonMapperStats>,
+    cancelled: bool,
 }
 
 /// Shared with whoever watches a render: progress counters and a cancel flag.
@@ -559,6 +607,65 @@ mod tests {
             assert_eq!(out.film.samples_per_pixel(), 3);
             assert_eq!(out.components.is_some(), method == Method::PhotonMapper);
         }
+    }
+
+    #[test]
+    fn each_checkpoint_is_the_render_its_budget_alone_would_make() {
+        let scene = Scene::build(default_scene::description());
+        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+            let mut s = small(&scene, method);
+            s.path_tracer.max_spp_per_pass = 2;
+            let budgets = [Budget::Samples(1), Budget::Samples(3), Budget::Samples(6)];
+            let mut outs = Vec::new();
+            let r = ProgressiveRender::new(&scene, s.clone()).unwrap();
+            r.run_with_checkpoints(&budgets, &RenderControl::default(), |o| outs.push(o));
+            assert_eq!(outs.len(), 3, "{method:?}");
+            for (b, out) in budgets.iter().zip(&outs) {
+                let alone = render(
+                    &scene,
+                    &RenderSettings {
+                        budget: *b,
+                        ..s.clone()
+                    },
+                    &RenderControl::default(),
+                )
+                .unwrap();
+                let Budget::Samples(n) = *b else { unreachable!() };
+                assert_eq!(out.film.samples_per_pixel(), n, "{method:?}");
+                if method.uses_photons() {
+                    // One sample per pass: the very same passes.
+                    assert_eq!(out.passes, alone.passes, "{method:?} {b:?}");
+                }
+                // The same samples; the path tracer's passes may split them
+                // differently (1 + 2 against 2 + 1), so equal to rounding.
+                let (a, z) = (out.film.image(), alone.film.image());
+                for (p, q) in a.pixels.iter().zip(&z.pixels) {
+                    assert!(
+                        (*p - *q).abs().max_element() <= 1e-5 * (1.0 + q.abs().max_element()),
+                        "{method:?} {b:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_global_map_for_display_leaves_the_hybrid_image_as_it_is() {
+        let scene = Scene::build(default_scene::description());
+        let s = small(&scene, Method::Hybrid);
+        let mut shown = s.clone();
+        shown.photon_mapper.global_map_for_display = true;
+        let mut plain = ProgressiveRender::new(&scene, s).unwrap();
+        let mut with_map = ProgressiveRender::new(&scene, shown).unwrap();
+        let (a, b) = (
+            plain.next_pass(&|| false).unwrap(),
+            with_map.next_pass(&|| false).unwrap(),
+        );
+        let maps = |p: &Pass| p.photons.as_ref().unwrap().maps.clone();
+        assert!(maps(&a).global.is_empty() && !maps(&b).global.is_empty());
+        let (mut fa, mut fb) = (Accumulation::new((24, 18)), Accumulation::new((24, 18)));
+        (fa.add(&a.sums, a.spp), fb.add(&b.sums, b.spp));
+        assert_eq!(bits(&fa.beauty), bits(&fb.beauty));
     }
 
     #[test]

@@ -47,6 +47,27 @@ pub struct Material {
     pub emission: Rgb,
     pub emissive_texture: Option<TextureRef>,
     pub double_sided: bool,
+    /// `baseColorFactor`'s alpha (times the base colour texture's alpha:
+    /// the surface's coverage).
+    pub alpha: f32,
+    pub alpha_mode: AlphaMode,
+    /// Tangent-space normal map (MikkTSpace, linear RGB).
+    pub normal_texture: Option<TextureRef>,
+    /// `normalTexture.scale`: the map's x and y are scaled by it.
+    pub normal_scale: f32,
+}
+
+/// glTF `alphaMode`: what the coverage (alpha) of a surface means.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha ignored: the surface is there.
+    Opaque,
+    /// There where alpha ≥ `cutoff`, absent elsewhere (leaves, fences).
+    Mask { cutoff: f32 },
+    /// Partly there: each ray query finds it with probability alpha
+    /// (stochastic transparency), so light through it averages to the
+    /// alpha blend.
+    Blend,
 }
 
 impl Default for Material {
@@ -66,15 +87,63 @@ impl Default for Material {
             emission: Rgb::ZERO,
             emissive_texture: None,
             double_sided: false,
+            alpha: 1.0,
+            alpha_mode: AlphaMode::Opaque,
+            normal_texture: None,
+            normal_scale: 1.0,
         }
     }
 }
 
-/// A texture slot: which scene texture and which UV set.
+/// A texture slot: which scene texture, which UV set, and the slot's
+/// `KHR_texture_transform`.
 #[derive(Clone, Copy, Debug)]
 pub struct TextureRef {
     pub texture: usize,
     pub tex_coord: u32,
+    pub transform: UvTransform,
+}
+
+/// `KHR_texture_transform`: `uv' = T(offset) · R(rotation) · S(scale) · uv`,
+/// an affine map stored as its two rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    rows: [[f32; 3]; 2],
+}
+
+impl Default for UvTransform {
+    fn default() -> Self {
+        UvTransform {
+            rows: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        }
+    }
+}
+
+impl UvTransform {
+    /// The extension's transform. Its rotation turns the UVs
+    /// counter-clockwise *as drawn with v down* (glTF's UV space), which is
+    /// `u' = cos·u + sin·v, v' = −sin·u + cos·v`: the worked example of the
+    /// extension's README and its sample model, not the README's GLSL,
+    /// whose matrix is transposed (KhronosGroup/glTF issue 1563). `None`
+    /// when a value is not finite.
+    pub fn new(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> Option<UvTransform> {
+        let finite = offset.iter().chain(&scale).all(|v| v.is_finite()) && rotation.is_finite();
+        if !finite {
+            return None;
+        }
+        let (s, c) = rotation.sin_cos();
+        Some(UvTransform {
+            rows: [
+                [c * scale[0], s * scale[1], offset[0]],
+                [-s * scale[0], c * scale[1], offset[1]],
+            ],
+        })
+    }
+
+    pub fn apply(&self, uv: Vec2) -> Vec2 {
+        let [a, b] = self.rows;
+        Vec2::new(a[0] * uv.x + a[1] * uv.y + a[2], b[0] * uv.x + b[1] * uv.y + b[2])
+    }
 }
 
 /// Material parameters after texture lookup at one point.
@@ -86,6 +155,17 @@ pub struct ShadingParams {
 }
 
 impl Material {
+    /// True when some ray queries may pass through the surface.
+    pub fn is_alpha_tested(&self) -> bool {
+        // Coverage may also come from vertex colours, so only a cutoff of
+        // 0 (or opacity) is known to keep every hit.
+        match self.alpha_mode {
+            AlphaMode::Opaque => false,
+            AlphaMode::Mask { cutoff } => cutoff > 0.0,
+            AlphaMode::Blend => true,
+        }
+    }
+
     /// True when the material (ignoring textures) has an ideal specular lobe.
     pub fn is_ideal_specular(&self) -> bool {
         self.is_transmissive()
@@ -224,3 +304,33 @@ pub fn fresnel_schlick(f0: Rgb, cos_theta: f32) -> Rgb {
 
 #[cfg(test)]
 pub(crate) mod test_util;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The extension README's example: "only the lower left quadrant of the
+    /// source image, rotated clockwise 90°" (offset (0, 1), rotation π/2,
+    /// scale ½); v points down, so the lower left quadrant is
+    /// [0, ½] × [½, 1].
+    #[test]
+    fn texture_transform_follows_the_extensions_worked_example() {
+        let t = UvTransform::new([0.0, 1.0], std::f32::consts::FRAC_PI_2, [0.5, 0.5]).unwrap();
+        let close = |a: Vec2, b: Vec2| (a - b).length() < 1e-6;
+        // The image's top-left corner (uv 0,0) samples the quadrant's
+        // bottom-left (0, 1); its top-right (1, 0) samples the top-left
+        // (0, ½) of the quadrant: the image turned clockwise.
+        assert!(close(t.apply(Vec2::new(0.0, 0.0)), Vec2::new(0.0, 1.0)));
+        assert!(close(t.apply(Vec2::new(1.0, 0.0)), Vec2::new(0.0, 0.5)));
+        assert!(close(t.apply(Vec2::new(0.0, 1.0)), Vec2::new(0.5, 1.0)));
+        assert!(close(t.apply(Vec2::new(1.0, 1.0)), Vec2::new(0.5, 0.5)));
+        // The second example flips v; the default is the identity.
+        let flip = UvTransform::new([0.0, 1.0], 0.0, [1.0, -1.0]).unwrap();
+        assert!(close(flip.apply(Vec2::new(0.25, 0.2)), Vec2::new(0.25, 0.8)));
+        assert!(close(
+            UvTransform::default().apply(Vec2::new(0.3, 0.7)),
+            Vec2::new(0.3, 0.7)
+        ));
+        assert!(UvTransform::new([f32::NAN, 0.0], 0.0, [1.0, 1.0]).is_none());
+    }
+}

@@ -111,8 +111,12 @@ impl Accel {
     fn bvh_ray(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> (obvhs::ray::Ray, f32) {
         let len = dir.length();
         let k = self.scale * len;
+        // `+ 0.0` turns −0 into +0: obvhs's traversal lost every hit of a
+        // ray with a −0 component (`-Vec3::Z`, straight down at a plane)
+        // when the node boxes are flat in that axis; +0 traverses right.
+        let unit = dir / len + Vec3A::ZERO;
         (
-            obvhs::ray::Ray::new((origin - self.centre) * self.scale, dir / len, 0.0, t_max * k),
+            obvhs::ray::Ray::new((origin - self.centre) * self.scale, unit, 0.0, t_max * k),
             k,
         )
     }
@@ -149,6 +153,14 @@ impl Accel {
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.intersect_where(ray, |_, _, _| true)
+    }
+
+    /// The closest hit that `accept(slot, b1, b2)` lets count (alpha-masked
+    /// surfaces reject the hits their mask cuts away; traversal goes on
+    /// behind them).
+    #[inline(always)]
+    pub fn intersect_where(&self, ray: &Ray, accept: impl Fn(u32, f32, f32) -> bool) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let origin = Vec3A::from(ray.origin);
         let dir = Vec3A::from(ray.dir);
@@ -162,7 +174,7 @@ impl Accel {
             match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
                 // Only a hit the traversal will accept (t·k below its
                 // current closest) may update the barycentrics.
-                Some((t, b1, b2)) if t * k < r.tmax => {
+                Some((t, b1, b2)) if t * k < r.tmax && accept(id as u32, b1, b2) => {
                     best = (t, b1, b2);
                     t * k
                 }
@@ -180,6 +192,12 @@ impl Accel {
 
     /// Any hit in `(0, t_max)` along `dir` from `origin`.
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.occluded_where(origin, dir, t_max, |_, _, _| true)
+    }
+
+    /// Any hit in `(0, t_max)` that `accept(slot, b1, b2)` lets count.
+    #[inline(always)]
+    pub fn occluded_where(&self, origin: Vec3, dir: Vec3, t_max: f32, accept: impl Fn(u32, f32, f32) -> bool) -> bool {
         let Some(bvh) = self.bvh.as_ref() else {
             return false;
         };
@@ -191,8 +209,8 @@ impl Accel {
         let (r, k) = self.bvh_ray(origin, dir, t_max);
         !bvh.ray_traverse_miss(r, |r, id| {
             match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
-                Some((t, _, _)) => t * k,
-                None => f32::INFINITY,
+                Some((t, b1, b2)) if accept(id as u32, b1, b2) => t * k,
+                _ => f32::INFINITY,
             }
         })
     }
@@ -273,6 +291,23 @@ mod tests {
                 (g, w) => panic!("bvh {g:?} vs brute {w:?}"),
             }
         }
+    }
+
+    #[test]
+    fn rays_with_negative_zero_components_hit_a_flat_scene() {
+        // One quad in z = 0: every node box is flat in z.
+        let quad = vec![
+            [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0)],
+            [Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        ];
+        let (accel, _) = Accel::build(quad);
+        let o = Vec3::new(0.25, 0.5, 1.0);
+        for d in [-Vec3::Z, Vec3::new(0.0, 0.0, -1.0), Vec3::new(-0.0, 0.0, -1.0)] {
+            let hit = accel.intersect(&Ray::new(o, d));
+            assert!(hit.is_some_and(|h| (h.t - 1.0).abs() < 1e-6), "{d:?}");
+            assert!(accel.occluded(o, d, 2.0), "{d:?}");
+        }
+        assert!(accel.intersect(&Ray::new(-o, Vec3::Z)).is_none());
     }
 
     #[test]

@@ -6,8 +6,8 @@
 use super::{Camera, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
 use crate::Rgb;
 use crate::error::LoadError;
-use crate::material::{Material, TextureRef};
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use crate::material::{AlphaMode, Material, TextureRef, UvTransform};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -22,6 +22,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     // Glass is a closed solid without absorption, which is what we render;
     // attenuation (absorption) is warned about per material.
     "KHR_materials_volume",
+    "KHR_texture_transform",
 ];
 
 /// Deepest node hierarchy followed (guards against cyclic `children`).
@@ -133,12 +134,43 @@ fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
 /// Index and count checks the gltf crate's validation relies on without
 /// checking them itself (it indexes with them).
 fn precheck(root: &gltf::json::Root) -> Result<(), String> {
+    check_version(&root.asset.version, root.asset.min_version.as_deref())?;
     precheck_accessors(root)?;
     precheck_buffer_views(root)?;
     precheck_images(root)?;
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, prim) in mesh.primitives.iter().enumerate() {
             precheck_primitive(root, prim).map_err(|e| format!("mesh {m} primitive {p}{e}"))?;
+        }
+    }
+    Ok(())
+}
+
+/// The glTF version this loader reads.
+const GLTF_VERSION: (u32, u32) = (2, 0);
+
+/// `asset.version` must be 2.x (a major version is a breaking change; a
+/// newer minor version is readable by design), and `asset.minVersion`, when
+/// given, must not be above the 2.0 we implement.
+fn check_version(version: &str, min_version: Option<&str>) -> Result<(), String> {
+    let parse = |v: &str| -> Option<(u32, u32)> {
+        let (major, minor) = v.split_once('.')?;
+        Some((major.parse().ok()?, minor.parse().ok()?))
+    };
+    let v = parse(version).ok_or_else(|| format!("asset.version {version:?} is not of the form MAJOR.MINOR"))?;
+    if v.0 != GLTF_VERSION.0 {
+        return Err(format!(
+            "asset.version is {version}, but this loader reads glTF {}.x",
+            GLTF_VERSION.0
+        ));
+    }
+    if let Some(min) = min_version {
+        let m = parse(min).ok_or_else(|| format!("asset.minVersion {min:?} is not of the form MAJOR.MINOR"))?;
+        if m > GLTF_VERSION {
+            return Err(format!(
+                "asset.minVersion is {min}: the file needs a newer glTF than the {}.{} this loader reads",
+                GLTF_VERSION.0, GLTF_VERSION.1
+            ));
         }
     }
     Ok(())
@@ -337,6 +369,9 @@ fn image_size_from_extras(extras: &gltf::json::Extras) -> Option<(u32, u32)> {
     (w > 0 && h > 0 && w <= 1 << 15 && h <= 1 << 15).then_some((w as u32, h as u32))
 }
 
+/// A `KHR_texture_transform` as read: offset, rotation, scale, UV set.
+type TransformJson = ([f32; 2], f32, [f32; 2], Option<u32>);
+
 struct Loader<'a> {
     path: PathBuf,
     buffers: &'a [gltf::buffer::Data],
@@ -373,6 +408,10 @@ impl Loader<'_> {
             ..Material::default()
         };
         mat.base_color_texture = self.texture_ref(pbr.base_color_texture(), &label)?;
+        (mat.alpha, mat.alpha_mode) = self.alpha(m, bc[3], &label);
+        if let Some((map, scale)) = self.normal_texture(m, &label)? {
+            (mat.normal_texture, mat.normal_scale) = (Some(map), scale);
+        }
         mat.metallic_roughness_texture = self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
@@ -425,31 +464,107 @@ impl Loader<'_> {
         Ok(mat)
     }
 
+    /// Coverage and `alphaMode`; a cutoff outside [0, 1] or a non-finite
+    /// alpha is repaired with a warning.
+    fn alpha(&mut self, m: &gltf::Material, alpha: f32, label: &str) -> (f32, AlphaMode) {
+        let alpha = if alpha.is_finite() {
+            alpha.clamp(0.0, 1.0)
+        } else {
+            self.desc
+                .warnings
+                .push(format!("{label}: base colour alpha {alpha} read as 1"));
+            1.0
+        };
+        let mode = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            gltf::material::AlphaMode::Mask => {
+                let c = m.alpha_cutoff().unwrap_or(0.5);
+                let cutoff = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.5 };
+                if cutoff != c {
+                    self.desc
+                        .warnings
+                        .push(format!("{label}: alphaCutoff {c} outside [0, 1], using {cutoff}"));
+                }
+                AlphaMode::Mask { cutoff }
+            }
+        };
+        (alpha, mode)
+    }
+
     fn texture_ref(&mut self, info: Option<gltf::texture::Info>, label: &str) -> Result<Option<TextureRef>, LoadError> {
         let Some(info) = info else {
             return Ok(None);
         };
-        if info.tex_coord() != 0 {
-            self.desc.warnings.push(format!(
-                "{label}: texture uses TEXCOORD_{}, only TEXCOORD_0 is read",
-                info.tex_coord()
-            ));
+        let transform = info
+            .texture_transform()
+            .map(|t| (t.offset(), t.rotation(), t.scale(), t.tex_coord()));
+        self.texture_slot(&info.texture(), info.tex_coord(), transform, label)
+            .map(Some)
+    }
+
+    /// The normal map and its scale.
+    fn normal_texture(&mut self, m: &gltf::Material, label: &str) -> Result<Option<(TextureRef, f32)>, LoadError> {
+        let Some(n) = m.normal_texture() else {
+            return Ok(None);
+        };
+        // The gltf crate exposes KHR_texture_transform on textureInfo only;
+        // a normalTextureInfo carries it as a plain extension value.
+        let transform = n.extension_value("KHR_texture_transform").map(|v| {
+            let pair = |key: &str, default: f32| {
+                let get = |i: usize| v[key][i].as_f64().map_or(default, |x| x as f32);
+                [get(0), get(1)]
+            };
+            let rotation = v["rotation"].as_f64().map_or(0.0, |x| x as f32);
+            let tex_coord = v["texCoord"].as_u64().map(|x| x as u32);
+            (pair("offset", 0.0), rotation, pair("scale", 1.0), tex_coord)
+        });
+        let slot = self.texture_slot(&n.texture(), n.tex_coord(), transform, label)?;
+        let scale = if n.scale().is_finite() { n.scale() } else { 1.0 };
+        Ok(Some((slot, scale)))
+    }
+
+    /// A texture slot: the texture (loaded once per glTF texture), its UV
+    /// set and its `KHR_texture_transform`.
+    fn texture_slot(
+        &mut self,
+        tex: &gltf::Texture,
+        tex_coord: u32,
+        transform: Option<TransformJson>,
+        label: &str,
+    ) -> Result<TextureRef, LoadError> {
+        let mut tex_coord = tex_coord;
+        let mut uv_transform = UvTransform::default();
+        if let Some((offset, rotation, scale, set)) = transform {
+            tex_coord = set.unwrap_or(tex_coord);
+            uv_transform = UvTransform::new(offset, rotation, scale).unwrap_or_else(|| {
+                self.desc.warnings.push(format!(
+                    "{label}: KHR_texture_transform with a non-finite value ignored"
+                ));
+                UvTransform::default()
+            });
         }
-        let tex = info.texture();
+        if tex_coord > 1 {
+            self.desc.warnings.push(format!(
+                "{label}: texture uses TEXCOORD_{tex_coord}, only sets 0 and 1 are read (using 0)"
+            ));
+            tex_coord = 0;
+        }
         let index = match self.texture_map.get(&tex.index()) {
             Some(&i) => i,
             None => {
-                let t = self.texture(&tex)?;
+                let t = self.texture(tex)?;
                 self.desc.textures.push(t);
                 let i = self.desc.textures.len() - 1;
                 self.texture_map.insert(tex.index(), i);
                 i
             }
         };
-        Ok(Some(TextureRef {
+        Ok(TextureRef {
             texture: index,
-            tex_coord: 0,
-        }))
+            tex_coord,
+            transform: uv_transform,
+        })
     }
 
     fn texture(&self, tex: &gltf::Texture) -> Result<Texture, LoadError> {
@@ -638,10 +753,22 @@ impl Loader<'_> {
             }
             None => None,
         };
-        let uvs: Option<Vec<Vec2>> = reader
-            .read_tex_coords(0)
-            .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
-            .filter(|t| t.len() == positions.len());
+        let n = positions.len();
+        let uv_set = |set| {
+            reader
+                .read_tex_coords(set)
+                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
+                .filter(|t| t.len() == n)
+        };
+        let (uvs, uvs1) = (uv_set(0), uv_set(1));
+        let colors: Option<Vec<Vec4>> = reader
+            .read_colors(0)
+            .map(|c| {
+                c.into_rgba_f32()
+                    .map(|v| unit_color(Vec4::from_array(v)))
+                    .collect::<Vec<_>>()
+            })
+            .filter(|c| c.len() == n);
         let indices: Vec<u32> = match reader.read_indices() {
             Some(it) => it.into_u32().collect(),
             None if prim.indices().is_some() => {
@@ -660,25 +787,87 @@ impl Loader<'_> {
             _ => self.default_material(),
         };
         self.instances += 1;
-        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-        let flip = Mat3::from_mat4(world).determinant() < 0.0;
+        let tris = triangle_indices(mode, &indices);
+        let tangents = if self
+            .desc
+            .materials
+            .get(material as usize)
+            .is_some_and(|m| m.normal_texture.is_some())
+        {
+            self.corner_tangents(&reader, (&positions, normals.as_deref(), uvs.as_deref()), &tris, label)
+        } else {
+            None
+        };
+        let linear = Mat3::from_mat4(world);
+        let normal_matrix = linear.inverse().transpose();
+        let flip = linear.determinant() < 0.0;
         let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
         let world_n: Option<Vec<Vec3>> =
             normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
-        for mut t in triangle_indices(mode, &indices) {
+        // Tangents are directions on the surface (transformed as vectors);
+        // a mirroring transform flips the bitangent's handedness.
+        let world_tangent = |v: Vec4| {
+            (linear * v.truncate())
+                .normalize_or_zero()
+                .extend(if flip { -v.w } else { v.w })
+        };
+        for (k, mut t) in tris.into_iter().enumerate() {
+            let mut tangent = tangents.as_ref().map(|ts| ts[k].map(world_tangent));
             if flip {
                 t.swap(1, 2);
+                if let Some(c) = &mut tangent {
+                    c.swap(1, 2);
+                }
             }
             let idx = t.map(|i| i as usize);
             self.desc.triangles.push(TriangleDesc {
                 positions: idx.map(|i| world_pos[i]),
                 normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
                 uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
+                tangents: tangent,
+                uvs1: uvs1.as_ref().map(|u| idx.map(|i| u[i])),
+                colors: colors.as_ref().map(|c| idx.map(|i| c[i])),
                 material,
                 instance: self.instances,
             });
         }
         Ok(())
+    }
+
+    /// Object-space tangents at each corner of `tris` for a normal-mapped
+    /// primitive: its `TANGENT` attribute, else MikkTSpace's from the
+    /// positions, normals and UVs. `None` (with a warning: the map is then
+    /// ignored there) without UVs or when MikkTSpace fails.
+    fn corner_tangents<'a, 's, F>(
+        &mut self,
+        reader: &gltf::mesh::Reader<'a, 's, F>,
+        (positions, normals, uvs): (&[Vec3], Option<&[Vec3]>, Option<&[Vec2]>),
+        tris: &[[u32; 3]],
+        label: &str,
+    ) -> Option<Vec<[Vec4; 3]>>
+    where
+        F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+    {
+        let from_file: Option<Vec<Vec4>> = reader
+            .read_tangents()
+            .map(|it| it.map(Vec4::from_array).collect::<Vec<_>>())
+            .filter(|t| t.len() == positions.len() && t.iter().all(|v| v.is_finite()));
+        if let Some(t) = from_file {
+            return Some(tris.iter().map(|tri| tri.map(|i| t[i as usize])).collect());
+        }
+        let Some(uvs) = uvs else {
+            self.desc
+                .warnings
+                .push(format!("{label}: normal map ignored (no TEXCOORD_0 to orient it)"));
+            return None;
+        };
+        let generated = super::tangents::mikktspace_tangents(positions, normals, uvs, tris);
+        if generated.is_none() {
+            self.desc
+                .warnings
+                .push(format!("{label}: normal map ignored (no tangent frame from its UVs)"));
+        }
+        generated
     }
 
     /// A primitive's POSITION attribute, all of it.
@@ -711,6 +900,15 @@ impl Loader<'_> {
 
 /// The triangles of a triangle list, strip or fan (strips alternate their
 /// winding back to the first triangle's).
+/// A `COLOR_0` value in [0, 1] (glTF's range; a non-finite one is white).
+fn unit_color(c: Vec4) -> Vec4 {
+    if c.is_finite() {
+        c.clamp(Vec4::ZERO, Vec4::ONE)
+    } else {
+        Vec4::ONE
+    }
+}
+
 fn triangle_indices(mode: gltf::mesh::Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     use gltf::mesh::Mode;
     match mode {

@@ -7,6 +7,7 @@ pub mod default_scene;
 mod gltf_loader;
 mod light;
 mod shading;
+mod tangents;
 mod texture;
 
 pub use accel::{Accel, Hit};
@@ -14,11 +15,12 @@ pub use camera::Camera;
 pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
+pub use tangents::perturbed_normal;
 pub use texture::{Texture, WrapMode};
 
 use crate::Rgb;
-use crate::material::{Bsdf, Material, ShadingParams, TextureRef};
-use glam::{Vec2, Vec3};
+use crate::material::{AlphaMode, Bsdf, Material, ShadingParams, TextureRef};
+use glam::{Vec2, Vec3, Vec4};
 
 /// Axis-aligned bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,6 +69,13 @@ pub struct TriangleDesc {
     /// Vertex normals; `None` when the mesh has none (flat shading).
     pub normals: Option<[Vec3; 3]>,
     pub uvs: Option<[Vec2; 3]>,
+    /// Vertex tangents (xyz, w = the bitangent's sign) for a normal map:
+    /// the file's or MikkTSpace's; `None` without a normal map.
+    pub tangents: Option<[Vec4; 3]>,
+    /// `TEXCOORD_1`, for textures that use the second UV set.
+    pub uvs1: Option<[Vec2; 3]>,
+    /// `COLOR_0` (RGBA, linear): multiplies the base colour and its alpha.
+    pub colors: Option<[Vec4; 3]>,
     pub material: u32,
     /// Which object (mesh primitive instance) the triangle belongs to; used
     /// to bound specular objects for aiming caustic photons.
@@ -240,6 +249,28 @@ fn triangle_shading(
     (shading, lights)
 }
 
+/// A vertex attribute at barycentrics `(b1, b2)`.
+fn interpolate<T>(corners: &[T; 3], bary: Vec2) -> T
+where
+    T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
+    corners[0] * (1.0 - bary.x - bary.y) + corners[1] * bary.x + corners[2] * bary.y
+}
+
+/// Each BVH slot's `attr` of its triangle, or nothing when no triangle has
+/// it (a scene pays only for the vertex attributes it uses).
+fn slot_table<T: Copy>(
+    order: &[u32],
+    kept: &[TriangleDesc],
+    attr: impl Fn(&TriangleDesc) -> Option<T>,
+    none: T,
+) -> Vec<T> {
+    if kept.iter().all(|t| attr(t).is_none()) {
+        return Vec::new();
+    }
+    order.iter().map(|&i| attr(&kept[i as usize]).unwrap_or(none)).collect()
+}
+
 /// How far to move a scene to bring it to the origin: its centre when that
 /// is more than 8 scene radii away (else none, so ordinary scenes keep
 /// their exact coordinates).
@@ -332,6 +363,13 @@ pub struct Scene {
     /// Bounding spheres of the objects with ideal specular materials (the
     /// targets of caustic photons). Empty when the scene has none.
     pub specular_bounds: Vec<Sphere>,
+    /// Some material is alpha-masked or blended: ray queries test coverage.
+    alpha_tested: bool,
+    /// Per BVH slot, each empty when no triangle has it: corner tangents
+    /// (normal maps), the second UV set, vertex colours.
+    tangents: Vec<[Vec4; 3]>,
+    uvs1: Vec<[Vec2; 3]>,
+    colors: Vec<[Vec4; 3]>,
 }
 
 /// A ray–surface intersection with everything shading needs.
@@ -344,6 +382,9 @@ pub struct SurfaceHit {
     /// Unit shading normal on the same side as `n_geo`.
     pub n_shading: Vec3,
     pub uv: Vec2,
+    /// Barycentrics `(b1, b2)` of the hit on its triangle (for the other
+    /// vertex attributes: second UV set, colours, tangents).
+    pub bary: Vec2,
     pub material: u32,
     pub prim: u32,
     /// Light index when the triangle is emissive.
@@ -403,6 +444,9 @@ impl Scene {
         }
         let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
         let (shading, mut lights) = triangle_shading(&accel, &order, &kept, &materials, &mut stats);
+        let tangents = slot_table(&order, &kept, |t| t.tangents, [Vec4::ZERO; 3]);
+        let uvs1 = slot_table(&order, &kept, |t| t.uvs1, [Vec2::ZERO; 3]);
+        let colors = slot_table(&order, &kept, |t| t.colors, [Vec4::ONE; 3]);
         for p in punctual {
             match p {
                 PunctualLight::Point { .. } => stats.point_lights += 1,
@@ -416,6 +460,7 @@ impl Scene {
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
         let light_sampler = LightSampler::new(&lights, &accel, &bounds);
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        let alpha_tested = materials.iter().any(Material::is_alpha_tested);
         Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name,
@@ -436,62 +481,112 @@ impl Scene {
             warnings,
             stats,
             specular_bounds,
+            alpha_tested,
+            tangents,
+            uvs1,
+            colors,
         }
     }
 
     /// Closest hit along `ray`, with shading data.
     pub fn intersect(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
-        let hit = self.accel.intersect(ray)?;
+        let hit = if self.alpha_tested {
+            self.accel
+                .intersect_where(ray, |slot, b1, b2| self.present(slot, b1, b2))?
+        } else {
+            self.accel.intersect(ray)?
+        };
         Some(self.surface(ray, hit))
     }
 
     /// True when the segment from `origin` along `dir` (unnormalised ok) to
     /// `t_max` is blocked.
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
-        self.accel.occluded(origin, dir, t_max)
-    }
-
-    fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
-        let s = &self.shading[hit.prim as usize];
-        let (b1, b2) = (hit.b1, hit.b2);
-        let b0 = 1.0 - b1 - b2;
-        let p = self.accel.point(hit.prim, b1, b2);
-        let n_geo = self.accel.geometric_normal(hit.prim);
-        let n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
-        let n_shading = n_interp.try_normalize().unwrap_or(n_geo);
-        let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
-        let _ = ray;
-        SurfaceHit {
-            p,
-            t: hit.t,
-            n_geo,
-            n_shading,
-            uv,
-            material: s.material,
-            prim: hit.prim,
-            light: (s.light != u32::MAX).then_some(s.light),
-            offset_scale: self.offset_scale(hit.prim),
+        if self.alpha_tested {
+            self.accel
+                .occluded_where(origin, dir, t_max, |slot, b1, b2| self.present(slot, b1, b2))
+        } else {
+            self.accel.occluded(origin, dir, t_max)
         }
     }
 
-    /// Shading data at barycentrics `(b1, b2)` on triangle `prim` (used for
-    /// points sampled on lights).
+    /// Whether a ray query finds the surface of BVH slot `slot` at
+    /// barycentrics `(b1, b2)`: every query goes through here (camera,
+    /// shadow, gather and photon rays), so all see the same alpha mask.
+    /// Blending draws its coin from a hash of the hit, so each query of one
+    /// point decides alike and the result does not depend on threads.
+    fn present(&self, slot: u32, b1: f32, b2: f32) -> bool {
+        let s = &self.shading[slot as usize];
+        let m = &self.materials[s.material as usize];
+        if !m.is_alpha_tested() {
+            return true;
+        }
+        let bary = Vec2::new(b1, b2);
+        let texture_alpha = self
+            .lookup_at(m.base_color_texture, slot, bary, true)
+            .map_or(1.0, |c| c.w);
+        let alpha = m.alpha * texture_alpha * self.vertex_color(slot, bary).w;
+        match m.alpha_mode {
+            AlphaMode::Opaque => true,
+            AlphaMode::Mask { cutoff } => alpha >= cutoff,
+            AlphaMode::Blend => {
+                let key = ((slot as u64) << 32 | b1.to_bits() as u64) ^ crate::rng::mix64(b2.to_bits() as u64);
+                let u = (crate::rng::mix64(key) >> 40) as f32 / (1u64 << 24) as f32;
+                u < alpha
+            }
+        }
+    }
+
+    fn surface(&self, _ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
+        SurfaceHit {
+            t: hit.t,
+            ..self.surface_at(hit.prim, hit.b1, hit.b2)
+        }
+    }
+
+    /// Shading data at barycentrics `(b1, b2)` on triangle `prim` (a ray's
+    /// hit, or a point sampled on a light).
     pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
         let n_geo = self.accel.geometric_normal(prim);
-        SurfaceHit {
+        let n_interp = (b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2])
+            .try_normalize()
+            .unwrap_or(n_geo);
+        let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
+        let mut hit = SurfaceHit {
             p: self.accel.point(prim, b1, b2),
             t: 0.0,
             n_geo,
-            n_shading: (b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2])
-                .try_normalize()
-                .unwrap_or(n_geo),
-            uv: b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2],
+            n_shading: n_interp,
+            uv,
+            bary: Vec2::new(b1, b2),
             material: s.material,
             prim,
             light: (s.light != u32::MAX).then_some(s.light),
             offset_scale: self.offset_scale(prim),
+        };
+        hit.n_shading = self.mapped_normal(&hit);
+        hit
+    }
+
+    /// The shading normal after the material's normal map, if any.
+    fn mapped_normal(&self, hit: &SurfaceHit) -> Vec3 {
+        let m = self.material(hit);
+        let (Some(map), Some(t)) = (m.normal_texture, self.tangents.get(hit.prim as usize)) else {
+            return hit.n_shading;
+        };
+        let Some(texel) = self.lookup(Some(map), hit, false) else {
+            return hit.n_shading;
+        };
+        let tangent = interpolate(t, hit.bary);
+        let mapped = perturbed_normal(hit.n_shading, tangent, texel.truncate(), m.normal_scale);
+        // A map tilting past the geometric horizon would shade the back of
+        // the surface: keep the interpolated normal there.
+        if mapped.dot(hit.n_geo) > 0.0 {
+            mapped
+        } else {
+            hit.n_shading
         }
     }
 
@@ -507,10 +602,28 @@ impl Scene {
         &self.materials[hit.material as usize]
     }
 
-    fn lookup(&self, tex: Option<TextureRef>, uv: Vec2, srgb: bool) -> Option<glam::Vec4> {
+    /// Texture `tex` at the hit, in its UV set, after its transform.
+    fn lookup(&self, tex: Option<TextureRef>, hit: &SurfaceHit, srgb: bool) -> Option<glam::Vec4> {
+        self.lookup_at(tex, hit.prim, hit.bary, srgb)
+    }
+
+    /// [`Self::lookup`] at barycentrics `bary` of triangle `prim`.
+    fn lookup_at(&self, tex: Option<TextureRef>, prim: u32, bary: Vec2, srgb: bool) -> Option<glam::Vec4> {
         let t = tex?;
-        // Only TEXCOORD_0 is loaded; the loader warns about other sets.
-        self.textures.get(t.texture).map(|tx| tx.sample(uv, srgb))
+        let uv = match (t.tex_coord, self.uvs1.get(prim as usize)) {
+            (1, Some(uv1)) => interpolate(uv1, bary),
+            _ => interpolate(&self.shading[prim as usize].uvs, bary),
+        };
+        self.textures
+            .get(t.texture)
+            .map(|tx| tx.sample(t.transform.apply(uv), srgb))
+    }
+
+    /// `COLOR_0` at the hit (white without vertex colours).
+    fn vertex_color(&self, prim: u32, bary: Vec2) -> Vec4 {
+        self.colors
+            .get(prim as usize)
+            .map_or(Vec4::ONE, |c| interpolate(c, bary))
     }
 
     /// The BSDF at a hit, with textures applied.
@@ -521,10 +634,11 @@ impl Scene {
             metallic: m.metallic,
             roughness: m.roughness,
         };
-        if let Some(c) = self.lookup(m.base_color_texture, hit.uv, true) {
+        params.base_color *= self.vertex_color(hit.prim, hit.bary).truncate();
+        if let Some(c) = self.lookup(m.base_color_texture, hit, true) {
             params.base_color *= c.truncate();
         }
-        if let Some(mr) = self.lookup(m.metallic_roughness_texture, hit.uv, false) {
+        if let Some(mr) = self.lookup(m.metallic_roughness_texture, hit, false) {
             params.roughness *= mr.y;
             params.metallic *= mr.z;
         }
@@ -537,7 +651,7 @@ impl Scene {
         if !m.is_emissive() || wo.dot(hit.n_geo) <= 0.0 {
             return Rgb::ZERO;
         }
-        match self.lookup(m.emissive_texture, hit.uv, true) {
+        match self.lookup(m.emissive_texture, hit, true) {
             Some(c) => m.emission * c.truncate(),
             None => m.emission,
         }

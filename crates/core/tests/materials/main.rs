@@ -1,0 +1,7 @@
+//! Materials as glTF files author them: alpha masks and blending, normal
+//! maps, vertex colours and the second UV set (one test binary: each
+//! binary links the whole library).
+
+mod alpha;
+mod normal_map;
+mod vertex_attributes;

@@ -1,0 +1,128 @@
+//! Normal maps, through the whole pipeline: a glTF plane whose normal map
+//! tilts every normal by the same angle (MikkTSpace tangents generated on
+//! load, the file has no TANGENT) shades exactly as the same plane with
+//! that tilted normal given as its vertex normals.
+
+use photonmap::geometry::Ray;
+use photonmap::glam::Vec3;
+use photonmap::scene::{Camera, PunctualLight, SceneDescription, load_gltf};
+use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Rgb, Scene};
+use std::path::Path;
+
+/// Writes a unit plane at z = 0 (normal +z, u along +x, v down the image
+/// = along −y) with a 1×1 normal map of texel `rgb`, and loads it.
+fn normal_mapped_plane(dir: &Path, rgb: [u8; 3]) -> SceneDescription {
+    let positions: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
+    let uvs: [[f32; 2]; 4] = [[0., 1.], [1., 1.], [1., 0.], [0., 0.]];
+    let indices: [u16; 6] = [0, 1, 2, 0, 2, 3];
+    let mut bin: Vec<u8> = Vec::new();
+    positions.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
+    [[0f32, 0., 1.]; 4]
+        .iter()
+        .flatten()
+        .for_each(|v| bin.extend(v.to_le_bytes()));
+    uvs.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
+    indices.iter().for_each(|v| bin.extend(v.to_le_bytes()));
+    std::fs::write(dir.join("plane.bin"), &bin).unwrap();
+    image::RgbImage::from_pixel(1, 1, image::Rgb(rgb))
+        .save(dir.join("normal.png"))
+        .unwrap();
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{
+            "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+            "indices": 3, "material": 0
+        }]}],
+        "materials": [{
+            "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0},
+            "normalTexture": {"index": 0}
+        }],
+        "textures": [{"source": 0}],
+        "images": [{"uri": "normal.png"}],
+        "buffers": [{"uri": "plane.bin", "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 96, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 128, "byteLength": 12}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("plane.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let mut desc = load_gltf(&path).unwrap();
+    assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
+    assert!(
+        desc.triangles.iter().all(|t| t.tangents.is_some()),
+        "MikkTSpace tangents"
+    );
+    // Light from above and the +x side; a camera looking straight down.
+    desc.lights.push(PunctualLight::Directional {
+        direction: Vec3::new(-0.5, 0.0, -1.0).normalize(),
+        irradiance: Rgb::splat(2.0),
+    });
+    desc.camera = Some(Camera::look_at(
+        Vec3::new(0.5, 0.5, 2.0),
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::Y,
+        0.4,
+    ));
+    desc
+}
+
+/// The same plane, its normals set to `n` and no normal map.
+fn tilted_plane(mut desc: SceneDescription, n: Vec3) -> SceneDescription {
+    desc.materials[0].normal_texture = None;
+    for t in &mut desc.triangles {
+        (t.normals, t.tangents) = (Some([n; 3]), None);
+    }
+    desc
+}
+
+fn render(scene: &Scene) -> Image {
+    let mut s = RenderSettings::for_scene(scene, Method::PathTracer);
+    (s.width, s.height, s.budget) = (24, 18, Budget::Samples(8));
+    photonmap::render(scene, &s, &RenderControl::default())
+        .unwrap()
+        .film
+        .image()
+}
+
+#[test]
+fn a_uniformly_tilting_normal_map_shades_as_the_tilted_normal() {
+    let dir = tempfile::tempdir().unwrap();
+    // 30° towards +u (+x): (x, z) = (sin 30°, cos 30°) encoded as (v+1)/2;
+    // green 128 is y = +1/255, a tilt of 0.2° at most.
+    let (sin, cos) = 30f32.to_radians().sin_cos();
+    let enc = |v: f32| ((v + 1.0) / 2.0 * 255.0).round() as u8;
+    let desc = normal_mapped_plane(dir.path(), [enc(sin), 128, enc(cos)]);
+    let expected = Vec3::new(sin, 0.0, cos);
+
+    let mapped = Scene::build(desc.clone());
+    let hit = mapped
+        .intersect(&Ray::new(Vec3::new(0.3, 0.6, 1.0), -Vec3::Z))
+        .expect("the plane");
+    assert!(
+        (hit.n_shading - expected).length() < 0.01,
+        "shading normal {} vs {expected}",
+        hit.n_shading
+    );
+
+    let tilted = Scene::build(tilted_plane(desc.clone(), expected));
+    let flat = Scene::build(tilted_plane(desc, Vec3::Z));
+    let (a, b, c) = (render(&mapped), render(&tilted), render(&flat));
+    let rel = |x: &Image, y: &Image| ((x.mean() - y.mean()).abs() / y.mean()).max_element();
+    // cos(n, l) is 0.998 tilted and 0.894 flat: the map must matter …
+    assert!(rel(&c, &b) > 0.08, "flat {:?} vs tilted {:?}", c.mean(), b.mean());
+    // … and give the tilted plane's shading.
+    assert!(rel(&a, &b) < 0.005, "mapped {:?} vs tilted {:?}", a.mean(), b.mean());
+}
