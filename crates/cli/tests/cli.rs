@@ -389,3 +389,74 @@ fn out_of_range_settings_are_refused_with_the_shared_message() {
     let out = bin().args(["render", "--spp", "0", "-o", "x.exr"]).output().unwrap();
     assert_clean_error(out, "at least 1 sample");
 }
+
+/// Renders `scene` with pt at 32×24, 16 spp, plus `extra` flags; returns
+/// stderr and the image.
+fn render_with(dir: &Path, scene: &Path, extra: &[&std::ffi::OsStr]) -> (String, photonmap::Image) {
+    let exr = dir.join("env-test.exr");
+    let out = bin()
+        .arg("render")
+        .arg(scene)
+        .args(["--method", "pt", "--spp", "16", "--width", "32", "--height", "24", "-o"])
+        .arg(&exr)
+        .args(extra)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    (err, photonmap::image_io::read_image(&exr).unwrap())
+}
+
+#[test]
+fn a_file_without_lights_is_lit_by_a_white_environment_unless_told_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // cornell-diffuse with its emitter turned off.
+    let src = std::fs::read_to_string(scenes().join("cornell-diffuse.gltf")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&src).unwrap();
+    for m in json["materials"].as_array_mut().unwrap() {
+        m["emissiveFactor"] = serde_json::json!([0.0, 0.0, 0.0]);
+    }
+    let scene = d.join("dark.gltf");
+    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
+    std::fs::copy(scenes().join("cornell-diffuse.bin"), d.join("cornell-diffuse.bin")).unwrap();
+
+    let (err, lit) = render_with(d, &scene, &[]);
+    assert!(err.contains("no light") && err.contains("--env none"), "{err}");
+    assert!(lit.mean().min_element() > 0.0);
+    let (_, dark) = render_with(d, &scene, &["--env".as_ref(), "none".as_ref()]);
+    assert_eq!(dark.mean().max_element(), 0.0);
+
+    // A constant map of 2 at strength ½ is the white default again.
+    let map = d.join("grey.exr");
+    let texels = photonmap::Image {
+        width: 8,
+        height: 4,
+        pixels: vec![photonmap::glam::Vec3::splat(2.0); 32],
+    };
+    photonmap::image_io::write_image(&map, &texels, 0.0).unwrap();
+    let (_, mapped) = render_with(
+        d,
+        &scene,
+        &[
+            "--env".as_ref(),
+            map.as_os_str(),
+            "--env-strength".as_ref(),
+            "0.5".as_ref(),
+        ],
+    );
+    let ratio = mapped.mean() / lit.mean();
+    assert!((ratio - 1.0).abs().max_element() < 0.1, "{ratio}");
+
+    // A missing map is a clear error naming it.
+    let out = bin()
+        .arg("render")
+        .arg(&scene)
+        .args(["--spp", "1", "--env"])
+        .arg(d.join("missing.hdr"))
+        .args(["-o"])
+        .arg(d.join("x.exr"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "missing.hdr");
+}

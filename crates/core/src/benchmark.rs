@@ -9,7 +9,7 @@ use crate::integrator::{
     Budget, Method, ProgressiveRender, RenderControl, RenderOutput, RenderSettings, SettingsError,
 };
 use crate::metrics::{ErrorMetrics, compare};
-use crate::scene::{Scene, load_gltf};
+use crate::scene::{EnvironmentChoice, EnvironmentError, Scene, light_scene, load_gltf};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -20,6 +20,8 @@ pub enum BenchError {
     Load(#[from] LoadError),
     #[error(transparent)]
     Settings(#[from] SettingsError),
+    #[error(transparent)]
+    Environment(#[from] EnvironmentError),
 }
 
 /// Seconds spent in each phase of one run.
@@ -58,12 +60,19 @@ pub fn timed_run(
     budget: Budget,
     seed: u64,
 ) -> Result<TimedRun, BenchError> {
-    let mut runs = timed_runs(scene_path, reference, method, &[budget], seed)?;
+    let mut runs = timed_runs(
+        scene_path,
+        reference,
+        method,
+        &[budget],
+        seed,
+        &EnvironmentChoice::Automatic,
+    )?;
     Ok(runs.remove(0))
 }
 
 /// [`timed_run`] for each of `budgets` (ascending, all of one kind) from a
-/// single render: the image is taken as each budget is spent, which is the
+/// single render, the scene lit as `environment` says: the image is taken as each budget is spent, which is the
 /// image a run with that budget alone would have made
 /// ([`ProgressiveRender::run_with_checkpoints`]). A curve to 600 s thus
 /// costs 600 s, not the sum of its budgets.
@@ -73,9 +82,11 @@ pub fn timed_runs(
     method: Method,
     budgets: &[Budget],
     seed: u64,
+    environment: &EnvironmentChoice,
 ) -> Result<Vec<TimedRun>, BenchError> {
     let start = Instant::now();
-    let desc = load_gltf(scene_path)?;
+    let mut desc = load_gltf(scene_path)?;
+    light_scene(&mut desc, environment)?;
     let load_s = start.elapsed().as_secs_f64();
     let t = Instant::now();
     let scene = Scene::build(desc);

@@ -17,6 +17,9 @@ pub enum LoadError {
     UnsupportedExtension { path: PathBuf, names: String },
     #[error("{}: {reason}", path.display())]
     Invalid { path: PathBuf, reason: String },
+    /// The environment map asked for could not be used (it names its file).
+    #[error(transparent)]
+    Environment(#[from] crate::scene::EnvironmentError),
 }
 
 /// Why an image could not be read or written.

@@ -101,6 +101,52 @@ pub fn write_display_png(path: &Path, width: u32, height: u32, rgba: &[[u8; 4]])
     })
 }
 
+/// The format of a linear radiance image by extension: OpenEXR or
+/// Radiance HDR (environment maps).
+fn linear_format_of(path: &Path) -> Result<ImageFormat, ImageError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("exr") => Ok(ImageFormat::OpenExr),
+        Some("hdr") => Ok(ImageFormat::Hdr),
+        _ => Err(ImageError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// Width and height of a linear image (`.exr`, `.hdr`) from its header,
+/// without decoding it.
+pub fn image_dimensions(path: &Path) -> Result<(u32, u32), ImageError> {
+    let format = linear_format_of(path)?;
+    let mut reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
+    reader.set_format(format);
+    reader.into_dimensions().map_err(|e| io_err(path, e))
+}
+
+/// Reads a linear image (`.exr`, `.hdr`) as float RGB, letting the decoder
+/// allocate up to `max_bytes` (the caller has checked them against the
+/// memory available).
+pub fn read_linear_image(path: &Path, max_bytes: u64) -> Result<Image, ImageError> {
+    let format = linear_format_of(path)?;
+    let mut reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
+    reader.set_format(format);
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(max_bytes.max(1 << 20));
+    reader.limits(limits);
+    let decoded = reader.decode().map_err(|e| io_err(path, e))?;
+    let (width, height) = (decoded.width(), decoded.height());
+    let pixels = decoded
+        .into_rgb32f()
+        .pixels()
+        .map(|p| Rgb::new(p[0], p[1], p[2]))
+        .collect();
+    Ok(Image { width, height, pixels })
+}
+
 /// Reads an EXR (linear) or PNG (sRGB-decoded to linear) image.
 pub fn read_image(path: &Path) -> Result<Image, ImageError> {
     let format = format_of(path)?;

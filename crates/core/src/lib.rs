@@ -45,7 +45,15 @@ pub use film::{Film, Image};
 pub use integrator::{Budget, Method, RenderControl, RenderOutput, RenderSettings, SettingsError, render};
 pub use scene::{Scene, SceneDescription};
 
-/// Loads a scene file and builds it for rendering.
+/// Loads a scene file and builds it for rendering; a file without lights
+/// is lit by the white default environment ([`scene::light_scene`]).
 pub fn load_scene(path: &std::path::Path) -> Result<Scene, LoadError> {
-    Ok(Scene::build(scene::load_gltf(path)?))
+    load_scene_lit(path, &scene::EnvironmentChoice::Automatic)
+}
+
+/// [`load_scene`] with the environment `choice` (`--env`).
+pub fn load_scene_lit(path: &std::path::Path, choice: &scene::EnvironmentChoice) -> Result<Scene, LoadError> {
+    let mut desc = scene::load_gltf(path)?;
+    scene::light_scene(&mut desc, choice)?;
+    Ok(Scene::build(desc))
 }

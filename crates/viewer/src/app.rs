@@ -10,6 +10,7 @@ use crate::worker::{Job, PassUpdate, Worker};
 use eframe::egui::{self, Vec2 as EVec2};
 use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, probe_pixel};
+use photonmap::scene::EnvironmentChoice;
 use photonmap::{LoadError, Scene};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -142,7 +143,14 @@ impl ViewerApp {
         let s = &mut self.state;
         match command {
             Command::OpenScene(path) => self.start_loading(path),
-            Command::OpenDefaultScene => s.switch_scene(LoadedScene::default_scene()),
+            Command::OpenDefaultScene => self.open_default_scene(),
+            Command::SetEnvironment(choice) => {
+                s.environment = choice;
+                match s.scene.path.clone() {
+                    Some(path) => self.start_loading(path),
+                    None => self.open_default_scene(),
+                }
+            }
             Command::LoadReference(path) => self.load_reference(path),
             Command::SaveImage(path) => self.save_image(&path),
             Command::CopyCommandLine => {
@@ -189,14 +197,26 @@ impl ViewerApp {
     fn start_loading(&mut self, path: PathBuf) {
         let (tx, rx) = std::sync::mpsc::channel();
         let p = path.clone();
+        let environment = self.state.environment.clone();
         let spawned = std::thread::Builder::new()
             .name("photonmap-load".into())
             .spawn(move || {
-                let _ = tx.send(photonmap::load_scene(&p));
+                let _ = tx.send(photonmap::load_scene_lit(&p, &environment));
             });
         match spawned {
             Ok(_) => self.loading = Some((path, rx)),
             Err(e) => self.state.error = Some(format!("{}: could not start loading: {e}", path.display())),
+        }
+    }
+
+    /// The embedded default scene, lit by the chosen environment.
+    fn open_default_scene(&mut self) {
+        match LoadedScene::default_scene_lit(&self.state.environment) {
+            Ok(scene) => {
+                self.state.switch_scene(scene);
+                self.state.notice = Some(environment_notice(&self.state.environment));
+            }
+            Err(e) => self.state.error = Some(e.to_string()),
         }
     }
 
@@ -211,7 +231,12 @@ impl ViewerApp {
                     path: Some(path.clone()),
                 });
                 self.state.error = None;
-                self.state.notice = Some(format!("Loaded {}", path.display()));
+                let lit = match (&self.state.environment, self.state.scene.scene.default_environment) {
+                    (_, true) => ": it has no light, so a uniform white environment lights it".to_string(),
+                    (EnvironmentChoice::Map { path: env, .. }, _) => format!(", lit by {}", env.display()),
+                    _ => String::new(),
+                };
+                self.state.notice = Some(format!("Loaded {}{lit}", path.display()));
             }
             // The error names the file and the reason; the scene stays.
             Err(e) => self.state.error = Some(e.to_string()),
@@ -361,7 +386,13 @@ impl ViewerApp {
             match ext.as_deref() {
                 Some("gltf" | "glb") => self.apply(Some(ctx), Command::OpenScene(p)),
                 Some("exr") => self.apply(Some(ctx), Command::LoadReference(p)),
-                _ => self.state.error = Some(format!("{}: not a glTF scene (.gltf or .glb)", p.display())),
+                Some("hdr") => self.apply(Some(ctx), Command::SetEnvironment(environment_map(p))),
+                _ => {
+                    self.state.error = Some(format!(
+                        "{}: not a glTF scene (.gltf, .glb), a reference (.exr) or an environment (.hdr)",
+                        p.display()
+                    ))
+                }
             }
         }
     }
@@ -470,4 +501,22 @@ pub fn frame_stats(times: &VecDeque<f32>) -> Option<(f32, f32)> {
     let mean = times.iter().sum::<f32>() / times.len() as f32;
     let max = times.iter().copied().fold(0.0, f32::max);
     Some((mean, max))
+}
+
+/// The status line after the environment of the default scene changed.
+fn environment_notice(choice: &EnvironmentChoice) -> String {
+    match choice {
+        EnvironmentChoice::Map { path, .. } => format!("Environment: {}", path.display()),
+        EnvironmentChoice::Off => "Environment: none".into(),
+        EnvironmentChoice::Automatic => "Environment: automatic (white for a file without lights)".into(),
+    }
+}
+
+/// An environment map at its own radiance, unturned.
+pub fn environment_map(path: PathBuf) -> EnvironmentChoice {
+    EnvironmentChoice::Map {
+        path,
+        strength: 1.0,
+        rotation_deg: 0.0,
+    }
 }

@@ -6,6 +6,7 @@ use crate::camera_control::OrbitCamera;
 use crate::settings::{DisplayConfig, RenderConfig};
 use crate::view::View;
 use photonmap::glam::Vec2;
+use photonmap::scene::EnvironmentChoice;
 use std::path::PathBuf;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -13,6 +14,8 @@ pub enum Command {
     /// Load a scene file in the background (the current one stays until it has).
     OpenScene(PathBuf),
     OpenDefaultScene,
+    /// Light the scene with this environment (the scene is loaded again).
+    SetEnvironment(EnvironmentChoice),
     /// Load a reference image: the render switches to its size and the
     /// scene camera, and relMSE is plotted against time.
     LoadReference(PathBuf),

@@ -10,7 +10,7 @@ use crate::worker::{PassUpdate, PhotonSample};
 use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, PhotonCache, PhotonPass, Probe};
 use photonmap::metrics::compare;
-use photonmap::scene::{Camera, default_scene};
+use photonmap::scene::{Camera, EnvironmentChoice, default_scene};
 use photonmap::{Image, Method, RenderSettings, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -30,6 +30,16 @@ impl LoadedScene {
             scene: Arc::new(Scene::build(default_scene::description())),
             path: None,
         }
+    }
+
+    /// The embedded default scene lit as `environment` says.
+    pub fn default_scene_lit(environment: &EnvironmentChoice) -> Result<LoadedScene, photonmap::LoadError> {
+        let mut desc = default_scene::description();
+        photonmap::scene::light_scene(&mut desc, environment)?;
+        Ok(LoadedScene {
+            scene: Arc::new(Scene::build(desc)),
+            path: None,
+        })
     }
 
     /// Unique per loaded scene.
@@ -209,6 +219,9 @@ pub struct ViewerState {
     pub render: RenderState,
     pub reference: Option<Reference>,
     pub recent: Vec<PathBuf>,
+    /// How scenes are lit from afar (File → Open environment…); kept
+    /// across scene changes.
+    pub environment: EnvironmentChoice,
     pub probe: Option<(Vec2, Probe)>,
     /// The last error (bad file, failed save, invalid settings), shown
     /// until dismissed.
@@ -234,6 +247,7 @@ impl ViewerState {
             render: RenderState::new(),
             reference: None,
             recent: Vec::new(),
+            environment: EnvironmentChoice::Automatic,
             probe: None,
             error: None,
             notice: None,

@@ -63,6 +63,8 @@ pub struct BenchArgs {
     /// Output folder for --suite (CSV and plot per scene, summary.md).
     #[arg(long, default_value = "bench-out")]
     pub out_dir: PathBuf,
+    #[command(flatten)]
+    pub env: super::EnvArgs,
 }
 
 /// Median over the repeats of one (method, budget).
@@ -199,7 +201,7 @@ impl Bench<'_> {
             let seed = self.args.seed + rep as u64;
             let runs = self
                 .pool
-                .install(|| timed_runs(&job.scene, reference, m, &budgets, seed))
+                .install(|| timed_runs(&job.scene, reference, m, &budgets, seed, &self.args.env.choice()))
                 .with_context(|| format!("benchmarking scene {}", job.scene.display()))?;
             for (row, run) in rows.iter_mut().zip(runs) {
                 if let Some(dir) = &self.args.save_images {

@@ -12,6 +12,8 @@ use std::path::PathBuf;
 pub struct InfoArgs {
     /// glTF 2.0 scene (.gltf or .glb). Omit for the embedded default scene.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub env: super::EnvArgs,
 }
 
 /// A material in a few words.
@@ -79,7 +81,7 @@ fn photon_mapping_summary(o: &mut String, scene: &Scene) -> Result<()> {
 
 pub fn run(args: InfoArgs) -> Result<()> {
     let mut o = String::new();
-    let scene = super::load_scene(args.scene.as_deref())?;
+    let scene = super::load_scene(args.scene.as_deref(), &args.env)?;
     let s = &scene.stats;
     outln!(o, "scene: {}", scene.name);
     outln!(o, "triangles: {}", s.triangles);
@@ -99,6 +101,15 @@ pub fn run(args: InfoArgs) -> Result<()> {
         s.spot_lights,
         s.directional_lights
     );
+    if let Some(env) = scene.light_sampler.environment() {
+        let r = scene.bounds.radius().max(1e-3);
+        let what = if scene.default_environment {
+            "uniform white (the file has no light; --env none turns it off)"
+        } else {
+            "map"
+        };
+        outln!(o, "environment: {what}, power into the scene {:.4}", env.power(r));
+    }
     let total = scene.lights.iter().map(|l| l.power(&scene.bounds)).sum::<f32>() + 0.0;
     let emissive_power = scene
         .lights

@@ -10,15 +10,49 @@ pub mod render;
 
 use anyhow::{Context, Result};
 use photonmap::Scene;
-use std::path::Path;
+use photonmap::scene::EnvironmentChoice;
+use std::path::{Path, PathBuf};
 
-/// Loads `path`, or the embedded default scene when `None`; prints the
-/// loader's warnings to stderr.
-pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    let desc = match path {
+/// The environment light flags of `render`, `bench` and `info`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct EnvArgs {
+    /// Environment light: an equirectangular map (.hdr or .exr, linear
+    /// radiance; Mitsuba 3's `envmap` mapping, row 0 straight up, its
+    /// left edge at −Z), or `none` [default: a uniform white environment
+    /// for a file without lights, else none].
+    #[arg(long, value_name = "FILE|none")]
+    pub env: Option<PathBuf>,
+    /// Multiplies the environment map's radiance.
+    #[arg(long, default_value_t = 1.0)]
+    pub env_strength: f32,
+    /// Turns the environment map about +Y by this many degrees
+    /// (counter-clockwise seen from above).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub env_rotate: f32,
+}
+
+impl EnvArgs {
+    pub fn choice(&self) -> EnvironmentChoice {
+        match &self.env {
+            None => EnvironmentChoice::Automatic,
+            Some(p) if p.as_os_str() == "none" => EnvironmentChoice::Off,
+            Some(p) => EnvironmentChoice::Map {
+                path: p.clone(),
+                strength: self.env_strength,
+                rotation_deg: self.env_rotate,
+            },
+        }
+    }
+}
+
+/// Loads `path`, or the embedded default scene when `None`, lit as `env`
+/// says; prints the loader's warnings to stderr.
+pub fn load_scene(path: Option<&Path>, env: &EnvArgs) -> Result<Scene> {
+    let mut desc = match path {
         Some(p) => photonmap::scene::load_gltf(p).with_context(|| format!("loading scene {}", p.display()))?,
         None => photonmap::scene::default_scene::description(),
     };
+    photonmap::scene::light_scene(&mut desc, &env.choice())?;
     let scene = Scene::build(desc);
     for w in &scene.warnings {
         eprintln!(

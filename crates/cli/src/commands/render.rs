@@ -63,6 +63,8 @@ pub enum PresetArg {
 pub struct RenderArgs {
     /// glTF 2.0 scene (.gltf or .glb). Omit to render the embedded default scene.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub env: super::EnvArgs,
     /// Rendering method.
     #[arg(long, value_enum, default_value_t = MethodArg::Ptc)]
     pub method: MethodArg,
@@ -428,7 +430,7 @@ fn print_summary(a: &RenderArgs, output: &RenderOutput) {
 pub fn run(args: RenderArgs) -> Result<()> {
     check_flag_combinations(&args)?;
     let pool = thread_pool(args.threads)?;
-    let mut scene = super::load_scene(args.scene.as_deref())?;
+    let mut scene = super::load_scene(args.scene.as_deref(), &args.env)?;
     // The automatic radii come from what this camera sees.
     scene.camera = camera(&scene, &args)?;
     let settings = render_settings(&scene, &args)?;

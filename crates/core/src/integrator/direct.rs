@@ -59,3 +59,18 @@ pub(crate) fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
 pub(crate) fn bsdf_hit_weight(scene: &Scene, p: Vec3, hit: &SurfaceHit, bsdf_samples: f32, bsdf_pdf: f32) -> f32 {
     power_heuristic(bsdf_samples * bsdf_pdf, light_pdf(scene, p, hit))
 }
+
+/// Radiance from the environment along a ray that left the scene in
+/// direction `dir`: weighted against light sampling when the ray was
+/// sampled from a non-specular vertex (`bsdf_pdf`, `bsdf_samples` samples,
+/// as for an emitter hit), weight 1 after a specular bounce or from the
+/// camera (`None`). Zero without an environment.
+pub(crate) fn environment_radiance(scene: &Scene, dir: Vec3, bsdf_pdf: Option<f32>, bsdf_samples: f32) -> Rgb {
+    let Some(env) = scene.light_sampler.environment() else {
+        return Rgb::ZERO;
+    };
+    let w = bsdf_pdf.map_or(1.0, |pdf| {
+        power_heuristic(bsdf_samples * pdf, scene.light_sampler.environment_pdf(dir))
+    });
+    env.radiance(dir) * w
+}

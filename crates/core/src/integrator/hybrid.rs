@@ -32,7 +32,7 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
-use super::direct::{bsdf_hit_weight, sample_light};
+use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use super::pass_maps::PassMaps;
 use super::path_tracer::{PathTracerSettings, Throughput, continue_path};
 use super::photon_mapper::Scratch;
@@ -184,8 +184,16 @@ pub(super) fn radiance(
     let merging = Merging::new(maps);
     for bounce in 0..=pt.max_bounces {
         let Some(hit) = scene.intersect(&ray) else {
+            // Environment caustics are the path tracer's alone (their
+            // photons record no density, so they merge with weight 0);
+            // after a specular bounce `prev` is None and the weight is 1.
+            let le = environment_radiance(scene, ray.dir, prev.map(|(_, pdf)| pdf), 1.0);
+            *c.get_mut(component(split.first_specular, bounce, Kind::Emission)) += throughput.beta * le;
             break;
         };
+        if let Some(t) = scene.volume_transmittance(&ray, &hit) {
+            throughput.beta *= t;
+        }
         if hit.light.is_some() {
             let le = scene.emitted(&hit, -ray.dir);
             if le.max_element() > 0.0 {

@@ -2,7 +2,7 @@
 //! multiple importance sampling (power heuristic) against BSDF sampling,
 //! Russian roulette. Independent of the photon mapper so it can check it.
 
-use super::direct::{bsdf_hit_weight, sample_light};
+use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use crate::Rgb;
 use crate::geometry::Ray;
 use crate::rng::Rng;
@@ -95,8 +95,12 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
     let mut prev: Option<(crate::glam::Vec3, f32)> = None;
     for bounce in 0..=settings.max_bounces {
         let Some(hit) = scene.intersect(&ray) else {
+            l += throughput.beta * environment_radiance(scene, ray.dir, prev.map(|(_, pdf)| pdf), 1.0);
             break;
         };
+        if let Some(t) = scene.volume_transmittance(&ray, &hit) {
+            throughput.beta *= t;
+        }
         if hit.light.is_some() {
             let le = scene.emitted(&hit, -ray.dir);
             if le.max_element() > 0.0 {

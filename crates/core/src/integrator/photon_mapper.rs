@@ -21,7 +21,7 @@
 //! at a fixed radius's bias.
 
 use super::components::Components;
-use super::direct::{bsdf_hit_weight, sample_light};
+use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use super::image_pass::render_image;
 use super::pass_maps::PassMaps;
 use super::specular_chain::{self, ChainEnd};
@@ -33,6 +33,7 @@ use crate::photon::PhotonSettings;
 use crate::rng::Rng;
 use crate::scene::{Camera, Scene, ShadedHit};
 use crate::spatial::{KnnHeap, Neighbor};
+use std::cell::Cell;
 use std::f32::consts::PI;
 
 /// Settings of the photon mapper. Radii in world units; `None` = automatic.
@@ -198,9 +199,17 @@ fn gather(
     }
     let n_gather = s.gather_rays as f32;
     let w = beta * smp.weight / n_gather;
-    let end = specular_chain::follow(scene, x.spawn(wi), rng, s.chain_limits(), |_, _, _| {});
+    // The environment seen directly is the BSDF half of the direct-light
+    // MIS, like an emitter hit; through a chain it is the caustic map's.
+    let mut sky = Rgb::ZERO;
+    let on_escape = |dir, _, depth| {
+        if depth == 0 {
+            sky = w * environment_radiance(scene, dir, Some(smp.pdf), n_gather);
+        }
+    };
+    let end = specular_chain::follow_to_sky(scene, x.spawn(wi), rng, s.chain_limits(), |_, _, _| {}, on_escape);
     let Some(ChainEnd { at, beta: chain, depth }) = end else {
-        return Some((Rgb::ZERO, Rgb::ZERO));
+        return Some((Rgb::ZERO, sky));
     };
     let indirect = w * (chain * gather_radiance(maps, &at, scratch));
     // Emitters reached through a specular chain are the caustic map's;
@@ -256,14 +265,16 @@ fn camera_sample(
     scratch: &mut Scratch,
 ) -> Components {
     let mut c = Components::default();
-    let end = specular_chain::follow(scene, ray, rng, s.chain_limits(), |at, beta, depth| {
-        let le = beta * scene.emitted(&at.hit, at.wo);
-        if depth > 0 {
-            c.specular_chain += le;
-        } else {
-            c.emitted += le;
-        }
-    });
+    // Light seen directly (depth 0) and through mirrors and glass.
+    let (seen, through_chain) = (Cell::new(Rgb::ZERO), Cell::new(Rgb::ZERO));
+    let add = |le: Rgb, depth: u32| {
+        let sum = if depth > 0 { &through_chain } else { &seen };
+        sum.set(sum.get() + le);
+    };
+    let on_hit = |at: &ShadedHit, beta: Rgb, depth| add(beta * scene.emitted(&at.hit, at.wo), depth);
+    let on_escape = |dir, beta: Rgb, depth| add(beta * environment_radiance(scene, dir, None, 1.0), depth);
+    let end = specular_chain::follow_to_sky(scene, ray, rng, s.chain_limits(), on_hit, on_escape);
+    (c.emitted, c.specular_chain) = (seen.get(), through_chain.get());
     if let Some(ChainEnd { at, beta, depth }) = end {
         let lit = shade_diffuse(scene, maps, s, &at, beta, rng, scratch);
         if depth > 0 {

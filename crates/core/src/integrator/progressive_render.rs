@@ -384,7 +384,10 @@ impl<'s> ProgressiveRender<'s> {
             // The radii come from the scene's own camera, so they are the
             // same wherever a viewer looks.
             let radii = initial_radii(scene, pm, s.seed, (s.width, s.height), &traced);
-            let gathering_skipped = traced.no_indirect_light();
+            // Under an environment the gather rays also carry the BSDF
+            // half of its direct light (light sampling alone is noisy for
+            // light from every direction): keep them.
+            let gathering_skipped = traced.no_indirect_light() && scene.light_sampler.environment().is_none();
             PhotonCache {
                 key: CacheKey::new(scene, s),
                 radii,

@@ -8,6 +8,7 @@ use crate::Rgb;
 use crate::geometry::Ray;
 use crate::rng::Rng;
 use crate::scene::{Scene, ShadedHit};
+use glam::Vec3;
 
 /// How far chains go and what counts as specular.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,14 +34,34 @@ pub(crate) struct ChainEnd {
 /// chain is longer than `limits.max_depth`.
 pub(crate) fn follow(
     scene: &Scene,
+    ray: Ray,
+    rng: &mut Rng,
+    limits: ChainLimits,
+    on_hit: impl FnMut(&ShadedHit, Rgb, u32),
+) -> Option<ChainEnd> {
+    follow_to_sky(scene, ray, rng, limits, on_hit, |_, _, _| {})
+}
+
+/// [`follow`], and `on_escape(dir, beta, depth)` when the ray leaves the
+/// scene along `dir` after `depth` specular bounces (the environment).
+pub(crate) fn follow_to_sky(
+    scene: &Scene,
     mut ray: Ray,
     rng: &mut Rng,
     limits: ChainLimits,
     mut on_hit: impl FnMut(&ShadedHit, Rgb, u32),
+    mut on_escape: impl FnMut(Vec3, Rgb, u32),
 ) -> Option<ChainEnd> {
     let mut beta = Rgb::ONE;
     for depth in 0..=limits.max_depth {
-        let at = ShadedHit::new(scene, scene.intersect(&ray)?, -ray.dir);
+        let Some(hit) = scene.intersect(&ray) else {
+            on_escape(ray.dir, beta, depth);
+            return None;
+        };
+        if let Some(t) = scene.volume_transmittance(&ray, &hit) {
+            beta *= t;
+        }
+        let at = ShadedHit::new(scene, hit, -ray.dir);
         on_hit(&at, beta, depth);
         if !at.bsdf.is_specular_for(limits.glossy_threshold) {
             return Some(ChainEnd { at, beta, depth });

@@ -55,6 +55,10 @@ pub struct Material {
     pub normal_texture: Option<TextureRef>,
     /// `normalTexture.scale`: the map's x and y are scaled by it.
     pub normal_scale: f32,
+    /// `KHR_materials_volume`: the absorption coefficient σ per unit length
+    /// inside a glass solid (`−ln(attenuationColor) / attenuationDistance`
+    /// per channel); `None` for clear glass.
+    pub absorption: Option<Rgb>,
 }
 
 /// glTF `alphaMode`: what the coverage (alpha) of a surface means.
@@ -91,6 +95,7 @@ impl Default for Material {
             alpha_mode: AlphaMode::Opaque,
             normal_texture: None,
             normal_scale: 1.0,
+            absorption: None,
         }
     }
 }
@@ -152,6 +157,19 @@ pub struct ShadingParams {
     pub base_color: Rgb,
     pub metallic: f32,
     pub roughness: f32,
+}
+
+/// σ = −ln(colour) / distance per channel: white light travelling
+/// `distance` inside the medium comes out as `colour`. `None` where nothing
+/// is absorbed (a white colour or an infinite distance) or a value is not
+/// usable.
+pub fn absorption_coefficient(color: Rgb, distance: f32) -> Option<Rgb> {
+    if !(distance.is_finite() && distance > 0.0 && color.is_finite()) {
+        return None;
+    }
+    let c = color.clamp(Rgb::splat(1e-6), Rgb::ONE);
+    let sigma = -c.map(f32::ln) / distance;
+    (sigma.max_element() > 0.0).then_some(sigma)
 }
 
 impl Material {
@@ -332,5 +350,16 @@ mod tests {
             Vec2::new(0.3, 0.7)
         ));
         assert!(UvTransform::new([f32::NAN, 0.0], 0.0, [1.0, 1.0]).is_none());
+    }
+
+    #[test]
+    fn absorption_makes_white_light_the_attenuation_colour_at_the_attenuation_distance() {
+        let c = Rgb::new(0.8, 0.5, 0.1);
+        let sigma = absorption_coefficient(c, 2.0).unwrap();
+        let through = (-sigma * 2.0).map(f32::exp);
+        assert!((through - c).abs().max_element() < 1e-6, "{through}");
+        assert_eq!(absorption_coefficient(Rgb::ONE, 2.0), None);
+        assert_eq!(absorption_coefficient(c, f32::INFINITY), None);
+        assert_eq!(absorption_coefficient(c, 0.0), None);
     }
 }

@@ -14,7 +14,9 @@
 //! Flux: `Φ = L_e cos θ / (N · p_light · p(x) · p(ω))` at emission,
 //! `Φ ← Φ · f |cos θ| / p(ω)` per bounce, then Russian roulette with
 //! `q = max(Φ_new) / max(Φ_old)` (capped at 1), dividing by `q`: the
-//! photon's largest channel never grows and stays constant while it lives.
+//! photon's largest channel never grows and stays constant while it lives,
+//! except through absorbing glass, where it falls by the Beer–Lambert
+//! transmittance of its way inside (`Scene::volume_transmittance`).
 //! Refraction leaves flux unchanged (no η² factor: flux, not radiance).
 
 use super::record::Photon;
@@ -184,6 +186,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
             cos_outer,
         } => e.spot(position, direction, intensity, (cos_inner, cos_outer), rng),
         Light::Directional { direction, irradiance } => e.directional(direction, irradiance, rng),
+        Light::Environment => e.environment(rng),
     }
 }
 
@@ -301,6 +304,20 @@ impl EmitFrom<'_> {
     }
 }
 
+impl EmitFrom<'_> {
+    /// A direction from the environment by its sampling density, then a
+    /// directional light of irradiance `L(ω)/p(ω)` along it: a disc over
+    /// the scene (aimed: over the specular objects). The photons record
+    /// no emission density (0): ptc leaves environment caustics to the
+    /// path tracer, which finds them with weight 1.
+    fn environment(&self, rng: &mut Rng) -> Option<Emission> {
+        let env = self.scene.light_sampler.environment()?;
+        let (d, pdf) = env.sample(rng.uniform(), rng.uniform2())?;
+        let e = self.directional(-d, env.radiance(d) / pdf, rng)?;
+        Some(Emission { density: 0.0, ..e })
+    }
+}
+
 /// A point on the specular objects' discs projected along a directional
 /// light (in `frame`'s plane through `centre`), picked by disc area, with
 /// its mixture density: (πr²/total)·1/(πr²) for every disc containing it.
@@ -351,6 +368,10 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         let Some(hit) = scene.intersect(&ray) else {
             return;
         };
+        if let Some(t) = scene.volume_transmittance(&ray, &hit) {
+            // Absorbed on the way through glass: the flux only falls.
+            flux *= t;
+        }
         let wo = -ray.dir;
         let bsdf = scene.bsdf(&hit);
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());

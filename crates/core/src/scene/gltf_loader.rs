@@ -6,7 +6,7 @@
 use super::{Camera, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
 use crate::Rgb;
 use crate::error::LoadError;
-use crate::material::{AlphaMode, Material, TextureRef, UvTransform};
+use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
 use std::collections::HashMap;
@@ -19,8 +19,8 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_specular",
     "KHR_materials_emissive_strength",
-    // Glass is a closed solid without absorption, which is what we render;
-    // attenuation (absorption) is warned about per material.
+    // Glass is a closed solid; its attenuation is Beer–Lambert absorption
+    // inside it (`Scene::volume_transmittance`).
     "KHR_materials_volume",
     "KHR_texture_transform",
 ];
@@ -369,6 +369,15 @@ fn image_size_from_extras(extras: &gltf::json::Extras) -> Option<(u32, u32)> {
     (w > 0 && h > 0 && w <= 1 << 15 && h <= 1 << 15).then_some((w as u32, h as u32))
 }
 
+/// One primitive's vertex attributes, object space.
+struct Vertices {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    uvs1: Option<Vec<Vec2>>,
+    colors: Option<Vec<Vec4>>,
+}
+
 /// A `KHR_texture_transform` as read: offset, rotation, scale, UV set.
 type TransformJson = ([f32; 2], f32, [f32; 2], Option<u32>);
 
@@ -429,12 +438,15 @@ impl Loader<'_> {
             let c = s.specular_color_factor();
             mat.specular_color = Rgb::new(c[0], c[1], c[2]);
         }
-        if let Some(v) = m.volume()
-            && v.attenuation_distance().is_finite()
-        {
-            self.desc
-                .warnings
-                .push(format!("{label}: volume attenuation ignored (glass is clear)"));
+        if let Some(v) = m.volume() {
+            let c = v.attenuation_color();
+            mat.absorption = absorption_coefficient(Rgb::new(c[0], c[1], c[2]), v.attenuation_distance());
+            if mat.absorption.is_some() && !mat.is_transmissive() {
+                self.desc
+                    .warnings
+                    .push(format!("{label}: volume attenuation of an opaque material ignored"));
+                mat.absorption = None;
+            }
         }
         let e = m.emissive_factor();
         let strength = m.emissive_strength().unwrap_or(1.0);
@@ -741,45 +753,18 @@ impl Loader<'_> {
         }
         let buffers = self.buffers;
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
-        let positions = self.positions(prim, &reader, label)?;
-        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
-        let normals = match normals {
-            Some(n) if n.len() == positions.len() => Some(n),
-            Some(_) => {
-                self.desc
-                    .warnings
-                    .push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
-                None
-            }
-            None => None,
-        };
-        let n = positions.len();
-        let uv_set = |set| {
-            reader
-                .read_tex_coords(set)
-                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
-                .filter(|t| t.len() == n)
-        };
-        let (uvs, uvs1) = (uv_set(0), uv_set(1));
-        let colors: Option<Vec<Vec4>> = reader
-            .read_colors(0)
-            .map(|c| {
-                c.into_rgba_f32()
-                    .map(|v| unit_color(Vec4::from_array(v)))
-                    .collect::<Vec<_>>()
-            })
-            .filter(|c| c.len() == n);
+        let v = self.vertices(prim, &reader, label)?;
         let indices: Vec<u32> = match reader.read_indices() {
             Some(it) => it.into_u32().collect(),
             None if prim.indices().is_some() => {
                 return Err(self.invalid(format!("{label}: index accessor lies outside its buffer")));
             }
-            None => (0..positions.len() as u32).collect(),
+            None => (0..v.positions.len() as u32).collect(),
         };
-        if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+        if let Some(&bad) = indices.iter().find(|&&i| i as usize >= v.positions.len()) {
             return Err(self.invalid(format!(
                 "{label}: vertex index {bad} out of range ({} vertices)",
-                positions.len()
+                v.positions.len()
             )));
         }
         let material = match prim.material().index() {
@@ -788,28 +773,91 @@ impl Loader<'_> {
         };
         self.instances += 1;
         let tris = triangle_indices(mode, &indices);
-        let tangents = if self
+        let normal_mapped = self
             .desc
             .materials
             .get(material as usize)
-            .is_some_and(|m| m.normal_texture.is_some())
-        {
-            self.corner_tangents(&reader, (&positions, normals.as_deref(), uvs.as_deref()), &tris, label)
+            .is_some_and(|m| m.normal_texture.is_some());
+        let tangents = if normal_mapped {
+            let attributes = (&v.positions[..], v.normals.as_deref(), v.uvs.as_deref());
+            self.corner_tangents(&reader, attributes, &tris, label)
         } else {
             None
         };
+        self.push_triangles(&v, world, tris, tangents, material);
+        Ok(())
+    }
+
+    /// A primitive's vertex attributes (object space); an attribute whose
+    /// count differs from POSITION's is dropped.
+    fn vertices<'a, 's, F>(
+        &mut self,
+        prim: &gltf::Primitive,
+        reader: &gltf::mesh::Reader<'a, 's, F>,
+        label: &str,
+    ) -> Result<Vertices, LoadError>
+    where
+        F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+    {
+        let positions = self.positions(prim, reader, label)?;
+        let n = positions.len();
+        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
+        let normals = match normals {
+            Some(ns) if ns.len() == n => Some(ns),
+            Some(_) => {
+                self.desc
+                    .warnings
+                    .push(format!("{label}: NORMAL count differs from POSITION, normals computed"));
+                None
+            }
+            None => None,
+        };
+        let uv_set = |set| {
+            reader
+                .read_tex_coords(set)
+                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
+                .filter(|t| t.len() == n)
+        };
+        let colors: Option<Vec<Vec4>> = reader
+            .read_colors(0)
+            .map(|c| {
+                c.into_rgba_f32()
+                    .map(|v| unit_color(Vec4::from_array(v)))
+                    .collect::<Vec<_>>()
+            })
+            .filter(|c| c.len() == n);
+        Ok(Vertices {
+            positions,
+            normals,
+            uvs: uv_set(0),
+            uvs1: uv_set(1),
+            colors,
+        })
+    }
+
+    /// Appends `tris` of `v` to the scene, moved to world space by `world`.
+    fn push_triangles(
+        &mut self,
+        v: &Vertices,
+        world: Mat4,
+        tris: Vec<[u32; 3]>,
+        tangents: Option<Vec<[Vec4; 3]>>,
+        material: u32,
+    ) {
         let linear = Mat3::from_mat4(world);
         let normal_matrix = linear.inverse().transpose();
         let flip = linear.determinant() < 0.0;
-        let world_pos: Vec<Vec3> = positions.iter().map(|&p| world.transform_point3(p)).collect();
-        let world_n: Option<Vec<Vec3>> =
-            normals.map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
+        let world_pos: Vec<Vec3> = v.positions.iter().map(|&p| world.transform_point3(p)).collect();
+        let world_n: Option<Vec<Vec3>> = v
+            .normals
+            .as_ref()
+            .map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
         // Tangents are directions on the surface (transformed as vectors);
         // a mirroring transform flips the bitangent's handedness.
-        let world_tangent = |v: Vec4| {
-            (linear * v.truncate())
+        let world_tangent = |t: Vec4| {
+            (linear * t.truncate())
                 .normalize_or_zero()
-                .extend(if flip { -v.w } else { v.w })
+                .extend(if flip { -t.w } else { t.w })
         };
         for (k, mut t) in tris.into_iter().enumerate() {
             let mut tangent = tangents.as_ref().map(|ts| ts[k].map(world_tangent));
@@ -823,15 +871,14 @@ impl Loader<'_> {
             self.desc.triangles.push(TriangleDesc {
                 positions: idx.map(|i| world_pos[i]),
                 normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
-                uvs: uvs.as_ref().map(|u| idx.map(|i| u[i])),
+                uvs: v.uvs.as_ref().map(|u| idx.map(|i| u[i])),
                 tangents: tangent,
-                uvs1: uvs1.as_ref().map(|u| idx.map(|i| u[i])),
-                colors: colors.as_ref().map(|c| idx.map(|i| c[i])),
+                uvs1: v.uvs1.as_ref().map(|u| idx.map(|i| u[i])),
+                colors: v.colors.as_ref().map(|c| idx.map(|i| c[i])),
                 material,
                 instance: self.instances,
             });
         }
-        Ok(())
     }
 
     /// Object-space tangents at each corner of `tris` for a normal-mapped

@@ -1,6 +1,6 @@
 //! Lights and the power-proportional light sampler.
 
-use super::{Accel, Bounds, PunctualLight};
+use super::{Accel, Bounds, Environment, PunctualLight};
 use crate::Rgb;
 use crate::color::luminance;
 use crate::sampling::{AliasTable, uniform_triangle};
@@ -33,6 +33,8 @@ pub enum Light {
         direction: Vec3,
         irradiance: Rgb,
     },
+    /// The environment map (one per scene, held by the [`LightSampler`]).
+    Environment,
 }
 
 impl Light {
@@ -65,7 +67,7 @@ impl Light {
 
     /// True for lights with no area (point, spot, directional).
     pub fn is_delta(&self) -> bool {
-        !matches!(self, Light::Triangle { .. })
+        !matches!(self, Light::Triangle { .. } | Light::Environment)
     }
 
     /// Total emitted power (luminance), for choosing lights in proportion.
@@ -83,6 +85,8 @@ impl Light {
                 let r = scene_bounds.radius();
                 PI * r * r * luminance(irradiance)
             }
+            // Weighed by the sampler, which holds the map.
+            Light::Environment => 0.0,
         }
     }
 }
@@ -122,16 +126,56 @@ pub struct LightSampler {
     table: AliasTable,
     scene_radius: f32,
     scene_center: Vec3,
+    /// The environment map and its index in the light list.
+    environment: Option<(usize, Environment)>,
 }
 
 impl LightSampler {
-    pub fn new(lights: &[Light], _accel: &Accel, bounds: &Bounds) -> Self {
-        let powers: Vec<f32> = lights.iter().map(|l| l.power(bounds)).collect();
+    pub fn new(lights: &[Light], accel: &Accel, bounds: &Bounds) -> Self {
+        Self::with_environment(lights, accel, bounds, None)
+    }
+
+    /// A sampler whose `Light::Environment` (if listed) is `environment`,
+    /// weighed by the power it sends into the scene's bounding sphere.
+    pub fn with_environment(
+        lights: &[Light],
+        _accel: &Accel,
+        bounds: &Bounds,
+        environment: Option<Environment>,
+    ) -> Self {
+        let scene_radius = bounds.radius().max(1e-3);
+        let powers: Vec<f32> = lights
+            .iter()
+            .map(|l| match l {
+                Light::Environment => environment.as_ref().map_or(0.0, |e| e.power(scene_radius)),
+                l => l.power(bounds),
+            })
+            .collect();
+        let index = lights.iter().position(|l| matches!(l, Light::Environment));
         LightSampler {
             table: AliasTable::new(&powers),
-            scene_radius: bounds.radius().max(1e-3),
+            scene_radius,
             scene_center: if bounds.is_empty() { Vec3::ZERO } else { bounds.center() },
+            environment: index.zip(environment),
         }
+    }
+
+    /// The environment map, if the scene has one.
+    pub fn environment(&self) -> Option<&Environment> {
+        self.environment.as_ref().map(|(_, e)| e)
+    }
+
+    /// Solid-angle density with which `sample_li` picks direction `d` on
+    /// the environment (light choice included), for MIS of escaped rays.
+    pub fn environment_pdf(&self, d: Vec3) -> f32 {
+        self.environment.as_ref().map_or(0.0, |(i, e)| self.pmf(*i) * e.pdf(d))
+    }
+
+    /// A point beyond the scene from `p` along `wi` (for shadow rays
+    /// towards lights at infinity).
+    fn far_point(&self, p: Vec3, wi: Vec3) -> Vec3 {
+        let far = (p - self.scene_center).length() + 2.0 * self.scene_radius;
+        p + wi * far
     }
 
     pub fn is_empty(&self) -> bool {
@@ -154,29 +198,9 @@ impl LightSampler {
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
     pub fn sample_li(&self, lights: &[Light], accel: &Accel, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
-        let (i, pmf, _) = self.choose(u_light)?;
+        let (i, pmf, rest) = self.choose(u_light)?;
         let s = match lights[i] {
-            Light::Triangle { prim, le, area } => {
-                let b = uniform_triangle(u);
-                let q = accel.point(prim, b.x, b.y);
-                let n = accel.geometric_normal(prim);
-                let d = q - p;
-                let dist2 = d.length_squared();
-                let wi = d.try_normalize()?;
-                let cos_l = -wi.dot(n);
-                if cos_l <= 0.0 || area <= 0.0 {
-                    return None;
-                }
-                LightSample {
-                    light: i,
-                    wi,
-                    p_light: q,
-                    n_light: n,
-                    li: le,
-                    pdf: pmf * dist2 / (cos_l * area),
-                    is_delta: false,
-                }
-            }
+            Light::Triangle { prim, le, area } => self.sample_triangle(accel, (i, pmf), (prim, le, area), p, u)?,
             Light::Point { position, intensity } => {
                 let d = position - p;
                 let wi = d.try_normalize()?;
@@ -215,19 +239,62 @@ impl LightSampler {
             }
             Light::Directional { direction, irradiance } => {
                 let wi = -direction;
-                let far = (p - self.scene_center).length() + 2.0 * self.scene_radius;
                 LightSample {
                     light: i,
                     wi,
-                    p_light: p + wi * far,
+                    p_light: self.far_point(p, wi),
                     n_light: Vec3::ZERO,
                     li: irradiance,
                     pdf: pmf,
                     is_delta: true,
                 }
             }
+            Light::Environment => {
+                let env = &self.environment.as_ref()?.1;
+                let (wi, pdf) = env.sample(rest, u)?;
+                LightSample {
+                    light: i,
+                    wi,
+                    p_light: self.far_point(p, wi),
+                    n_light: Vec3::ZERO,
+                    li: env.radiance(wi),
+                    pdf: pmf * pdf,
+                    is_delta: false,
+                }
+            }
         };
         (s.pdf > 0.0 && s.pdf.is_finite() && s.li.max_element() > 0.0).then_some(s)
+    }
+
+    /// A uniform point on emissive triangle `prim` seen from `p` (light
+    /// `i`, chosen with probability `pmf`).
+    fn sample_triangle(
+        &self,
+        accel: &Accel,
+        (i, pmf): (usize, f32),
+        (prim, le, area): (u32, Rgb, f32),
+        p: Vec3,
+        u: Vec2,
+    ) -> Option<LightSample> {
+        let b = uniform_triangle(u);
+        let q = accel.point(prim, b.x, b.y);
+        let n = accel.geometric_normal(prim);
+        let d = q - p;
+        let dist2 = d.length_squared();
+        let wi = d.try_normalize()?;
+        let cos_l = -wi.dot(n);
+        if cos_l <= 0.0 || area <= 0.0 {
+            return None;
+        }
+        Some(LightSample {
+            light: i,
+            wi,
+            p_light: q,
+            n_light: n,
+            li: le,
+            pdf: pmf * dist2 / (cos_l * area),
+            is_delta: false,
+        })
     }
 
     /// Solid-angle pdf with which `sample_li` from `p` picks the point `q`

@@ -4,6 +4,7 @@
 mod accel;
 mod camera;
 pub mod default_scene;
+mod environment;
 mod gltf_loader;
 mod light;
 mod shading;
@@ -12,6 +13,10 @@ mod texture;
 
 pub use accel::{Accel, Hit};
 pub use camera::Camera;
+pub use environment::{
+    DEFAULT_ENVIRONMENT, Environment, EnvironmentChoice, EnvironmentError, environment_bytes, light_scene,
+    load_environment,
+};
 pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
@@ -133,6 +138,12 @@ pub struct SceneDescription {
     pub image_size: Option<(u32, u32)>,
     /// Messages worth showing the user (ignored extensions, dropped data).
     pub warnings: Vec<String>,
+    /// Light from infinitely far away (`--env`, or the white default of a
+    /// file without lights, [`light_scene`]); not part of glTF.
+    pub environment: Option<Environment>,
+    /// True when `environment` is the white default of a file without
+    /// lights (front ends say so).
+    pub default_environment: bool,
 }
 
 /// The triangles worth tracing: degenerate and non-finite ones are dropped
@@ -247,6 +258,36 @@ fn triangle_shading(
         });
     }
     (shading, lights)
+}
+
+/// The file's named cameras, or the one the scene renders with.
+fn named_cameras(cameras: Vec<(String, Camera)>, camera: Camera) -> Vec<(String, Camera)> {
+    if cameras.is_empty() {
+        vec![("scene camera".to_string(), camera)]
+    } else {
+        cameras
+    }
+}
+
+/// The box around `triangles`.
+fn bounds_of(triangles: &[TriangleDesc]) -> Bounds {
+    let mut bounds = Bounds::EMPTY;
+    for p in triangles.iter().flat_map(|t| t.positions) {
+        bounds.grow(p);
+    }
+    bounds
+}
+
+/// Appends the file's punctual lights, counted in `stats`.
+fn add_punctual_lights(lights: &mut Vec<Light>, punctual: Vec<PunctualLight>, stats: &mut SceneStats) {
+    for p in punctual {
+        match p {
+            PunctualLight::Point { .. } => stats.point_lights += 1,
+            PunctualLight::Spot { .. } => stats.spot_lights += 1,
+            PunctualLight::Directional { .. } => stats.directional_lights += 1,
+        }
+        lights.push(Light::from_punctual(p));
+    }
 }
 
 /// A vertex attribute at barycentrics `(b1, b2)`.
@@ -365,6 +406,10 @@ pub struct Scene {
     pub specular_bounds: Vec<Sphere>,
     /// Some material is alpha-masked or blended: ray queries test coverage.
     alpha_tested: bool,
+    /// Some glass absorbs (`volume_transmittance`).
+    absorbing: bool,
+    /// Lit by the white default environment (the file has no light).
+    pub default_environment: bool,
     /// Per BVH slot, each empty when no triangle has it: corner tangents
     /// (normal maps), the second UV set, vertex colours.
     tangents: Vec<[Vec4; 3]>,
@@ -414,18 +459,15 @@ impl Scene {
             mut cameras,
             image_size,
             mut warnings,
+            environment,
+            default_environment,
         } = desc;
         if materials.is_empty() {
             materials.push(Material::default());
         }
         let mut stats = SceneStats::default();
         let mut kept = valid_triangles(triangles, materials.len(), &mut stats, &mut warnings);
-        let mut bounds = Bounds::EMPTY;
-        for t in &kept {
-            for p in t.positions {
-                bounds.grow(p);
-            }
-        }
+        let mut bounds = bounds_of(&kept);
         let mut camera = camera;
         let mut punctual = punctual;
         let shift = recentring_shift(&bounds);
@@ -447,20 +489,18 @@ impl Scene {
         let tangents = slot_table(&order, &kept, |t| t.tangents, [Vec4::ZERO; 3]);
         let uvs1 = slot_table(&order, &kept, |t| t.uvs1, [Vec2::ZERO; 3]);
         let colors = slot_table(&order, &kept, |t| t.colors, [Vec4::ONE; 3]);
-        for p in punctual {
-            match p {
-                PunctualLight::Point { .. } => stats.point_lights += 1,
-                PunctualLight::Spot { .. } => stats.spot_lights += 1,
-                PunctualLight::Directional { .. } => stats.directional_lights += 1,
-            }
-            lights.push(Light::from_punctual(p));
-        }
+        add_punctual_lights(&mut lights, punctual, &mut stats);
         stats.triangles = shading.len();
         let specular_bounds = specular_object_bounds(&kept, &materials);
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
-        let light_sampler = LightSampler::new(&lights, &accel, &bounds);
+        let environment = environment.filter(|e| !e.is_black());
+        if environment.is_some() {
+            lights.push(Light::Environment);
+        }
+        let light_sampler = LightSampler::with_environment(&lights, &accel, &bounds, environment);
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let alpha_tested = materials.iter().any(Material::is_alpha_tested);
+        let absorbing = materials.iter().any(|m| m.absorption.is_some());
         Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name,
@@ -471,17 +511,15 @@ impl Scene {
             lights,
             light_sampler,
             camera,
-            cameras: if cameras.is_empty() {
-                vec![("scene camera".to_string(), camera)]
-            } else {
-                cameras
-            },
+            cameras: named_cameras(cameras, camera),
             bounds,
             image_size,
             warnings,
             stats,
             specular_bounds,
             alpha_tested,
+            absorbing,
+            default_environment,
             tangents,
             uvs1,
             colors,
@@ -508,6 +546,26 @@ impl Scene {
         } else {
             self.accel.occluded(origin, dir, t_max)
         }
+    }
+
+    /// Beer–Lambert transmittance `exp(−σ·d)` of the segment `ray`
+    /// travelled to `hit` when it ran inside an absorbing glass solid
+    /// (`KHR_materials_volume`): `hit` is then on the solid's back face
+    /// (a closed mesh with outward normals, as glTF requires). `None` for
+    /// every other segment, and at once in a scene without absorption.
+    /// Every tracer applies it after its intersection (camera, gather and
+    /// photon paths), so coloured glass tints what is seen through it and
+    /// the caustics it casts.
+    pub fn volume_transmittance(&self, ray: &crate::geometry::Ray, hit: &SurfaceHit) -> Option<Rgb> {
+        if !self.absorbing {
+            return None;
+        }
+        let sigma = self.material(hit).absorption?;
+        if ray.dir.dot(hit.n_geo) <= 0.0 {
+            return None;
+        }
+        let distance = hit.t * ray.dir.length();
+        Some((-sigma * distance).map(f32::exp))
     }
 
     /// Whether a ray query finds the surface of BVH slot `slot` at

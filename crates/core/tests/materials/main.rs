@@ -1,7 +1,8 @@
 //! Materials as glTF files author them: alpha masks and blending, normal
-//! maps, vertex colours and the second UV set (one test binary: each
+//! maps, vertex colours and the second UV set, absorbing glass (one test binary: each
 //! binary links the whole library).
 
+mod absorption;
 mod alpha;
 mod normal_map;
 mod vertex_attributes;

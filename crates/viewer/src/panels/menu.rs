@@ -32,6 +32,18 @@ fn file_menu(ui: &mut egui::Ui, state: &ViewerState, out: &mut Vec<Command>) {
         ui.close();
     }
     ui.separator();
+    if ui.button("Open environment…").clicked() {
+        let p = rfd::FileDialog::new()
+            .add_filter("Environment map (equirectangular)", &["hdr", "exr"])
+            .pick_file();
+        out.extend(p.map(|p| Command::SetEnvironment(crate::app::environment_map(p))));
+        ui.close();
+    }
+    if ui.button("No environment").clicked() {
+        out.push(Command::SetEnvironment(photonmap::scene::EnvironmentChoice::Off));
+        ui.close();
+    }
+    ui.separator();
     if ui.button("Load reference (EXR)…").clicked() {
         let p = rfd::FileDialog::new()
             .add_filter("Reference image", &["exr", "png"])

@@ -1,0 +1,212 @@
+//! Environment light. The white furnace: a convex diffuse object of albedo
+//! ρ under a uniform environment of radiance L reflects exactly ρ·L from
+//! every point (it sees the environment alone, once), so every pixel that
+//! sees only the object must render ρ·L, with every method.
+
+use photonmap::glam::{Vec2, Vec3};
+use photonmap::material::Material;
+use photonmap::scene::{Camera, Environment, SceneDescription, TriangleDesc};
+use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Rgb, Scene};
+
+/// A unit icosphere subdivided `levels` times, flat-shaded (geometric and
+/// shading normals agree, so nothing is lost at the facets).
+fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let v: Vec<Vec3> = [
+        (-1., t, 0.),
+        (1., t, 0.),
+        (-1., -t, 0.),
+        (1., -t, 0.),
+        (0., -1., t),
+        (0., 1., t),
+        (0., -1., -t),
+        (0., 1., -t),
+        (t, 0., -1.),
+        (t, 0., 1.),
+        (-t, 0., -1.),
+        (-t, 0., 1.),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let faces = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| v[i])).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = ((a + b).normalize(), (b + c).normalize(), (c + a).normalize());
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris
+}
+
+const ALBEDO: f32 = 0.6;
+const SIZE: (u32, u32) = (12, 12);
+
+fn furnace_scene(radiance: Rgb) -> Scene {
+    let triangles = icosphere(3)
+        .into_iter()
+        .map(|positions| TriangleDesc {
+            positions,
+            normals: None,
+            uvs: None,
+            tangents: None,
+            uvs1: None,
+            colors: None,
+            material: 0,
+            instance: 0,
+        })
+        .collect();
+    Scene::build(SceneDescription {
+        triangles,
+        materials: vec![Material {
+            base_color: Rgb::splat(ALBEDO),
+            metallic: 0.0,
+            specular: 0.0,
+            ..Material::default()
+        }],
+        camera: Some(Camera::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 0.45)),
+        environment: Some(Environment::uniform(radiance)),
+        ..Default::default()
+    })
+}
+
+/// Pixels whose corners and centre all see the sphere.
+fn sphere_pixels(scene: &Scene) -> Vec<usize> {
+    let (w, h) = SIZE;
+    (0..(w * h) as usize)
+        .filter(|&i| {
+            let (x, y) = ((i as u32 % w) as f32, (i as u32 / w) as f32);
+            [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)]
+                .iter()
+                .all(|&(dx, dy)| {
+                    let ray = scene.camera.generate_ray(Vec2::new(x + dx, y + dy), SIZE);
+                    scene.intersect(&ray).is_some()
+                })
+        })
+        .collect()
+}
+
+fn render(scene: &Scene, method: Method, spp: u64) -> Image {
+    let mut s = RenderSettings::for_scene(scene, method);
+    (s.width, s.height, s.budget) = (SIZE.0, SIZE.1, Budget::Samples(spp));
+    s.photon_mapper.photons.global_photons = 2_000;
+    s.photon_mapper.spp_per_pass = 64;
+    photonmap::render(scene, &s, &RenderControl::default())
+        .unwrap()
+        .film
+        .image()
+}
+
+/// Largest relative error of the sphere's pixels against ρ·L.
+fn worst_error(image: &Image, pixels: &[usize], expected: Rgb) -> f64 {
+    pixels
+        .iter()
+        .map(|&i| {
+            let p = image.pixels[i].as_dvec3();
+            ((p - expected.as_dvec3()) / expected.as_dvec3()).abs().max_element()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_diffuse_sphere_in_a_uniform_environment_renders_albedo_times_radiance() {
+    let radiance = Rgb::new(1.0, 1.5, 2.0);
+    let scene = furnace_scene(radiance);
+    let pixels = sphere_pixels(&scene);
+    assert!(pixels.len() > 40, "only {} sphere pixels", pixels.len());
+    let expected = radiance * ALBEDO;
+    for (method, spp, tolerance) in [
+        (Method::PathTracer, 4096, 0.01),
+        (Method::Hybrid, 4096, 0.01),
+        (Method::PhotonMapper, 1024, 0.02),
+    ] {
+        let image = render(&scene, method, spp);
+        let worst = worst_error(&image, &pixels, expected);
+        assert!(
+            worst < tolerance,
+            "{method:?}: a sphere pixel is {:.2} % off",
+            worst * 100.0
+        );
+        // The background is the environment itself.
+        let corner = image.pixels[0].as_dvec3();
+        assert!(
+            ((corner - radiance.as_dvec3()) / radiance.as_dvec3())
+                .abs()
+                .max_element()
+                < 1e-3,
+            "{corner}"
+        );
+    }
+}
+
+#[test]
+fn photons_from_a_uniform_environment_carry_its_irradiance() {
+    use photonmap::photon::{MapKind, TraceSettings, trace_photons};
+    // A square of area A (both sides opaque): each side receives the
+    // irradiance π·L of a hemisphere of radiance L, so the photons' first
+    // hits carry 2·π·L·A.
+    let (side, radiance) = (2.0f32, 0.75f32);
+    let c = |x: f32, z: f32| Vec3::new(x, 0.0, z);
+    let h = side / 2.0;
+    let quad = [[c(-h, -h), c(h, h), c(h, -h)], [c(-h, -h), c(-h, h), c(h, h)]];
+    let scene = Scene::build(SceneDescription {
+        triangles: quad
+            .into_iter()
+            .map(|positions| TriangleDesc {
+                positions,
+                normals: None,
+                uvs: None,
+                tangents: None,
+                uvs1: None,
+                colors: None,
+                material: 0,
+                instance: 0,
+            })
+            .collect(),
+        materials: vec![Material {
+            base_color: Rgb::splat(0.5),
+            metallic: 0.0,
+            specular: 0.0,
+            ..Material::default()
+        }],
+        environment: Some(Environment::uniform(Rgb::splat(radiance))),
+        ..Default::default()
+    });
+    let settings = TraceSettings {
+        emitted: 200_000,
+        max_bounces: 4,
+        seed: 9,
+        glossy_threshold: 0.0,
+    };
+    let out = trace_photons(&scene, MapKind::Global, &settings);
+    let expected = 2.0 * std::f32::consts::PI * radiance * side * side;
+    let got = out.direct_flux.x;
+    // The disc covers the square's bounding sphere; about 40 % of 200 000
+    // photons land (σ ≈ 0.2 %).
+    assert!((got / expected - 1.0).abs() < 0.02, "{got} vs {expected}");
+}
