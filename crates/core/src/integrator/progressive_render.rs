@@ -667,7 +667,8 @@ mod tests {
         let maps = |p: &Pass| p.photons.as_ref().unwrap().maps.clone();
         assert!(maps(&a).global.is_empty() && !maps(&b).global.is_empty());
         let (mut fa, mut fb) = (Accumulation::new((24, 18)), Accumulation::new((24, 18)));
-        (fa.add(&a.sums, a.spp), fb.add(&b.sums, b.spp));
+        fa.add(&a.sums, a.spp);
+        fb.add(&b.sums, b.spp);
         assert_eq!(bits(&fa.beauty), bits(&fb.beauty));
     }
 

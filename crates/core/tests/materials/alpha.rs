@@ -55,7 +55,7 @@ fn checker(cells: u32) -> Texture {
         height: cells,
         texels: (0..cells * cells)
             .map(|i| {
-                if (i % cells + i / cells) % 2 == 0 {
+                if (i % cells + i / cells).is_multiple_of(2) {
                     [200, 200, 200, 255]
                 } else {
                     [0, 0, 0, 0]
