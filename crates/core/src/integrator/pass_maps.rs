@@ -8,7 +8,7 @@ use super::photon_mapper::PhotonMapperSettings;
 use super::progressive::radius2_scale;
 use super::specular_chain::{self, ChainLimits};
 use crate::Rgb;
-use crate::estimate::MIN_NORMAL_COS;
+use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate};
 use crate::geometry::Ray;
 use crate::photon::{MapKind, PhotonMap, TraceSettings, trace_photons};
 use crate::rng::{Rng, mix64};
@@ -23,6 +23,35 @@ pub(crate) struct IrradianceCache {
     pub tree: BucketKdTree,
     /// Per tree point: irradiance and the surface normal it was computed for.
     pub values: Vec<(Rgb, Vec3)>,
+}
+
+/// A pass keeps its irradiance cache only while the median cache point's
+/// disc holds at least this many photons (≈ 4 cache points per disc at
+/// stride 4). Christensen's cache assumes dense discs (his k-nearest
+/// estimate gathers ~50 photons); under progressive shrinking the photons
+/// per disc fall as `r²` (cornell-diffuse: 60 in pass 0, ≈ 5 by pass 2000),
+/// and a gather hit whose disc holds no cache point read zero: the image
+/// darkened as passes went on and pm's error *rose* after 120 s. Measured
+/// on a uniform Poisson field (a simulation; the tests below check the
+/// fix), the nearest cache point within `r` (the point itself counted, as
+/// Christensen does) has a mean within 1% of the field's from 30 photons a
+/// disc up, while reading zero where none is near made it 16% low at 4
+/// photons a disc and 38% low at 2; falling back to the estimate at the
+/// gather hit leaves at most +3% at 4–15 photons. Below the threshold every gather hit reads the map
+/// directly, which costs little there: the discs are nearly empty.
+pub(crate) const MIN_PHOTONS_PER_CACHED_DISC: usize = 16;
+
+impl IrradianceCache {
+    /// The irradiance of the nearest cache point within `r` of `p` whose
+    /// normal faces within [`MIN_NORMAL_COS`] of `n`.
+    fn nearest(&self, p: Vec3, n: Vec3, r: f32, heap: &mut KnnHeap) -> Option<Rgb> {
+        self.tree.nearest_k(p.to_array(), 4, r * r, heap);
+        heap.as_slice_unsorted()
+            .iter()
+            .filter(|nb| self.values[nb.index as usize].1.dot(n) >= MIN_NORMAL_COS)
+            .min_by(|a, b| a.dist2.total_cmp(&b.dist2))
+            .map(|nb| self.values[nb.index as usize].0)
+    }
 }
 
 /// Everything a pass needs: its maps and radii.
@@ -40,6 +69,16 @@ impl PassMaps {
     /// Bytes held by the two maps.
     pub fn memory_bytes(&self) -> usize {
         self.global.memory_bytes() + self.caustic.memory_bytes()
+    }
+
+    /// Irradiance arriving at `p` (normal `n`) from the global map with the
+    /// pass's radius: the nearest cached value (Christensen), or where no
+    /// cache point is near (or the pass has no cache) the estimate at `p`
+    /// itself — never the zero of an empty lookup.
+    pub(crate) fn irradiance_at(&self, p: Vec3, n: Vec3, heap: &mut KnnHeap, buf: &mut Vec<Neighbor>) -> Rgb {
+        let r = self.global_radius;
+        let cached = self.irradiance.as_ref().and_then(|c| c.nearest(p, n, r, heap));
+        cached.unwrap_or_else(|| fixed_radius_estimate(&self.global, p, n, r, |_, _| Rgb::ONE, buf))
     }
 }
 
@@ -198,7 +237,8 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
     let scale = radius2_scale(pass, s.alpha).sqrt();
     let (global_radius, caustic_radius) = (radii.0 * scale, radii.1 * scale);
     let irradiance = (s.irradiance_stride > 0 && !global.is_empty())
-        .then(|| irradiance_cache(&global, global_radius, s.irradiance_stride));
+        .then(|| irradiance_cache(&global, global_radius, s.irradiance_stride))
+        .flatten();
     PassMaps {
         global,
         caustic,
@@ -211,35 +251,42 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
 }
 
 /// Irradiance `E = Σ Φ_p / (π r²)` over photons within `r` arriving on the
-/// front of the surface, at every `stride`-th photon.
-fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> IrradianceCache {
+/// front of the surface, at every `stride`-th photon; `None` when the
+/// median disc holds fewer than [`MIN_PHOTONS_PER_CACHED_DISC`] photons.
+fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCache> {
     let idx: Vec<u32> = (0..map.len() as u32).step_by(stride as usize).collect();
-    let values: Vec<([f32; 3], Rgb, Vec3)> = idx
+    let values: Vec<([f32; 3], Rgb, Vec3, usize)> = idx
         .par_iter()
         .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
             let p = map.tree.point(i as usize);
             let n = map.payload(i).normal();
             buf.clear();
             map.tree.within_radius_unsorted(p, r * r, buf);
-            let mut e = Rgb::ZERO;
+            let (mut e, mut count) = (Rgb::ZERO, 0);
             for nb in buf.iter() {
                 let ph = map.payload(nb.index);
                 if ph.arrives_on(n, MIN_NORMAL_COS) {
                     e += ph.flux();
+                    count += 1;
                 }
             }
-            (p, e / (PI * r * r), n)
+            (p, e / (PI * r * r), n, count)
         })
         .collect();
+    let mut counts: Vec<usize> = values.iter().map(|v| v.3).collect();
+    let median = *counts.select_nth_unstable(values.len() / 2).1;
+    if median < MIN_PHOTONS_PER_CACHED_DISC {
+        return None;
+    }
     let positions: Vec<[f32; 3]> = values.iter().map(|v| v.0).collect();
     let (tree, order) = BucketKdTree::build(&positions);
-    IrradianceCache {
+    Some(IrradianceCache {
         tree,
         values: order
             .iter()
             .map(|&i| (values[i as usize].1, values[i as usize].2))
             .collect(),
-    }
+    })
 }
 
 impl PhotonMapperSettings {
@@ -249,5 +296,82 @@ impl PhotonMapperSettings {
             max_depth: self.max_specular_depth,
             glossy_threshold: self.glossy_threshold,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::photon::Photon;
+    use crate::rng::Rng;
+
+    /// Photons of flux 1 spread uniformly over the square [0, side]² of the
+    /// plane z = 0, lit from above: irradiance `count / side²` everywhere.
+    fn uniform_field(count: usize, side: f32, seed: u64) -> PhotonMap {
+        let mut rng = Rng::for_key(seed, 1, 0);
+        let photons: Vec<Photon> = (0..count)
+            .map(|_| {
+                let p = Vec3::new(rng.uniform() * side, rng.uniform() * side, 0.0);
+                Photon::new(p, Vec3::Z, Vec3::Z, Rgb::ONE)
+            })
+            .collect();
+        PhotonMap::build(&photons, count as u64)
+    }
+
+    /// The mean over random points of the irradiance a gather hit reads,
+    /// relative to the field's, with `per_disc` photons expected per disc.
+    fn relative_mean_read(per_disc: f32, stride: u32) -> f32 {
+        let (count, side) = (200_000, 400.0f32);
+        let r = (per_disc * side * side / (count as f32 * PI)).sqrt();
+        let maps = PassMaps {
+            global: uniform_field(count, side, 7),
+            caustic: PhotonMap::default(),
+            global_radius: r,
+            caustic_radius: r,
+            irradiance: None,
+            traced_global: count as u64,
+            traced_caustic: 0,
+        };
+        let maps = PassMaps {
+            irradiance: (stride > 0)
+                .then(|| irradiance_cache(&maps.global, r, stride))
+                .flatten(),
+            ..maps
+        };
+        let (mut heap, mut buf, mut rng) = (KnnHeap::new(4), Vec::new(), Rng::for_key(3, 2, 0));
+        let queries = 40_000;
+        let inner = side - 4.0 * r;
+        let sum: f64 = (0..queries)
+            .map(|_| {
+                let p = Vec3::new(2.0 * r + rng.uniform() * inner, 2.0 * r + rng.uniform() * inner, 0.0);
+                maps.irradiance_at(p, Vec3::Z, &mut heap, &mut buf).x as f64
+            })
+            .sum();
+        (sum / queries as f64 * (side * side) as f64 / count as f64) as f32
+    }
+
+    #[test]
+    fn gather_hits_read_the_fields_irradiance_from_dense_to_nearly_empty_discs() {
+        // Noise: 4·10⁴ reads of discs holding n photons, ≈ 1/√(4·10⁴·n)
+        // relative, plus the field's own 1/√(2·10⁵): ≤ 0.6% at n = 2.
+        // The tolerance (2%) is over 3σ there; reading zero where no cache
+        // point is near was 16% low at 4 photons and 38% low at 2.
+        for per_disc in [60.0, 30.0, 5.0, 2.0] {
+            for stride in [0, 4] {
+                let m = relative_mean_read(per_disc, stride);
+                assert!(
+                    (m - 1.0).abs() < 0.02,
+                    "{per_disc} photons a disc, stride {stride}: {m}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_pass_drops_its_cache_when_discs_hold_few_photons() {
+        let map = uniform_field(20_000, 100.0, 1);
+        let r_for = |n: f32| (n * 100.0 * 100.0 / (20_000.0 * PI)).sqrt();
+        assert!(irradiance_cache(&map, r_for(60.0), 4).is_some());
+        assert!(irradiance_cache(&map, r_for(8.0), 4).is_none());
     }
 }

@@ -26,7 +26,7 @@ use super::image_pass::render_image;
 use super::pass_maps::PassMaps;
 use super::specular_chain::{self, ChainEnd};
 use crate::Rgb;
-use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate};
+use crate::estimate::fixed_radius_estimate;
 use crate::geometry::Ray;
 use crate::material::Bsdf;
 use crate::photon::PhotonSettings;
@@ -153,23 +153,13 @@ pub(super) fn map_estimate(
     beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi, _| at.eval(wi), buf)
 }
 
-/// Reflected radiance at a gather hit from the global map: the cached
-/// irradiance for Lambertian surfaces, else the full estimate.
+/// Reflected radiance at a gather hit from the global map: the irradiance
+/// read through the pass's cache for Lambertian surfaces, else the full
+/// estimate.
 fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rgb {
     let n = at.sp.n_geo;
-    if let (Bsdf::Lambertian(l), Some(cache)) = (&at.bsdf, &maps.irradiance) {
-        let r = maps.global_radius;
-        cache.tree.nearest_k(at.hit.p.to_array(), 4, r * r, &mut scratch.heap);
-        let best = scratch
-            .heap
-            .as_slice_unsorted()
-            .iter()
-            .filter(|nb| cache.values[nb.index as usize].1.dot(n) >= MIN_NORMAL_COS)
-            .min_by(|a, b| a.dist2.total_cmp(&b.dist2));
-        return match best {
-            Some(nb) => l.albedo / PI * cache.values[nb.index as usize].0,
-            None => Rgb::ZERO,
-        };
+    if let Bsdf::Lambertian(l) = &at.bsdf {
+        return l.albedo / PI * maps.irradiance_at(at.hit.p, n, &mut scratch.heap, &mut scratch.buf);
     }
     fixed_radius_estimate(
         &maps.global,
