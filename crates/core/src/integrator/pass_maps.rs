@@ -37,8 +37,9 @@ pub(crate) struct IrradianceCache {
 /// Christensen does) has a mean within 1% of the field's from 30 photons a
 /// disc up, while reading zero where none is near made it 16% low at 4
 /// photons a disc and 38% low at 2; falling back to the estimate at the
-/// gather hit leaves at most +3% at 4–15 photons. Below the threshold every gather hit reads the map
-/// directly, which costs little there: the discs are nearly empty.
+/// gather hit alone still left up to +3% at 4–15 photons. Below the
+/// threshold every gather hit reads the map directly, which costs little
+/// there: the discs are nearly empty.
 pub(crate) const MIN_PHOTONS_PER_CACHED_DISC: usize = 16;
 
 impl IrradianceCache {
