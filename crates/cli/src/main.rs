@@ -9,7 +9,7 @@ macro_rules! outln {
 
 mod commands;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// A physically based renderer built on photon mapping: progressive photon
@@ -39,11 +39,16 @@ enum Command {
     Merge(commands::merge::MergeArgs),
     /// Describe a scene: triangles, materials, lights, bounds, what it contains.
     Info(commands::info::InfoArgs),
+    /// Render on a Slurm cluster: pass ranges as a job array, merged by a
+    /// dependent job (docs/cluster.md); `--kubernetes` writes Kubernetes Jobs.
+    Slurm(commands::slurm::SlurmArgs),
 }
 
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let cli = Cli::parse();
+    // The matches too: `slurm` passes the render flags on as they were typed.
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match cli.command {
         Some(Command::Render(a)) => commands::render::run(a),
         Some(Command::Compare(a)) => commands::compare::run(a),
@@ -51,6 +56,10 @@ fn main() -> ExitCode {
         Some(Command::Bench(a)) => commands::bench::run(a),
         Some(Command::Merge(a)) => commands::merge::run(a),
         Some(Command::Convert(a)) => commands::convert::run(a),
+        Some(Command::Slurm(a)) => {
+            let m = matches.subcommand_matches("slurm").expect("parsed as slurm");
+            commands::slurm::run(a, m)
+        }
         None => commands::render::run_default(),
     };
     match result {

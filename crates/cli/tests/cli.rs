@@ -460,3 +460,187 @@ fn a_file_without_lights_is_lit_by_a_white_environment_unless_told_otherwise() {
         .unwrap();
     assert_clean_error(out, "missing.hdr");
 }
+
+/// cornell-diffuse with a second camera ("side"), written into `dir`.
+fn two_camera_scene(dir: &Path) -> PathBuf {
+    let src = scenes().join("cornell-diffuse.gltf");
+    let mut doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&src).unwrap()).unwrap();
+    let node = doc["nodes"].as_array().unwrap().len();
+    doc["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"name": "side", "camera": 0, "translation": [0.6, 1.0, 3.9]}));
+    doc["scenes"][0]["nodes"].as_array_mut().unwrap().push(node.into());
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    std::fs::copy(scenes().join(&uri), dir.join(&uri)).unwrap();
+    let out = dir.join("two.gltf");
+    std::fs::write(&out, serde_json::to_vec(&doc).unwrap()).unwrap();
+    out
+}
+
+/// `photonmap slurm --cameras all` without Slurm: the array script, run by
+/// bash for each task index as sbatch would, and then the merge script,
+/// give one image per camera, each equal to that camera's one-machine
+/// render of the same passes (scripts/slurm-smoke.sh runs them on Slurm).
+#[test]
+fn slurm_scripts_render_every_camera_in_pieces_that_merge_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = two_camera_scene(d);
+    let flags = ["--method", "pt", "--width", "32", "--height", "24", "--seed", "9"];
+    let o = bin()
+        .arg("slurm")
+        .arg(&scene)
+        .args(flags)
+        .args(["--passes", "6", "--tasks", "3", "--cameras", "all", "-o"])
+        .arg(d.join("f.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(printed.contains("#SBATCH --array=0-5"), "{printed}");
+    let parts = d.join("f.parts");
+    for task in 0..6 {
+        let o = Command::new("bash")
+            .arg(parts.join("render.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "task {task}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let o = Command::new("bash").arg(parts.join("merge.sbatch")).output().unwrap();
+    assert!(o.status.success(), "merge: {}", String::from_utf8_lossy(&o.stderr));
+    let mut images = Vec::new();
+    for camera in ["camera", "side"] {
+        let one = d.join(format!("one-{camera}.exr"));
+        let o = bin()
+            .arg("render")
+            .arg(&scene)
+            .args(flags)
+            .args(["--camera", camera, "--spp", "6", "-o"])
+            .arg(&one)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let whole = photonmap::image_io::read_image(&one).unwrap();
+        let merged = photonmap::image_io::read_image(&d.join(format!("f-{camera}.exr"))).unwrap();
+        for (a, b) in whole.pixels.iter().zip(&merged.pixels) {
+            assert!(
+                (*a - *b).abs().max_element() <= 1e-5 * a.max_element().max(1e-3),
+                "{camera}: {a:?} vs {b:?}"
+            );
+        }
+        images.push(merged.pixels);
+    }
+    assert_ne!(images[0], images[1], "each camera has its own view");
+    // Run again, every piece is there: each task skips.
+    let o = Command::new("bash")
+        .arg(parts.join("render.sbatch"))
+        .env("SLURM_ARRAY_TASK_ID", "4")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("of this render: skipped"));
+}
+
+fn slurm_error(args: &[&str], path: &str) -> String {
+    let o = bin()
+        .arg("slurm")
+        .arg(scenes().join("cornell-diffuse.gltf"))
+        .args(args)
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "{args:?} was accepted");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn slurm_refuses_what_cannot_run_before_submitting() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.exr");
+    let out = out.to_str().unwrap();
+    let path = std::env::var("PATH").unwrap();
+    let e = slurm_error(&["--passes", "3", "--tasks", "4", "-o", out], &path);
+    assert!(e.contains("--tasks 4 is more than --passes 3"), "{e}");
+    let e = slurm_error(&["--passes", "0", "--tasks", "1", "-o", out], &path);
+    assert!(e.contains("--passes must be at least 1"), "{e}");
+    let e = slurm_error(
+        &["--passes", "4", "--tasks", "2", "--submit", "-o", out],
+        "/nonexistent",
+    );
+    assert!(e.contains("no sbatch on PATH"), "{e}");
+    let e = slurm_error(
+        &["--passes", "4", "--tasks", "2", "--cameras", "nope", "-o", out],
+        &path,
+    );
+    assert!(e.contains("no such camera"), "{e}");
+    let e = slurm_error(&["--passes", "4", "--tasks", "2", "--alpha", "2", "-o", out], &path);
+    assert!(e.contains("alpha"), "render's own checks run first: {e}");
+    std::fs::write(dir.path().join("file"), b"").unwrap();
+    let inside_a_file = dir.path().join("file/o.exr");
+    let e = slurm_error(
+        &["--passes", "4", "--tasks", "2", "-o", inside_a_file.to_str().unwrap()],
+        &path,
+    );
+    assert!(e.contains("cannot be created"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing was written");
+}
+
+#[test]
+fn merge_refuses_gaps_and_pieces_of_other_renders_naming_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let render = |extra: &[&str], out: &str| {
+        let o = bin()
+            .arg("render")
+            .arg(scenes().join("cornell-diffuse.gltf"))
+            .args(["--method", "pt", "--width", "16", "--height", "12"])
+            .args(extra)
+            .arg("-o")
+            .arg(d.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    render(&["--pass-range", "0..2"], "a.exr");
+    render(&["--pass-range", "3..4"], "c.exr");
+    render(&["--pass-range", "2..3", "--seed", "7"], "b-seed7.exr");
+    render(&["--pass-range", "2..3", "--max-bounces", "2"], "b-bounces.exr");
+    render(&["--pass-range", "2..3"], "b.exr");
+    let merge = |inputs: &[&str], extra: &[&str]| {
+        let o = bin()
+            .arg("merge")
+            .args(inputs.iter().map(|i| d.join(i)))
+            .args(extra)
+            .arg("-o")
+            .arg(d.join("m.exr"))
+            .output()
+            .unwrap();
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (ok, e) = merge(&["a.exr", "c.exr"], &[]);
+    assert!(
+        !ok && e.contains("passes 2..3 are missing") && e.contains("a.exr") && e.contains("c.exr"),
+        "{e}"
+    );
+    let (ok, e) = merge(&["a.exr", "b-seed7.exr", "c.exr"], &[]);
+    assert!(
+        !ok && e.contains("b-seed7.exr is a piece of another render") && e.contains("seed 7"),
+        "{e}"
+    );
+    let (ok, e) = merge(&["a.exr", "b-bounces.exr", "c.exr"], &[]);
+    assert!(
+        !ok && e.contains("b-bounces.exr") && e.contains("other settings"),
+        "{e}"
+    );
+    let (ok, e) = merge(&["a.exr", "b.exr", "c.exr"], &["--passes", "6"]);
+    assert!(!ok && e.contains("passes 4..6 are missing"), "{e}");
+    let (ok, e) = merge(&["a.exr", "b.exr", "c.exr"], &["--passes", "3"]);
+    assert!(!ok && e.contains("lies outside the render's passes 0..3"), "{e}");
+    let (ok, e) = merge(&["c.exr", "a.exr", "b.exr"], &["--passes", "4"]);
+    assert!(ok, "{e}");
+}

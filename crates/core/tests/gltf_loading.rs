@@ -294,6 +294,27 @@ fn bad_textures_give_clear_errors() {
 }
 
 #[test]
+fn cameras_are_named_by_their_nodes_and_never_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        for name in [Some("side"), Some("side"), None] {
+            let mut node = serde_json::json!({ "camera": 0, "translation": [0.5, 1.0, 4.0] });
+            if let Some(n) = name {
+                node["name"] = n.into();
+            }
+            j["nodes"].as_array_mut().unwrap().push(node);
+            let n = j["nodes"].as_array().unwrap().len() - 1;
+            j["scenes"][0]["nodes"].as_array_mut().unwrap().push(n.into());
+        }
+    });
+    let scene = photonmap::Scene::build(load_gltf(&p).unwrap());
+    let names: Vec<&str> = scene.cameras.iter().map(|(n, _)| n.as_str()).collect();
+    // The file's own camera node is "camera"; the unnamed node takes its
+    // camera object's name, also "camera".
+    assert_eq!(names, ["camera", "side", "side 2", "camera 2"]);
+}
+
+#[test]
 fn every_perspective_camera_is_kept_with_its_name() {
     let dir = tempfile::tempdir().unwrap();
     let p = broken_copy(dir.path(), "cornell-diffuse", |j| {

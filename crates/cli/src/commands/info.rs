@@ -128,14 +128,16 @@ pub fn run(args: InfoArgs) -> Result<()> {
     } else {
         outln!(o, "bounds: min {:.4?} max {:.4?}", b.min.to_array(), b.max.to_array());
     }
-    let c = &scene.camera;
-    outln!(
-        o,
-        "camera: position {:.4?}, looking along {:.4?}, vertical fov {:.2} deg",
-        c.position.to_array(),
-        c.forward().to_array(),
-        c.yfov.to_degrees()
-    );
+    // Every camera by the name `render --camera` and `slurm --cameras` take.
+    for (name, c) in &scene.cameras {
+        outln!(
+            o,
+            "camera {name:?}: position {:.4?}, looking along {:.4?}, vertical fov {:.2} deg",
+            c.position.to_array(),
+            c.forward().to_array(),
+            c.yfov.to_degrees()
+        );
+    }
     let (w, h) = scene.default_image_size();
     outln!(o, "image size: {w}x{h}");
     outln!(

@@ -1,9 +1,12 @@
 //! `photonmap merge`: combines renders of disjoint pass ranges into the
-//! render of their union. Each input `X.exr` has a sidecar `X.exr.json`
-//! (written by `render --pass-range`) with its pass count; the merged image
-//! is the pass-weighted mean, which is what one run over all the passes
-//! computes (each pass is an independent, equally weighted estimate).
+//! render of their union. Each input `X.exr` has a record `X.exr.json`
+//! (written by `render --pass-range`, see `part`); the merged image is the
+//! pass-weighted mean, which is what one run over all the passes computes
+//! (each pass is an independent, equally weighted estimate). Pieces of
+//! different renders, overlapping pieces and gaps are refused, naming the
+//! files.
 
+use super::part::{self, PartRecord};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use photonmap::Image;
@@ -12,98 +15,156 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// Partial renders (EXR), each with its `.exr.json` sidecar.
+    /// Partial renders (EXR), each with its `.exr.json` record.
     #[arg(required = true, num_args = 1..)]
     pub inputs: Vec<PathBuf>,
-    /// Merged output (EXR; a sidecar with the total pass count is written beside it).
+    /// The whole render's pass count: the inputs must cover passes 0..N
+    /// exactly [default: any contiguous range they cover].
+    #[arg(long, value_name = "N")]
+    pub passes: Option<u64>,
+    /// Merged output (EXR, with a record of the union beside it, so merged
+    /// pieces merge again).
     #[arg(short, long)]
     pub output: PathBuf,
 }
 
-/// The sidecar of a partial render.
-pub fn sidecar_path(image: &Path) -> PathBuf {
-    let mut s = image.as_os_str().to_owned();
-    s.push(".json");
-    PathBuf::from(s)
+/// One input: its file and what it holds.
+struct Piece<'a> {
+    path: &'a Path,
+    record: PartRecord,
 }
 
-/// Writes `{"passes": n, "pass_range": [a, b], "seed": s}` beside `image`.
-pub fn write_sidecar(image: &Path, passes: u64, range: (u64, u64), seed: u64) -> Result<()> {
-    let v = serde_json::json!({ "passes": passes, "pass_range": [range.0, range.1], "seed": seed });
-    let p = sidecar_path(image);
-    std::fs::write(&p, serde_json::to_string_pretty(&v)?).with_context(|| format!("writing {}", p.display()))
+fn describe(p: &Piece) -> String {
+    format!(
+        "{} (passes {}..{})",
+        p.path.display(),
+        p.record.pass_range.0,
+        p.record.pass_range.1
+    )
 }
 
-fn read_sidecar(image: &Path) -> Result<(u64, (u64, u64), u64)> {
-    let p = sidecar_path(image);
-    let text = std::fs::read_to_string(&p).with_context(|| {
-        format!(
-            "{}: no pass-count sidecar {} (render with --pass-range)",
-            image.display(),
-            p.display()
-        )
-    })?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?;
-    let passes = v["passes"]
-        .as_u64()
-        .with_context(|| format!("{}: no \"passes\"", p.display()))?;
-    let r = &v["pass_range"];
-    let range = (r[0].as_u64().unwrap_or(0), r[1].as_u64().unwrap_or(passes));
-    Ok((passes, range, v["seed"].as_u64().unwrap_or(0)))
-}
-
-pub fn run(args: MergeArgs) -> Result<()> {
-    let mut sum: Option<(u32, u32, Vec<DVec3>)> = None;
-    let mut total = 0u64;
-    let mut ranges = Vec::new();
-    let mut seed = None;
-    for input in &args.inputs {
-        let (passes, range, s) = read_sidecar(input)?;
-        if seed.is_some_and(|x| x != s) {
+/// Refuses pieces of another render than the first input.
+fn check_same_render(pieces: &[Piece]) -> Result<()> {
+    let first = &pieces[0];
+    for p in &pieces[1..] {
+        if let Some(why) = first.record.difference(&p.record) {
             bail!(
-                "{}: rendered with seed {s}, the others with {}",
-                input.display(),
-                seed.unwrap_or(0)
+                "{} is a piece of another render than {}: {why}",
+                p.path.display(),
+                first.path.display()
             );
         }
-        seed = Some(s);
-        let img = photonmap::image_io::read_image(input).context("reading a partial render")?;
+    }
+    Ok(())
+}
+
+/// Refuses overlaps and gaps between the (sorted) pieces, and with
+/// `expected` passes, anything but exactly `0..expected`. Returns the union.
+fn check_coverage(pieces: &[Piece], expected: Option<u64>) -> Result<(u64, u64)> {
+    for w in pieces.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if b.record.pass_range.0 < a.record.pass_range.1 {
+            bail!("{} and {} overlap", describe(a), describe(b));
+        }
+        if b.record.pass_range.0 > a.record.pass_range.1 {
+            bail!(
+                "passes {}..{} are missing: no input covers them (between {} and {})",
+                a.record.pass_range.1,
+                b.record.pass_range.0,
+                describe(a),
+                describe(b)
+            );
+        }
+    }
+    let (lo, hi) = (
+        pieces[0].record.pass_range.0,
+        pieces[pieces.len() - 1].record.pass_range.1,
+    );
+    if let Some(n) = expected {
+        if let Some(p) = pieces.iter().find(|p| p.record.pass_range.1 > n) {
+            bail!("{} lies outside the render's passes 0..{n}", describe(p));
+        }
+        if lo > 0 {
+            bail!(
+                "passes 0..{lo} are missing: no input covers them (the first is {})",
+                describe(&pieces[0])
+            );
+        }
+        if hi < n {
+            bail!(
+                "passes {hi}..{n} are missing: no input covers them (the last is {})",
+                describe(&pieces[pieces.len() - 1])
+            );
+        }
+    }
+    Ok((lo, hi))
+}
+
+/// The pass-weighted mean of the pieces' images.
+fn weighted_mean(pieces: &[Piece]) -> Result<Image> {
+    let mut sum: Option<(u32, u32, Vec<DVec3>)> = None;
+    let mut total = 0u64;
+    for p in pieces {
+        let img = photonmap::image_io::read_image(p.path)
+            .with_context(|| format!("reading the partial render {}", p.path.display()))?;
         let acc = sum.get_or_insert_with(|| (img.width, img.height, vec![DVec3::ZERO; img.pixels.len()]));
         if (acc.0, acc.1) != (img.width, img.height) {
             bail!(
-                "{} is {}x{}, the first input is {}x{}",
-                input.display(),
+                "{} is {}x{}, {} is {}x{}",
+                p.path.display(),
                 img.width,
                 img.height,
+                pieces[0].path.display(),
                 acc.0,
                 acc.1
             );
         }
-        for (a, p) in acc.2.iter_mut().zip(&img.pixels) {
-            *a += p.as_dvec3() * passes as f64;
+        for (a, px) in acc.2.iter_mut().zip(&img.pixels) {
+            *a += px.as_dvec3() * p.record.passes as f64;
         }
-        total += passes;
-        ranges.push(range);
+        total += p.record.passes;
     }
-    ranges.sort();
-    for w in ranges.windows(2) {
-        if w[1].0 < w[0].1 {
-            bail!("pass ranges {}..{} and {}..{} overlap", w[0].0, w[0].1, w[1].0, w[1].1);
-        }
-    }
-    let (w, h, acc) = sum.expect("clap requires at least one input");
-    let image = Image {
-        width: w,
-        height: h,
+    let (width, height, acc) = sum.expect("at least one piece");
+    Ok(Image {
+        width,
+        height,
         pixels: acc.iter().map(|s| (*s / total.max(1) as f64).as_vec3()).collect(),
+    })
+}
+
+pub fn run(args: MergeArgs) -> Result<()> {
+    if args.passes == Some(0) {
+        bail!("--passes must be at least 1");
+    }
+    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        bail!(
+            "merge output {} must be .exr (linear, and it can be merged again)",
+            args.output.display()
+        );
+    }
+    let mut pieces = args
+        .inputs
+        .iter()
+        .map(|path| {
+            Ok(Piece {
+                path,
+                record: part::read_record(path)?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    check_same_render(&pieces)?;
+    pieces.sort_by_key(|p| p.record.pass_range);
+    let (lo, hi) = check_coverage(&pieces, args.passes)?;
+    let image = weighted_mean(&pieces)?;
+    let record = PartRecord {
+        pass_range: (lo, hi),
+        passes: hi - lo,
+        ..pieces[0].record.clone()
     };
-    photonmap::image_io::write_image(&args.output, &image, 0.0).context("writing the merged image")?;
-    let lo = ranges.first().map_or(0, |r| r.0);
-    let hi = ranges.last().map_or(0, |r| r.1);
-    write_sidecar(&args.output, total, (lo, hi), seed.unwrap_or(0))?;
+    part::write_part(&args.output, &image, &record).context("writing the merged image")?;
     eprintln!(
-        "merged {} renders, {total} passes -> {}",
-        args.inputs.len(),
+        "merged {} renders, passes {lo}..{hi} -> {}",
+        pieces.len(),
         args.output.display()
     );
     Ok(())

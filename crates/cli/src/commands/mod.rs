@@ -4,9 +4,12 @@ pub mod bench;
 pub mod compare;
 pub mod convert;
 pub mod info;
+pub mod job_scripts;
 pub mod merge;
+pub mod part;
 pub mod plot;
 pub mod render;
+pub mod slurm;
 
 use anyhow::{Context, Result};
 use photonmap::Scene;

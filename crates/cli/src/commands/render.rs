@@ -1,5 +1,6 @@
 //! `photonmap render`.
 
+use super::part::{self, PartRecord};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -59,7 +60,7 @@ pub enum PresetArg {
     Final,
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
     /// glTF 2.0 scene (.gltf or .glb). Omit to render the embedded default scene.
     pub scene: Option<PathBuf>,
@@ -105,6 +106,9 @@ pub struct RenderArgs {
     /// pm: photons the automatic caustic radius aims to gather [default: 40].
     #[arg(long)]
     pub k_caustic: Option<usize>,
+    /// Render through the file's camera of this name [default: its first] (`info` lists them).
+    #[arg(long, value_name = "NAME", conflicts_with = "look_from")]
+    pub camera: Option<String>,
     /// Camera position X,Y,Z, replacing the scene's camera (with --look-at).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "look_at")]
     pub look_from: Option<[f32; 3]>,
@@ -135,10 +139,16 @@ pub struct RenderArgs {
     /// pm: radius shrink rate α of progressive photon mapping, in (0, 1).
     #[arg(long)]
     pub alpha: Option<f32>,
-    /// pm: render only passes START..END (END exclusive) with their seeds and
-    /// radii, and record the pass count beside the output for `photonmap merge`.
+    /// Render only passes START..END (END exclusive) with their seeds and
+    /// radii (the path tracer's passes are its samples), and write a record
+    /// of what was rendered beside the output (OUT.exr.json) for `photonmap merge`.
     #[arg(long, value_name = "START..END", conflicts_with_all = ["spp", "time", "passes"], value_parser = parse_range)]
     pub pass_range: Option<(u64, u64)>,
+    /// With --pass-range: do nothing when the output already holds this very
+    /// piece (its record matches the scene's files and every setting), as a
+    /// re-submitted cluster job does for the pieces that finished.
+    #[arg(long, requires = "pass_range")]
+    pub skip_existing: bool,
     /// pm: glossy surfaces with roughness below this are followed like
     /// mirrors (no photons stored, no density estimate); rougher ones count as diffuse.
     #[arg(long)]
@@ -222,12 +232,8 @@ fn parse_range(s: &str) -> Result<(u64, u64), String> {
 /// Flags that only make sense together.
 fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
     check_output_path(&a.output)?;
-    if a.method == MethodArg::Pt {
-        for (set, flag) in [(a.pass_range.is_some(), "--pass-range"), (a.aov.is_some(), "--aov")] {
-            if set {
-                bail!("{flag} needs --method pm or ptc");
-            }
-        }
+    if a.method == MethodArg::Pt && a.aov.is_some() {
+        bail!("--aov needs --method pm or ptc");
     }
     if a.pass_range.is_some() && !a.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
         bail!("--pass-range output must be .exr (merge needs linear values)");
@@ -262,7 +268,11 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 
 /// The scene's camera, or the one `--look-from/--look-at/--fov` describe.
 fn camera(scene: &Scene, a: &RenderArgs) -> Result<Camera> {
-    let fov = a.fov.map_or(scene.camera.yfov, f32::to_radians);
+    let base = match &a.camera {
+        None => scene.camera,
+        Some(name) => named_camera(scene, name)?,
+    };
+    let fov = a.fov.map_or(base.yfov, f32::to_radians);
     Ok(match (a.look_from, a.look_at) {
         (Some(from), Some(at)) => {
             if from == at {
@@ -270,11 +280,19 @@ fn camera(scene: &Scene, a: &RenderArgs) -> Result<Camera> {
             }
             Camera::look_at(from.into(), at.into(), photonmap::glam::Vec3::Y, fov)
         }
-        _ => Camera {
-            yfov: fov,
-            ..scene.camera
-        },
+        _ => Camera { yfov: fov, ..base },
     })
+}
+
+/// The file's camera called `name`.
+pub fn named_camera(scene: &Scene, name: &str) -> Result<Camera> {
+    match scene.cameras.iter().find(|(n, _)| n == name) {
+        Some((_, c)) => Ok(*c),
+        None => {
+            let names: Vec<&str> = scene.cameras.iter().map(|(n, _)| n.as_str()).collect();
+            bail!("--camera {name:?}: the scene has no such camera (it has {names:?})")
+        }
+    }
 }
 
 /// The render settings the flags describe: the preset, then each flag given.
@@ -304,7 +322,7 @@ fn render_settings(scene: &Scene, a: &RenderArgs) -> Result<RenderSettings> {
     pm.k_global = a.k_global.unwrap_or(pm.k_global);
     pm.k_caustic = a.k_caustic.unwrap_or(pm.k_caustic);
     if let Some((start, _)) = a.pass_range {
-        pm.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
+        s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
     }
     Ok(s)
 }
@@ -362,20 +380,25 @@ fn check_output(a: &RenderArgs, output: &RenderOutput) -> Result<()> {
             output.elapsed.as_secs_f64()
         );
     }
+    // The path tracer's passes in a range are its samples.
+    let done = match a.method {
+        MethodArg::Pt => output.film.samples_per_pixel(),
+        _ => output.passes as u64,
+    };
     if let Some((start, end)) = a.pass_range
-        && (output.cancelled || output.passes as u64 != end - start)
+        && (output.cancelled || done != end - start)
     {
         bail!(
-            "the render stopped after {} of {} passes; not writing a partial pass range",
-            output.passes,
+            "the render stopped after {done} of {} passes; not writing a partial pass range",
             end - start
         );
     }
     Ok(())
 }
 
-/// Writes the image, the components (`--aov`) and a pass range's sidecar.
-fn write_outputs(a: &RenderArgs, output: &RenderOutput) -> Result<()> {
+/// Writes the image, the components (`--aov`), and for a pass range the
+/// image with its record (`part`).
+fn write_outputs(a: &RenderArgs, output: &RenderOutput, piece: Option<&PartRecord>) -> Result<()> {
     if let (Some(dir), Some(films)) = (&a.aov, &output.components) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for (c, film) in films.iter() {
@@ -384,11 +407,12 @@ fn write_outputs(a: &RenderArgs, output: &RenderOutput) -> Result<()> {
         }
         eprintln!("components (they sum to the image) -> {}", dir.display());
     }
-    photonmap::image_io::write_image(&a.output, &output.film.image(), a.exposure).context("writing the image")?;
-    if let Some(range) = a.pass_range {
-        super::merge::write_sidecar(&a.output, range.1 - range.0, range, a.seed)?;
+    match piece {
+        Some(record) => part::write_part(&a.output, &output.film.image(), record),
+        None => {
+            photonmap::image_io::write_image(&a.output, &output.film.image(), a.exposure).context("writing the image")
+        }
     }
-    Ok(())
 }
 
 fn print_summary(a: &RenderArgs, output: &RenderOutput) {
@@ -427,17 +451,61 @@ fn print_summary(a: &RenderArgs, output: &RenderOutput) {
     );
 }
 
-pub fn run(args: RenderArgs) -> Result<()> {
-    check_flag_combinations(&args)?;
-    let pool = thread_pool(args.threads)?;
+/// For a pass range: the record of what this render is.
+fn piece_record(a: &RenderArgs, settings: &RenderSettings, camera: &Camera) -> Result<Option<PartRecord>> {
+    if a.pass_range.is_none() {
+        return Ok(None);
+    }
+    let label = a
+        .scene
+        .as_ref()
+        .map_or("default scene".into(), |p| p.display().to_string());
+    let hash = part::scene_hash(a.scene.as_deref(), &a.env)?;
+    Ok(Some(part::record(&label, &hash, settings, camera)))
+}
+
+/// The scene the flags name, seen through the camera they choose, and the
+/// render settings they describe, all checked: what `render` renders and
+/// what `slurm` checks before it submits anything.
+pub fn prepare(args: &RenderArgs) -> Result<(Scene, RenderSettings)> {
+    check_flag_combinations(args)?;
     let mut scene = super::load_scene(args.scene.as_deref(), &args.env)?;
     // The automatic radii come from what this camera sees.
-    scene.camera = camera(&scene, &args)?;
-    let settings = render_settings(&scene, &args)?;
+    scene.camera = camera(&scene, args)?;
+    let settings = render_settings(&scene, args)?;
+    let checked = ProgressiveRender::new(&scene, settings)
+        .context("invalid render settings")?
+        .settings()
+        .clone();
+    Ok((scene, checked))
+}
+
+pub fn run(args: RenderArgs) -> Result<()> {
+    let pool = thread_pool(args.threads)?;
+    let (scene, settings) = prepare(&args)?;
     let render = ProgressiveRender::new(&scene, settings).context("invalid render settings")?;
+    let piece = piece_record(&args, render.settings(), &scene.camera)?;
+    if let Some(record) = &piece
+        && args.skip_existing
+    {
+        let size = (render.settings().width, render.settings().height);
+        match part::already_rendered(&args.output, record, size) {
+            Ok(true) => {
+                eprintln!(
+                    "{} already holds passes {}..{} of this render: skipped",
+                    args.output.display(),
+                    record.pass_range.0,
+                    record.pass_range.1
+                );
+                return Ok(());
+            }
+            Ok(false) => {}
+            Err(why) => eprintln!("rendering again: {why}"),
+        }
+    }
     let output = render_with_progress(&pool, render)?;
     check_output(&args, &output)?;
-    write_outputs(&args, &output)?;
+    write_outputs(&args, &output, piece.as_ref())?;
     print_summary(&args, &output);
     Ok(())
 }

@@ -73,10 +73,6 @@ pub struct PhotonMapperSettings {
     /// `irradiance_stride`-th global photon (Christensen); 0 = full
     /// radiance estimate at every gather hit.
     pub irradiance_stride: u32,
-    /// Index of the first pass to render: a render of passes `a..b` has
-    /// their seeds and radii, so renders of disjoint ranges merge into the
-    /// render of the union (`photonmap merge`).
-    pub first_pass: u32,
     /// Show the global photon map itself: the raw radiance estimate at the
     /// first non-specular hit replaces direct light, caustics and final
     /// gathering (a diagnostic view; it is blotchy and biased by design).
@@ -120,7 +116,6 @@ impl PhotonMapperSettings {
             spp_per_pass: 1,
             max_specular_depth: 32,
             irradiance_stride: 4,
-            first_pass: 0,
             visualize_global_map: false,
             global_map_for_display: false,
         }

@@ -299,7 +299,8 @@ impl<'s> ProgressiveRender<'s> {
 
     fn path_traced_pass(&self, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
         let (scene, pt) = (self.scene, &self.settings.path_tracer);
-        let samples = self.samples..self.samples + spp;
+        let first = self.samples + self.settings.first_pass as u64;
+        let samples = first..first + spp;
         let sums = render_image(
             &self.camera,
             size,
@@ -321,7 +322,7 @@ impl<'s> ProgressiveRender<'s> {
 
     fn photon_mapped_pass(&mut self, n: u32, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
         let t = Instant::now();
-        let index = self.settings.photon_mapper.first_pass + n;
+        let index = self.settings.first_pass + n;
         let maps = self.pass_maps(index);
         let gathering_skipped = self.photons.as_ref().is_some_and(|c| c.gathering_skipped);
         let mut s = self.settings.photon_mapper;
@@ -609,6 +610,32 @@ mod tests {
             assert_eq!(bits(&out.film), bits(&acc.beauty), "{method:?}");
             assert_eq!(out.film.samples_per_pixel(), 3);
             assert_eq!(out.components.is_some(), method == Method::PhotonMapper);
+        }
+    }
+
+    /// What `photonmap merge` relies on: renders of passes `0..a` and
+    /// `a..n`, weighted by their pass counts, are the render of `0..n`.
+    #[test]
+    fn disjoint_pass_ranges_merge_into_the_whole_render() {
+        let scene = Scene::build(default_scene::description());
+        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+            let range = |first: u32, n: u64| {
+                let s = RenderSettings {
+                    first_pass: first,
+                    budget: Budget::Samples(n),
+                    ..small(&scene, method)
+                };
+                render(&scene, &s, &RenderControl::default()).unwrap().film.image()
+            };
+            let (whole, head, tail) = (range(0, 5), range(0, 2), range(2, 3));
+            for ((w, h), t) in whole.pixels.iter().zip(&head.pixels).zip(&tail.pixels) {
+                let merged = (*h * 2.0 + *t * 3.0) / 5.0;
+                assert!(
+                    (merged - *w).abs().max_element() <= 1e-5 * w.max_element().max(1.0),
+                    "{method:?}"
+                );
+            }
+            assert_ne!(head.pixels, tail.pixels, "{method:?}: each range has its own samples");
         }
     }
 

@@ -74,6 +74,12 @@ pub struct RenderSettings {
     pub method: Method,
     pub path_tracer: PathTracerSettings,
     pub photon_mapper: PhotonMapperSettings,
+    /// Index of the first pass to render: a render of passes `a..b` has
+    /// their seeds (and the photon mapper's radii), so renders of disjoint
+    /// ranges merge into the render of their union (`photonmap merge`).
+    /// The path tracer's passes are its samples: its range `a..b` is
+    /// samples `a..b` of every pixel.
+    pub first_pass: u32,
 }
 
 /// Largest image side, and most pixels, a render accepts.
@@ -148,6 +154,7 @@ impl RenderSettings {
             method,
             path_tracer: PathTracerSettings::default(),
             photon_mapper: PhotonMapperSettings::for_scene(scene),
+            first_pass: 0,
         };
         if preset == Preset::Preview {
             let pm = &mut s.photon_mapper;

@@ -662,10 +662,13 @@ impl Loader<'_> {
             match cam.projection() {
                 gltf::camera::Projection::Perspective(p) => {
                     let c = Camera::from_world_matrix(world, p.yfov());
-                    let name = cam
+                    // The node places the camera: its name tells two nodes
+                    // that share one camera object apart.
+                    let name = node
                         .name()
-                        .or(node.name())
+                        .or(cam.name())
                         .map_or_else(|| format!("camera {}", self.desc.cameras.len() + 1), str::to_string);
+                    let name = unique_name(&self.desc.cameras, name);
                     self.desc.cameras.push((name, c));
                     if camera.is_none() {
                         *camera = Some(c);
@@ -973,4 +976,17 @@ fn triangle_indices(mode: gltf::mesh::Mode, indices: &[u32]) -> Vec<[u32; 3]> {
             .map(|i| [indices[0], indices[i - 1], indices[i]])
             .collect(),
     }
+}
+
+/// `name`, or `name 2`, `name 3`… when a camera already has it: cameras are
+/// chosen by name (`render --camera`, `slurm --cameras`, the viewer).
+fn unique_name(cameras: &[(String, Camera)], name: String) -> String {
+    let taken = |n: &str| cameras.iter().any(|(c, _)| c == n);
+    if !taken(&name) {
+        return name;
+    }
+    (2..)
+        .map(|i| format!("{name} {i}"))
+        .find(|n| !taken(n))
+        .expect("some suffix is free")
 }
