@@ -544,6 +544,21 @@ fn slurm_scripts_render_every_camera_in_pieces_that_merge_exactly() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("of this render: skipped"));
+    // One named camera without --cameras: its tasks render through it, to -o.
+    let o = bin()
+        .arg("slurm")
+        .arg(&scene)
+        .args(["--camera", "side", "--passes", "2", "--tasks", "1", "-o"])
+        .arg(d.join("g.exr"))
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        printed.contains("0) piece=(--camera side --pass-range 0..2"),
+        "{printed}"
+    );
+    let merged_to = format!("-o {}\n", d.join("g.exr").display());
+    assert!(printed.contains(&merged_to), "merged to -o itself: {printed}");
 }
 
 fn slurm_error(args: &[&str], path: &str) -> String {

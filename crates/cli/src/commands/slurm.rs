@@ -131,10 +131,7 @@ fn find_on_path(program: &str) -> Option<PathBuf> {
 }
 
 /// The cameras `--cameras` names (all of them for `all`), each checked.
-fn cameras(scene: &Scene, choice: Option<&str>) -> Result<Vec<Option<String>>> {
-    let Some(choice) = choice else {
-        return Ok(vec![None]);
-    };
+fn cameras(scene: &Scene, choice: &str) -> Result<Vec<Option<String>>> {
     if choice == "all" {
         return Ok(scene.cameras.iter().map(|(n, _)| Some(n.clone())).collect());
     }
@@ -177,21 +174,45 @@ fn plan(a: &SlurmArgs, passes: u64, scene: &Scene, flags: Vec<String>) -> Result
         .to_string_lossy()
         .into_owned();
     let parts = out_dir.join(format!("{stem}.parts"));
-    let views = cameras(scene, a.cameras.as_deref())?
+    if a.kubernetes {
+        // Each pod sees the working folder only (the shared volume).
+        let scene = a.render.scene.as_ref().map(|s| workdir.join(s));
+        for (what, p) in [("output", Some(&out_dir)), ("scene", scene.as_ref())] {
+            let escapes = |p: &Path| p.components().any(|c| c == std::path::Component::ParentDir);
+            if let Some(p) = p
+                && (!p.starts_with(&workdir) || escapes(p))
+            {
+                bail!(
+                    "--kubernetes: the {what} {} is outside the working folder {}, the volume each pod mounts; run from a folder that holds both",
+                    p.display(),
+                    workdir.display()
+                );
+            }
+        }
+    }
+    // With --cameras each camera's image is OUT-NAME.exr; else OUT, seen
+    // through `render`'s --camera if given.
+    let named = a.cameras.is_some();
+    let cameras = match a.cameras.as_deref() {
+        Some(choice) => cameras(scene, choice)?,
+        None => vec![a.render.camera.clone()],
+    };
+    let views = cameras
         .into_iter()
         .map(|camera| {
-            let tag = camera
-                .as_deref()
-                .map_or(String::new(), |c| format!("-{}", file_safe(c)));
+            let tag = match (&camera, named) {
+                (Some(c), true) => format!("-{}", file_safe(c)),
+                _ => String::new(),
+            };
             let pieces = (0..a.tasks)
                 .map(|j| {
                     let (s, e) = job_scripts::piece_range(passes, a.tasks, j);
                     parts.join(format!("{stem}{tag}.passes-{s}-{e}.exr"))
                 })
                 .collect();
-            let output = match camera {
-                None => output.clone(),
-                Some(_) => out_dir.join(format!("{stem}{tag}.exr")),
+            let output = match tag.is_empty() {
+                true => output.clone(),
+                false => out_dir.join(format!("{stem}{tag}.exr")),
             };
             View { camera, output, pieces }
         })
