@@ -106,7 +106,7 @@ submit_and_wait() {
         [ -z "$(squeue -h -j "$render,$merge" 2>/dev/null)" ] && break
         sleep 0.2
     done
-    [ -z "$(squeue -h -j "$render,$merge" 2>/dev/null)" ] && true || fail "jobs still queued after 120 s"
+    [ -z "$(squeue -h -j "$render,$merge" 2>/dev/null)" ] || fail "jobs still queued after 120 s"
     local done_tasks
     done_tasks=$(scontrol -o show job "$render" | grep -c "JobState=COMPLETED" || true)
     [ "$done_tasks" = 4 ] || fail "$done_tasks of 4 array tasks completed"

@@ -135,6 +135,7 @@ impl ViewerApp {
             size: s.config.render_size((self.image_area.x, self.image_area.y)),
             exposure: s.display.exposure,
             photons: s.render.latest.as_ref().and_then(|p| p.cache.as_ref()),
+            environment: &s.environment,
         })
     }
 

@@ -5,7 +5,7 @@
 
 use crate::view::View;
 use photonmap::integrator::{PhotonCache, SettingsError};
-use photonmap::scene::Camera;
+use photonmap::scene::{Camera, EnvironmentChoice};
 use photonmap::{Budget, Method, RenderSettings, Scene};
 use std::path::Path;
 use std::time::Duration;
@@ -109,6 +109,23 @@ impl RenderConfig {
             c.push(shell_quote(&p.display().to_string()));
         }
         let mut flag = |name: &str, value: String| c.extend([format!("--{name}"), value]);
+        match view.environment {
+            EnvironmentChoice::Automatic => {}
+            EnvironmentChoice::Off => flag("env", "none".into()),
+            EnvironmentChoice::Map {
+                path,
+                strength,
+                rotation_deg,
+            } => {
+                flag("env", shell_quote(&path.display().to_string()));
+                if *strength != 1.0 {
+                    flag("env-strength", format!("{strength}"));
+                }
+                if *rotation_deg != 0.0 {
+                    flag("env-rotate", format!("{rotation_deg}"));
+                }
+            }
+        }
         flag("method", s.method.short_name().into());
         flag("width", s.width.to_string());
         flag("height", s.height.to_string());
@@ -163,6 +180,8 @@ pub struct CommandLineView<'a> {
     pub exposure: f32,
     /// The current render's pass-0 photons (their automatic radii).
     pub photons: Option<&'a PhotonCache>,
+    /// How the scene is lit from afar (`--env`).
+    pub environment: &'a EnvironmentChoice,
 }
 
 fn shell_quote(s: &str) -> String {
@@ -240,6 +259,7 @@ mod tests {
             size: (320, 240),
             exposure: 0.0,
             photons: None,
+            environment: &EnvironmentChoice::Automatic,
         }
     }
 
@@ -266,6 +286,19 @@ mod tests {
             cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"),
             "{cmd}"
         );
+        let sky = EnvironmentChoice::Map {
+            path: "skies/noon sky.hdr".into(),
+            strength: 2.5,
+            rotation_deg: -90.0,
+        };
+        v.environment = &sky;
+        let cmd = cfg.command_line(&v);
+        assert!(
+            cmd.contains(" --env 'skies/noon sky.hdr' --env-strength 2.5 --env-rotate -90 "),
+            "{cmd}"
+        );
+        v.environment = &EnvironmentChoice::Off;
+        assert!(cfg.command_line(&v).contains(" --env none "));
     }
 
     #[test]
