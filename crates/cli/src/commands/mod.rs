@@ -51,12 +51,24 @@ impl EnvArgs {
 /// Loads `path`, or the embedded default scene when `None`, lit as `env`
 /// says; prints the loader's warnings to stderr.
 pub fn load_scene(path: Option<&Path>, env: &EnvArgs) -> Result<Scene> {
+    let start = std::time::Instant::now();
     let mut desc = match path {
         Some(p) => photonmap::scene::load_gltf(p).with_context(|| format!("loading scene {}", p.display()))?,
         None => photonmap::scene::default_scene::description(),
     };
     photonmap::scene::light_scene(&mut desc, &env.choice())?;
+    let loaded = start.elapsed();
     let scene = Scene::build(desc);
+    let built = start.elapsed() - loaded;
+    // Big scenes take seconds before the first pass: say where they went.
+    if (loaded + built).as_secs_f64() > 0.25 {
+        eprintln!(
+            "loaded {} triangles in {:.2} s, built the BVH and light sampler in {:.2} s",
+            scene.stats.triangles,
+            loaded.as_secs_f64(),
+            built.as_secs_f64()
+        );
+    }
     for w in &scene.warnings {
         eprintln!(
             "warning: {}: {w}",

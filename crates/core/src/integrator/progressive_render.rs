@@ -470,9 +470,20 @@ impl<'s> ProgressiveRender<'s> {
                 return;
             }
             let first = self.passes == 0;
-            let stop =
-                || control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d));
+            // Progress within the pass too (a 1080p pass can take a
+            // minute): `stop` is asked once per row as it starts.
+            let done = control.samples_done.load(Ordering::Relaxed);
+            let row_samples = self.next_spp() * w;
+            let rows = std::sync::atomic::AtomicU64::new(0);
+            let stop = || {
+                let started = (rows.fetch_add(1, Ordering::Relaxed) + 1).min(h);
+                control
+                    .samples_done
+                    .fetch_max(done + started * row_samples, Ordering::Relaxed);
+                control.cancel.load(Ordering::Relaxed) || (!first && deadline.is_some_and(|d| Instant::now() > d))
+            };
             let Some(pass) = self.next_pass(&stop) else {
+                control.samples_done.store(done, Ordering::Relaxed);
                 state.cancelled = control.cancel.load(Ordering::Relaxed);
                 return;
             };
@@ -480,7 +491,7 @@ impl<'s> ProgressiveRender<'s> {
             if let (Some(st), Some(p)) = (&mut state.stats, &pass.photons) {
                 st.add_pass(p, pass.time);
             }
-            control.samples_done.fetch_add(pass.spp * w * h, Ordering::Relaxed);
+            control.samples_done.store(done + pass.spp * w * h, Ordering::Relaxed);
         }
     }
 
@@ -610,6 +621,19 @@ mod tests {
             assert_eq!(bits(&out.film), bits(&acc.beauty), "{method:?}");
             assert_eq!(out.film.samples_per_pixel(), 3);
             assert_eq!(out.components.is_some(), method == Method::PhotonMapper);
+        }
+    }
+
+    /// The progress counter ends at exactly the samples rendered, though
+    /// it also moves row by row within each pass.
+    #[test]
+    fn progress_counts_every_sample_once() {
+        let scene = Scene::build(default_scene::description());
+        for method in [Method::PathTracer, Method::PhotonMapper] {
+            let s = small(&scene, method);
+            let control = RenderControl::default();
+            ProgressiveRender::new(&scene, s).unwrap().run(&control);
+            assert_eq!(control.samples_done.load(Ordering::Relaxed), 3 * 24 * 18, "{method:?}");
         }
     }
 

@@ -1,0 +1,83 @@
+//! Issue 14's scale acceptance: a generated scene of ≥ 1 M triangles with
+//! every material feature (normal map with a texture transform, alpha
+//! mask, vertex colours, absorbing glass, instancing, environment light)
+//! loads through the glTF loader, and renders at 1920×1080 with the path
+//! tracer and the photon mapper without a NaN, their image means within
+//! 3 % at equal samples. Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
+//! `cargo test --release -p render_tests --test scale -- --ignored`.
+
+use photonmap::metrics::compare;
+use photonmap::scene::{EnvironmentChoice, light_scene, load_gltf};
+use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene, render};
+use render_tests::big_scene;
+
+fn render_at(scene: &Scene, method: Method, spp: u64, seed: u64) -> Image {
+    let s = RenderSettings {
+        seed,
+        budget: Budget::Samples(spp),
+        ..RenderSettings::for_scene(scene, method).with_size(scene, (1920, 1080))
+    };
+    let img = render(scene, &s, &RenderControl::default())
+        .expect("valid settings")
+        .film
+        .image();
+    assert!(
+        img.pixels.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
+        "{method:?}: a non-finite or negative pixel"
+    );
+    img
+}
+
+/// Means of `block × block` pixel tiles: what two estimators must agree
+/// on (per pixel, at a few samples, both are mostly noise).
+fn tiles(img: &Image, block: u32) -> Image {
+    let (w, h) = (img.width / block, img.height / block);
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for ty in 0..h {
+        for tx in 0..w {
+            let mut sum = photonmap::glam::DVec3::ZERO;
+            for y in ty * block..(ty + 1) * block {
+                for x in tx * block..(tx + 1) * block {
+                    sum += img.pixels[(y * img.width + x) as usize].as_dvec3();
+                }
+            }
+            pixels.push((sum / (block * block) as f64).as_vec3());
+        }
+    }
+    Image {
+        width: w,
+        height: h,
+        pixels,
+    }
+}
+
+#[test]
+#[ignore = "heavy: 1 M triangles at 1920x1080"]
+fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
+    let dir = std::env::temp_dir().join(format!("photonmap-scale-{}", std::process::id()));
+    let written = big_scene::write(&dir, 710).unwrap();
+    assert!(written.triangles >= 1_000_000, "{} triangles", written.triangles);
+    let mut desc = load_gltf(&written.gltf).unwrap();
+    let sky = EnvironmentChoice::Map {
+        path: written.sky.clone(),
+        strength: 1.0,
+        rotation_deg: 0.0,
+    };
+    light_scene(&mut desc, &sky).unwrap();
+    let scene = Scene::build(desc);
+    assert_eq!(scene.stats.triangles as u64, written.triangles, "{:?}", scene.warnings);
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let spp = 4;
+    let pt = render_at(&scene, Method::PathTracer, spp, 1);
+    let pm = render_at(&scene, Method::PhotonMapper, spp, 2);
+    // What holds at 4 samples: the image means. Tile by tile they do not
+    // agree yet (docs/assets.md, "Scale"): pm's default gather radius
+    // after 4 passes (0.065) is as large as the pebbles (radius 0.06),
+    // which come out ~10 % darker, and the sun's caustic is blurred.
+    let (m_pt, m_pm) = (pt.mean(), pm.mean());
+    let worst = ((m_pm - m_pt).abs() / m_pt.max(photonmap::glam::DVec3::splat(1e-6))).max_element();
+    let tile = compare(&tiles(&pm, 60), &tiles(&pt, 60)).relmse;
+    eprintln!("image means pt {m_pt:.4?} pm {m_pm:.4?} (worst channel {worst:.2e}); 60-pixel tiles relMSE {tile:.3e}");
+    assert!(worst < 0.03, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
+    std::fs::remove_dir_all(&dir).ok();
+}
