@@ -210,3 +210,95 @@ fn photons_from_a_uniform_environment_carry_its_irradiance() {
     // photons land (σ ≈ 0.2 %).
     assert!((got / expected - 1.0).abs() < 0.02, "{got} vs {expected}");
 }
+
+mod files {
+    //! Environment maps as files: bad texels are repaired with a warning,
+    //! sizes are checked before anything is decoded.
+    use photonmap::scene::{EnvironmentChoice, EnvironmentError, SceneDescription, light_scene};
+    use std::path::Path;
+
+    fn lit_by(path: &Path) -> Result<SceneDescription, EnvironmentError> {
+        let mut desc = SceneDescription::default();
+        let choice = EnvironmentChoice::Map {
+            path: path.to_path_buf(),
+            strength: 1.0,
+            rotation_deg: 0.0,
+        };
+        light_scene(&mut desc, &choice).map(|_| desc)
+    }
+
+    #[test]
+    fn an_exr_with_nan_infinite_and_negative_texels_loads_them_as_zero_with_a_warning() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.exr");
+        let texels = [
+            1.0,
+            1.0,
+            1.0,
+            f32::NAN,
+            0.5,
+            0.5,
+            f32::INFINITY,
+            1.0,
+            1.0,
+            -2.0,
+            1.0,
+            1.0,
+        ];
+        image::Rgb32FImage::from_raw(2, 2, texels.to_vec())
+            .unwrap()
+            .save(&p)
+            .unwrap();
+        let desc = lit_by(&p).unwrap();
+        let warning = desc.warnings.iter().find(|w| w.contains("bad.exr")).expect("a warning");
+        assert!(warning.contains("3 texels were NaN, infinite or negative"), "{warning}");
+        let env = desc.environment.expect("an environment");
+        // Every direction's radiance is finite and non-negative: the bad
+        // texels read as 0, the good one as itself.
+        for i in 0..64 {
+            let phi = i as f32 * 0.1;
+            for theta in [0.3f32, 1.2, 2.0, 2.9] {
+                let d = photonmap::glam::Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                let l = env.radiance(d);
+                assert!(l.is_finite() && l.min_element() >= 0.0, "{d:?}: {l:?}");
+            }
+        }
+    }
+
+    /// A Radiance header claiming `width × height` texels, and no pixels.
+    fn hdr_header(dir: &Path, width: u32, height: u32) -> std::path::PathBuf {
+        let p = dir.join(format!("sky-{width}x{height}.hdr"));
+        std::fs::write(
+            &p,
+            format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {height} +X {width}\n"),
+        )
+        .unwrap();
+        p
+    }
+
+    #[test]
+    fn a_map_too_big_for_memory_is_refused_from_its_header() {
+        let dir = tempfile::tempdir().unwrap();
+        // 10⁶ × 5·10⁵ texels: petabytes, whatever this machine has.
+        let p = hdr_header(dir.path(), 1_000_000, 500_000);
+        match lit_by(&p) {
+            Err(EnvironmentError::Memory { width, height, .. }) => assert_eq!((width, height), (1_000_000, 500_000)),
+            other => panic!("expected a memory refusal, got {other:?}"),
+        }
+    }
+
+    /// 16k × 8k (≈ 7 GB to decode and build): refused for memory on a
+    /// small machine, else decoding finds the pixels missing. Either way a
+    /// clear error naming the file, never a panic.
+    #[test]
+    fn a_16k_by_8k_map_without_its_pixels_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = hdr_header(dir.path(), 16384, 8192);
+        let e = lit_by(&p).unwrap_err();
+        assert!(
+            matches!(e, EnvironmentError::Memory { .. } | EnvironmentError::Read { .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("sky-16384x8192.hdr"), "{e}");
+    }
+}
