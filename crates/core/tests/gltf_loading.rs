@@ -360,3 +360,44 @@ fn alpha_modes_are_read_and_a_bad_cutoff_is_repaired_with_a_warning() {
     assert_eq!(desc.materials[1].alpha, 0.25);
     assert_eq!(desc.materials[2].alpha_mode, AlphaMode::Opaque);
 }
+
+/// One mesh under two nodes: decoded once, placed twice — the second copy
+/// is the first moved by the nodes' offset, triangle for triangle.
+#[test]
+fn a_mesh_under_two_nodes_is_placed_by_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = load_gltf(&broken_copy(dir.path(), "cornell-diffuse", |_| {})).unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        let mut node = j["nodes"][6].clone();
+        assert_eq!(node["name"], "short_box");
+        node["name"] = "short_box_2".into();
+        node["translation"] = serde_json::json!([0.45, 0.3, -0.45]);
+        j["nodes"].as_array_mut().unwrap().push(node);
+        let n = j["nodes"].as_array().unwrap().len() - 1;
+        j["scenes"][0]["nodes"].as_array_mut().unwrap().push(n.into());
+    });
+    let two = load_gltf(&p).unwrap();
+    let box_of = |d: &photonmap::scene::SceneDescription, id: u32| -> Vec<[photonmap::glam::Vec3; 3]> {
+        d.triangles
+            .iter()
+            .filter(|t| t.instance == id)
+            .map(|t| t.positions)
+            .collect()
+    };
+    // Instances are numbered from 1 in node order, one per primitive:
+    // the short box (node 6, one primitive) is the 7th.
+    let short = 7;
+    let first = box_of(&two, short);
+    let copy: Vec<_> = two.triangles[one.triangles.len()..]
+        .iter()
+        .map(|t| t.positions)
+        .collect();
+    assert_eq!(two.triangles.len(), one.triangles.len() + first.len());
+    assert_eq!(first.len(), copy.len());
+    let offset = photonmap::glam::Vec3::new(0.0, 0.0, -0.8);
+    for (a, b) in first.iter().zip(&copy) {
+        for k in 0..3 {
+            assert!((a[k] + offset - b[k]).length() < 1e-5, "{a:?} + {offset:?} vs {b:?}");
+        }
+    }
+}

@@ -11,6 +11,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 
 /// Extensions whose meaning we implement (a file may require these).
 const SUPPORTED_EXTENSIONS: &[&str] = &[
@@ -308,6 +309,7 @@ fn load_document(
         instances: 0,
         texture_map: HashMap::new(),
         base,
+        decoded: HashMap::new(),
     };
     for m in document.materials() {
         let mat = loader.material(&m)?;
@@ -391,6 +393,18 @@ struct Loader<'a> {
     /// glTF texture index → our texture index.
     texture_map: HashMap<usize, usize>,
     base: Option<&'a Path>,
+    /// Each (mesh, primitive) decoded once: a mesh under many nodes is
+    /// read, checked and given tangents (MikkTSpace) once, then moved to
+    /// world space per node.
+    decoded: HashMap<(usize, usize), Rc<DecodedPrimitive>>,
+}
+
+/// A primitive as decoded, in object space.
+struct DecodedPrimitive {
+    vertices: Vertices,
+    triangles: Vec<[u32; 3]>,
+    tangents: Option<Vec<[Vec4; 3]>>,
+    material: u32,
 }
 
 impl Loader<'_> {
@@ -739,20 +753,45 @@ impl Loader<'_> {
                 mesh.name().unwrap_or("unnamed"),
                 prim.index()
             );
-            self.primitive(&prim, &label, world)?;
+            self.primitive(&prim, (mesh.index(), &label), world)?;
         }
         Ok(())
     }
 
     /// One primitive's triangles, in world space.
-    fn primitive(&mut self, prim: &gltf::Primitive, label: &str, world: Mat4) -> Result<(), LoadError> {
+    fn primitive(
+        &mut self,
+        prim: &gltf::Primitive,
+        (mesh, label): (usize, &str),
+        world: Mat4,
+    ) -> Result<(), LoadError> {
+        let key = (mesh, prim.index());
+        let decoded = match self.decoded.get(&key) {
+            Some(d) => Rc::clone(d),
+            None => {
+                let Some(d) = self.decode(prim, label)? else {
+                    return Ok(());
+                };
+                let d = Rc::new(d);
+                self.decoded.insert(key, Rc::clone(&d));
+                d
+            }
+        };
+        self.instances += 1;
+        self.push_triangles(&decoded, world);
+        Ok(())
+    }
+
+    /// A primitive's attributes, triangles and tangents, checked; `None`
+    /// (with a warning) for points and lines.
+    fn decode(&mut self, prim: &gltf::Primitive, label: &str) -> Result<Option<DecodedPrimitive>, LoadError> {
         use gltf::mesh::Mode;
         let mode = prim.mode();
         if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
             self.desc
                 .warnings
                 .push(format!("{label}: {mode:?} primitives are not rendered"));
-            return Ok(());
+            return Ok(None);
         }
         let buffers = self.buffers;
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
@@ -774,7 +813,6 @@ impl Loader<'_> {
             Some(i) if i < self.desc.materials.len() => i as u32,
             _ => self.default_material(),
         };
-        self.instances += 1;
         let tris = triangle_indices(mode, &indices);
         let normal_mapped = self
             .desc
@@ -787,8 +825,12 @@ impl Loader<'_> {
         } else {
             None
         };
-        self.push_triangles(&v, world, tris, tangents, material);
-        Ok(())
+        Ok(Some(DecodedPrimitive {
+            vertices: v,
+            triangles: tris,
+            tangents,
+            material,
+        }))
     }
 
     /// A primitive's vertex attributes (object space); an attribute whose
@@ -838,15 +880,10 @@ impl Loader<'_> {
         })
     }
 
-    /// Appends `tris` of `v` to the scene, moved to world space by `world`.
-    fn push_triangles(
-        &mut self,
-        v: &Vertices,
-        world: Mat4,
-        tris: Vec<[u32; 3]>,
-        tangents: Option<Vec<[Vec4; 3]>>,
-        material: u32,
-    ) {
+    /// Appends a decoded primitive's triangles to the scene, moved to
+    /// world space by `world`.
+    fn push_triangles(&mut self, d: &DecodedPrimitive, world: Mat4) {
+        let (v, tangents, material) = (&d.vertices, &d.tangents, d.material);
         let linear = Mat3::from_mat4(world);
         let normal_matrix = linear.inverse().transpose();
         let flip = linear.determinant() < 0.0;
@@ -862,7 +899,9 @@ impl Loader<'_> {
                 .normalize_or_zero()
                 .extend(if flip { -t.w } else { t.w })
         };
-        for (k, mut t) in tris.into_iter().enumerate() {
+        self.desc.triangles.reserve(d.triangles.len());
+        for (k, &t) in d.triangles.iter().enumerate() {
+            let mut t = t;
             let mut tangent = tangents.as_ref().map(|ts| ts[k].map(world_tangent));
             if flip {
                 t.swap(1, 2);
