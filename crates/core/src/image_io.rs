@@ -84,6 +84,20 @@ pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), Imag
     })
 }
 
+/// Writes `bytes` to `path` atomically like [`write_image`] (for the
+/// records written beside images).
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
+    let tmp = temp_path(path);
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}
+
 /// Writes display-ready 8-bit sRGB pixels (RGBA, row-major) as a PNG,
 /// atomically like [`write_image`]: what a viewer shows, tone curve included.
 pub fn write_display_png(path: &Path, width: u32, height: u32, rgba: &[[u8; 4]]) -> Result<(), ImageError> {

@@ -130,8 +130,8 @@ pub fn read_record(image: &Path) -> Result<PartRecord> {
     Ok(r)
 }
 
-/// Writes `image` and then its record, each to a temporary name first, so
-/// a piece killed midway never looks finished: a record is there only
+/// Writes `image` and then its record, each atomically (`image_io`), so a
+/// piece killed midway never looks finished: a record is there only
 /// beside the image it describes.
 pub fn write_part(path: &Path, image: &photonmap::Image, record: &PartRecord) -> Result<()> {
     let rec = record_path(path);
@@ -141,29 +141,9 @@ pub fn write_part(path: &Path, image: &photonmap::Image, record: &PartRecord) ->
         }
         _ => {}
     }
-    let tmp = temporary(path)?;
-    photonmap::image_io::write_image(&tmp, image, 0.0).context("writing the image")?;
-    rename(&tmp, path)?;
-    let tmp_rec = temporary(&rec)?;
-    std::fs::write(&tmp_rec, serde_json::to_string_pretty(record)?)
-        .with_context(|| format!("writing {}", tmp_rec.display()))?;
-    rename(&tmp_rec, &rec)
-}
-
-/// `dir/.name.partial.ext` beside `path` (same file system, so renaming is atomic).
-fn temporary(path: &Path) -> Result<PathBuf> {
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file name", path.display()))?
-        .to_string_lossy();
-    let ext = path
-        .extension()
-        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
-    Ok(path.with_file_name(format!(".{name}.partial{ext}")))
-}
-
-fn rename(from: &Path, to: &Path) -> Result<()> {
-    std::fs::rename(from, to).with_context(|| format!("moving {} to {}", from.display(), to.display()))
+    photonmap::image_io::write_image(path, image, 0.0).context("writing the image")?;
+    photonmap::image_io::write_file_atomically(&rec, serde_json::to_string_pretty(record)?.as_bytes())
+        .context("writing the pass-range record")
 }
 
 /// True when `path` already holds the piece `expected` describes: its

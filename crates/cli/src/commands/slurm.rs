@@ -298,14 +298,15 @@ pub fn run(a: SlurmArgs, matches: &ArgMatches) -> Result<()> {
         return Ok(());
     }
     let (rp, mp) = (parts.join("render.sbatch"), parts.join("merge.sbatch"));
-    write(&rp, &job_scripts::render_script(&plan))?;
-    write(&mp, &job_scripts::merge_script(&plan))?;
+    let (render_script, merge_script) = (job_scripts::render_script(&plan), job_scripts::merge_script(&plan));
+    write(&rp, &render_script)?;
+    write(&mp, &merge_script)?;
     if !a.submit {
         super::emit(&format!(
             "{}\n# ---- {} (submit after the array: sbatch --dependency=afterok:ARRAY_ID --kill-on-invalid-dep=yes)\n{}",
-            job_scripts::render_script(&plan),
+            render_script,
             mp.display(),
-            job_scripts::merge_script(&plan)
+            merge_script
         ))?;
         eprintln!(
             "wrote {} and {}; submit both with --submit (docs/cluster.md)",
