@@ -73,7 +73,7 @@ def write_scene(work):
     cam[:3, 0], cam[:3, 1], cam[:3, 2], cam[:3, 3] = x, y, -f, eye
     g = {
         'asset': {'version': '2.0'},
-        'extensionsUsed': ['KHR_materials_transmission', 'KHR_materials_ior'],
+        'extensionsUsed': ['KHR_materials_transmission', 'KHR_materials_ior', 'KHR_materials_specular'],
         'scene': 0,
         'scenes': [{'nodes': [0, 1, 2], 'extras': {'image_width': W, 'image_height': H}}],
         'nodes': [{'mesh': 0}, {'mesh': 1}, {'camera': 0, 'matrix': cam.T.reshape(-1).tolist()}],
@@ -81,8 +81,12 @@ def write_scene(work):
                                                              'znear': 0.01}}],
         'meshes': meshes,
         'materials': [
+            # specularFactor 0: a pure Lambertian, like the kit's diffuse
+            # (without it glTF's default dielectric layer reflects at grazing
+            # angles, and Mitsuba's converter would still make it Lambertian).
             {'pbrMetallicRoughness': {'baseColorFactor': [0.7, 0.7, 0.7, 1.0], 'metallicFactor': 0.0},
-             'extras': {'kit_material_kind': 'diffuse'}},
+             'extensions': {'KHR_materials_specular': {'specularFactor': 0.0}},
+             'doubleSided': True, 'extras': {'kit_material_kind': 'diffuse'}},
             {'pbrMetallicRoughness': {'baseColorFactor': [1, 1, 1, 1], 'metallicFactor': 0.0, 'roughnessFactor': 0.0},
              'extensions': {'KHR_materials_transmission': {'transmissionFactor': 1.0},
                             'KHR_materials_ior': {'ior': 1.5}},
@@ -144,13 +148,14 @@ def ours_render(binary, gltf, env, work, spp, seed, method):
 
 
 def caustic_contrast(img, gltf):
-    """Mean luminance of the plane just under the sphere over that of the
-    plane beside it (pixels picked in image space: rows below the sphere's
-    image, the centre columns and the outer columns)."""
+    """Mean luminance of the sun's caustic (the focused spot inside the
+    sphere's shadow, towards the camera and left of the sphere: the sun is
+    behind it on the right) over that of the open plane near the camera.
+    Windows in image space, placed from Mitsuba's render at 160×120."""
     lum = img @ np.array([0.2126, 0.7152, 0.0722])
-    rows = slice(int(0.78 * H), int(0.92 * H))
-    centre, side = lum[rows, int(0.42 * W):int(0.58 * W)], lum[rows, :int(0.12 * W)]
-    return float(centre.mean() / max(side.mean(), 1e-9))
+    spot = lum[int(0.63 * H):int(0.70 * H), int(0.36 * W):int(0.44 * W)]
+    plane = lum[int(0.84 * H):int(0.96 * H), :int(0.12 * W)]
+    return float(spot.mean() / max(plane.mean(), 1e-9))
 
 
 def main():
@@ -173,7 +178,7 @@ def main():
         print(f'relMSE mitsuba seed 1 vs 2: {peer.relmse(m1, m2):.4g}, ours seed 1 vs 2: {peer.relmse(o1, o2):.4g}')
         print(f'relMSE ours vs mitsuba (means of 2): {between:.4g}; expected from noise alone {noise_m + noise_o:.4g}')
         print(f'excess (disagreement beyond noise): {between - noise_m - noise_o:.4g}')
-        print(f'caustic contrast (under the sphere / beside it): mitsuba {caustic_contrast(mitsuba, gltf):.3f}  '
+        print(f'caustic contrast (the spot / the open plane): mitsuba {caustic_contrast(mitsuba, gltf):.3f}  '
               f'ours {caustic_contrast(ours, gltf):.3f}')
         if a.keep:
             import mitsuba as mi

@@ -8,7 +8,7 @@ use super::photon_mapper::PhotonMapperSettings;
 use super::progressive::radius2_scale;
 use super::specular_chain::{self, ChainLimits};
 use crate::Rgb;
-use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate};
+use crate::estimate::{MIN_NORMAL_COS, surface_disc_estimate};
 use crate::geometry::Ray;
 use crate::photon::{MapKind, PhotonMap, TraceSettings, trace_photons};
 use crate::rng::{Rng, mix64};
@@ -16,7 +16,6 @@ use crate::scene::{Scene, SurfaceHit};
 use crate::spatial::{BucketKdTree, KnnHeap, Neighbor};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
-use std::f32::consts::PI;
 
 /// Irradiance precomputed at a subset of the global photons.
 pub(crate) struct IrradianceCache {
@@ -79,7 +78,7 @@ impl PassMaps {
     pub(crate) fn irradiance_at(&self, p: Vec3, n: Vec3, heap: &mut KnnHeap, buf: &mut Vec<Neighbor>) -> Rgb {
         let r = self.global_radius;
         let cached = self.irradiance.as_ref().and_then(|c| c.nearest(p, n, r, heap));
-        cached.unwrap_or_else(|| fixed_radius_estimate(&self.global, p, n, r, |_, _| Rgb::ONE, buf))
+        cached.unwrap_or_else(|| surface_disc_estimate(&self.global, p, n, r, |_, _| Rgb::ONE, buf).value)
     }
 }
 
@@ -142,12 +141,31 @@ pub(crate) fn first_diffuse_hit(
     Some((end.at.hit, end.at.wo))
 }
 
-/// Median distance to the k-th photon around the visible surfaces: the
-/// radius that gathers about k photons where the camera looks.
-fn median_knn_radius(
+/// How the first-pass radius summarises the k-th-photon distances measured
+/// at the visible surfaces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RadiusSummary {
+    /// Their median: the radius that gathers about k photons where the
+    /// camera looks (the global map, which lights everything).
+    Median,
+    /// Their median weighted by photon density (`1/r²`): the radius that
+    /// gathers about k photons where the map's light is — for a caustic
+    /// that covers a small part of the image, not the sparse fringe around
+    /// it that most of the visible surfaces see. Measured with pm at 64
+    /// passes against the references (session 8): the first caustic radius
+    /// fell 2–8× (cornell-glass 0.087 → 0.049, sds 0.116 → 0.033,
+    /// point-caustic 0.071 → 0.009) and relMSE with it (1.70e-3 → 1.03e-3,
+    /// 2.66e-3 → 0.84e-3, 1.09e-3 → 1.01e-3); on the scale scene the plain
+    /// median (0.17) spread the sun's caustic over the ground.
+    DensityWeighted,
+}
+
+/// Distance to the k-th photon around the visible surfaces, summarised by
+/// `summary`.
+fn visible_knn_radius(
     scene: &Scene,
     map: &PhotonMap,
-    k: usize,
+    (k, summary): (usize, RadiusSummary),
     size: (u32, u32),
     seed: u64,
     s: &PhotonMapperSettings,
@@ -173,7 +191,21 @@ fn median_knn_radius(
         return None;
     }
     radii.sort_by(f32::total_cmp);
-    Some(radii[radii.len() / 2])
+    match summary {
+        RadiusSummary::Median => Some(radii[radii.len() / 2]),
+        RadiusSummary::DensityWeighted => weighted_median(&radii, |r| 1.0 / (r * r).max(f32::MIN_POSITIVE)),
+    }
+}
+
+/// The median of `sorted` (ascending) with each value weighted by
+/// `weight(value)`.
+fn weighted_median(sorted: &[f32], weight: impl Fn(f32) -> f32) -> Option<f32> {
+    let total: f64 = sorted.iter().map(|&r| weight(r) as f64).sum();
+    let mut acc = 0.0;
+    sorted.iter().copied().find(|&r| {
+        acc += weight(r) as f64;
+        acc >= 0.5 * total
+    })
 }
 
 /// Median distance from a photon of `map` to its k-th nearest other
@@ -210,16 +242,16 @@ pub fn initial_radii(
     pilot: &TracedMaps,
 ) -> (f32, f32) {
     let fallback = scene.bounds.radius().max(1e-6) * 0.02;
-    let auto = |map, k| median_knn_radius(scene, map, k, size, seed, s);
+    let auto = |map, k| visible_knn_radius(scene, map, k, size, seed, s);
     let g = s
         .global_radius
-        .or_else(|| auto(&pilot.global, s.k_global))
+        .or_else(|| auto(&pilot.global, (s.k_global, RadiusSummary::Median)))
         .unwrap_or(fallback);
     let c = s
         .caustic_radius
         .or_else(|| match s.caustic_radius_at_photons {
             true => median_photon_knn_radius(&pilot.caustic, s.k_caustic),
-            false => auto(&pilot.caustic, s.k_caustic),
+            false => auto(&pilot.caustic, (s.k_caustic, RadiusSummary::DensityWeighted)),
         })
         .unwrap_or(fallback * 0.5);
     (g, c)
@@ -251,8 +283,9 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
     }
 }
 
-/// Irradiance `E = Σ Φ_p / (π r²)` over photons within `r` arriving on the
-/// front of the surface, at every `stride`-th photon; `None` when the
+/// Irradiance `E = Σ Φ_p / (π r_c²)` over photons within the surface disc
+/// (`estimate::surface_disc_estimate`: `r`, or less where another surface
+/// begins) arriving on the front of the surface, at every `stride`-th photon; `None` when the
 /// median disc holds fewer than [`MIN_PHOTONS_PER_CACHED_DISC`] photons.
 fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCache> {
     let idx: Vec<u32> = (0..map.len() as u32).step_by(stride as usize).collect();
@@ -261,17 +294,8 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCa
         .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
             let p = map.tree.point(i as usize);
             let n = map.payload(i).normal();
-            buf.clear();
-            map.tree.within_radius_unsorted(p, r * r, buf);
-            let (mut e, mut count) = (Rgb::ZERO, 0);
-            for nb in buf.iter() {
-                let ph = map.payload(nb.index);
-                if ph.arrives_on(n, MIN_NORMAL_COS) {
-                    e += ph.flux();
-                    count += 1;
-                }
-            }
-            (p, e / (PI * r * r), n, count)
+            let e = surface_disc_estimate(map, Vec3::from_array(p), n, r, |_, _| Rgb::ONE, buf);
+            (p, e.value, n, e.photons)
         })
         .collect();
     let mut counts: Vec<usize> = values.iter().map(|v| v.3).collect();
@@ -305,6 +329,18 @@ mod tests {
     use super::*;
     use crate::photon::Photon;
     use crate::rng::Rng;
+    use std::f32::consts::PI;
+
+    /// The weighted median is the value where half the weight lies below:
+    /// with weights 1/r² one dense sample outweighs many sparse ones.
+    #[test]
+    fn the_density_weighted_median_follows_the_dense_samples() {
+        let sorted = [0.01, 0.1, 0.1, 0.1, 0.1];
+        assert_eq!(weighted_median(&sorted, |_| 1.0), Some(0.1));
+        assert_eq!(weighted_median(&sorted, |r| 1.0 / (r * r)), Some(0.01));
+        assert_eq!(weighted_median(&[0.5, 1.0, 2.0], |_| 1.0), Some(1.0));
+        assert_eq!(weighted_median(&[], |_| 1.0), None);
+    }
 
     /// Photons of flux 1 spread uniformly over the square [0, side]² of the
     /// plane z = 0, lit from above: irradiance `count / side²` everywhere.

@@ -26,7 +26,7 @@ use super::image_pass::render_image;
 use super::pass_maps::PassMaps;
 use super::specular_chain::{self, ChainEnd};
 use crate::Rgb;
-use crate::estimate::fixed_radius_estimate;
+use crate::estimate::{fixed_radius_estimate, surface_disc_estimate};
 use crate::geometry::Ray;
 use crate::material::Bsdf;
 use crate::photon::PhotonSettings;
@@ -42,7 +42,8 @@ pub struct PhotonMapperSettings {
     /// Photons per pass (each pass traces a new batch).
     pub photons: PhotonSettings,
     /// First-pass caustic lookup radius; `None` picks it from the photon
-    /// density at the visible surfaces.
+    /// density at the visible surfaces, weighted by that density (where
+    /// the caustic is, not its sparse fringe: `pass_maps::RadiusSummary`).
     pub caustic_radius: Option<f32>,
     /// First-pass global-map lookup radius (gather hits); `None` = auto.
     pub global_radius: Option<f32>,
@@ -156,7 +157,7 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
     if let Bsdf::Lambertian(l) = &at.bsdf {
         return l.albedo / PI * maps.irradiance_at(at.hit.p, n, &mut scratch.heap, &mut scratch.buf);
     }
-    fixed_radius_estimate(
+    surface_disc_estimate(
         &maps.global,
         at.hit.p,
         n,
@@ -164,6 +165,7 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
         |wi, _| at.eval(wi),
         &mut scratch.buf,
     )
+    .value
 }
 
 /// One gather ray from `x` (reached with throughput `beta`): the indirect
@@ -222,7 +224,8 @@ fn shade_diffuse(
 ) -> Components {
     let mut c = Components::default();
     if s.visualize_global_map {
-        c.indirect = map_estimate(&maps.global, maps.global_radius, x, beta, &mut scratch.buf);
+        let (p, n, r) = (x.hit.p, x.sp.n_geo, maps.global_radius);
+        c.indirect = beta * surface_disc_estimate(&maps.global, p, n, r, |wi, _| x.eval(wi), &mut scratch.buf).value;
         return c;
     }
     // With no gather rays (skipped), light sampling alone gets weight 1.

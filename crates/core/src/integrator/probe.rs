@@ -2,13 +2,14 @@
 //! there uses, its radius and value (the viewer's gather-radius probe), and
 //! the k-nearest-neighbour radius per pixel (its radius heat map).
 //!
-//! These are diagnostics: they reuse the estimator of the photon mapper
-//! (`fixed_radius_estimate`) so that what is shown is what is rendered.
+//! These are diagnostics: they reuse the estimators of the photon mapper
+//! (`surface_disc_estimate` for the global map, `fixed_radius_estimate`
+//! for the caustic map) so that what is shown is what is rendered.
 
 use super::pass_maps::{PassMaps, first_diffuse_hit};
 use super::photon_mapper::PhotonMapperSettings;
 use crate::Rgb;
-use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate};
+use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate, surface_disc_estimate, surface_radius2};
 use crate::photon::PhotonMap;
 use crate::rng::Rng;
 use crate::scene::shading_point;
@@ -27,7 +28,8 @@ pub struct ProbedPhoton {
 /// One map's answer at the probed point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapProbe {
-    /// The pass's lookup radius for this map (world units).
+    /// The radius the estimate used here (world units): the pass's lookup
+    /// radius, or for the global map less where another surface begins.
     pub radius: f32,
     /// Photons inside `radius` that arrive on the probed side of the surface
     /// (the ones the estimate sums).
@@ -48,23 +50,46 @@ pub struct Probe {
     pub caustic: MapProbe,
 }
 
-fn probe_map(map: &PhotonMap, p: Vec3, n: Vec3, radius: f32, k: usize, brdf: impl Fn(Vec3) -> Rgb) -> MapProbe {
+/// How a map's estimate bounds its disc.
+#[derive(Clone, Copy, PartialEq)]
+enum Disc {
+    /// The pass's radius (the caustic map).
+    Fixed,
+    /// Ending where the surface does (the global map).
+    Surface,
+}
+
+fn probe_map(
+    map: &PhotonMap,
+    p: Vec3,
+    n: Vec3,
+    (radius, disc): (f32, Disc),
+    k: usize,
+    brdf: impl Fn(Vec3) -> Rgb,
+) -> MapProbe {
     let mut buf: Vec<Neighbor> = Vec::new();
     if !map.is_empty() && radius > 0.0 {
         map.tree.within_radius_unsorted(p.to_array(), radius * radius, &mut buf);
     }
+    let used2 = match disc {
+        Disc::Fixed => radius * radius,
+        Disc::Surface => surface_radius2(map, n, radius * radius, &buf),
+    };
     let photons = buf
         .iter()
-        .filter(|nb| map.payload(nb.index).arrives_on(n, MIN_NORMAL_COS))
+        .filter(|nb| nb.dist2 <= used2 && map.payload(nb.index).arrives_on(n, MIN_NORMAL_COS))
         .map(|nb| ProbedPhoton {
             position: map.position(nb.index),
             flux: map.payload(nb.index).flux(),
         })
         .collect();
-    let estimate = fixed_radius_estimate(map, p, n, radius, |wi, _| brdf(wi), &mut buf);
+    let estimate = match disc {
+        Disc::Fixed => fixed_radius_estimate(map, p, n, radius, |wi, _| brdf(wi), &mut buf),
+        Disc::Surface => surface_disc_estimate(map, p, n, radius, |wi, _| brdf(wi), &mut buf).value,
+    };
     let knn_radius = knn_radius(map, p, k);
     MapProbe {
-        radius,
+        radius: used2.sqrt(),
         photons,
         estimate,
         knn_radius,
@@ -102,8 +127,22 @@ pub fn probe_pixel(
     Some(Probe {
         point: hit.p,
         normal: sp.n_geo,
-        global: probe_map(&maps.global, hit.p, sp.n_geo, maps.global_radius, s.k_global, brdf),
-        caustic: probe_map(&maps.caustic, hit.p, sp.n_geo, maps.caustic_radius, s.k_caustic, brdf),
+        global: probe_map(
+            &maps.global,
+            hit.p,
+            sp.n_geo,
+            (maps.global_radius, Disc::Surface),
+            s.k_global,
+            brdf,
+        ),
+        caustic: probe_map(
+            &maps.caustic,
+            hit.p,
+            sp.n_geo,
+            (maps.caustic_radius, Disc::Fixed),
+            s.k_caustic,
+            brdf,
+        ),
     })
 }
 
