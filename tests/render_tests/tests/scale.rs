@@ -3,7 +3,7 @@
 //! mask, vertex colours, absorbing glass, instancing, environment light)
 //! loads through the glTF loader, and renders at 1920×1080 with the path
 //! tracer and the photon mapper without a NaN, their image means within
-//! 3 % at equal samples. Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
+//! 3 % and their 60-pixel tiles within noise at equal samples. Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
 //! `cargo test --release -p render_tests --test scale -- --ignored`.
 
 use photonmap::metrics::compare;
@@ -69,15 +69,20 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
     assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
     let spp = 4;
     let pt = render_at(&scene, Method::PathTracer, spp, 1);
+    let pt_again = render_at(&scene, Method::PathTracer, spp, 3);
     let pm = render_at(&scene, Method::PhotonMapper, spp, 2);
-    // What holds at 4 samples: the image means. Tile by tile they do not
-    // agree yet (docs/assets.md, "Scale"): pm's default gather radius
-    // after 4 passes (0.065) is as large as the pebbles (radius 0.06),
-    // which come out ~10 % darker, and the sun's caustic is blurred.
     let (m_pt, m_pm) = (pt.mean(), pm.mean());
     let worst = ((m_pm - m_pt).abs() / m_pt.max(photonmap::glam::DVec3::splat(1e-6))).max_element();
-    let tile = compare(&tiles(&pm, 60), &tiles(&pt, 60)).relmse;
-    eprintln!("image means pt {m_pt:.4?} pm {m_pm:.4?} (worst channel {worst:.2e}); 60-pixel tiles relMSE {tile:.3e}");
+    // Within noise, tile by tile: pm against pt differs by about both
+    // estimators' noise, pt against pt by twice pt's. A bias (pm's radius
+    // on the small pebbles, a blurred caustic) shows as pm's difference
+    // growing past the path tracer's own.
+    let tile = |a: &Image, b: &Image| compare(&tiles(a, 60), &tiles(b, 60)).relmse;
+    let (pm_pt, pt_pt) = (tile(&pm, &pt), tile(&pt_again, &pt));
+    eprintln!(
+        "image means pt {m_pt:.4?} pm {m_pm:.4?} (worst channel {worst:.2e}); 60-pixel tiles relMSE pm-pt {pm_pt:.3e}, pt-pt {pt_pt:.3e}"
+    );
     assert!(worst < 0.03, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
+    assert!(pm_pt < 1.5 * pt_pt, "tiles: pm against pt {pm_pt:.3e}, pt against pt {pt_pt:.3e}");
     std::fs::remove_dir_all(&dir).ok();
 }
