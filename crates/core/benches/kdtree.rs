@@ -2,7 +2,8 @@
 //! `ImmutableKdTree`, side by side in one run on the same points.
 //!
 //! `cargo bench -p photonmap --bench kdtree` (set `KDTREE_BENCH_QUICK=1`
-//! to skip the 10⁷-point cases). Each timing is the median of 5 runs,
+//! to skip the 10⁷-point cases, `KDTREE_BENCH_ONLY=uniform1e6` to run one
+//! point set). Each timing is the median of 5 runs,
 //! ours and kiddo interleaved. Ends with one line per case:
 //! `kdtree <case> ours_ms=<x> kiddo_ms=<y> ratio=<x/y> heap_ms=<z>` (ours: the
 //! bucketed tree the maps use; heap: the one-point-per-node reference).
@@ -95,6 +96,9 @@ fn main() {
     ];
     if !quick {
         sets.push(("uniform1e7".to_string(), uniform_points(10_000_000, 2), 5e-4));
+    }
+    if let Ok(only) = std::env::var("KDTREE_BENCH_ONLY") {
+        sets.retain(|s| s.0 == only);
     }
     let mut summary = Vec::new();
     for (name, points, jitter) in &sets {

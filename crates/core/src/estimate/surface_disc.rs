@@ -1,6 +1,6 @@
 //! The global map's estimate: the fixed-radius estimate of
-//! [`super::fixed_radius_estimate`], with the disc shrunk to end at the
-//! nearest photon stored on a tilted surface.
+//! [`super::fixed_radius_estimate`], with the disc shrunk to end where
+//! photons stored on a tilted surface begin.
 //!
 //! A fixed-radius estimate divides the flux of the photons it accepts by
 //! `π r²`, the area of the disc — true where the surface fills the disc.
@@ -11,10 +11,10 @@
 //! — 40–50 % too dark on pebbles as large as the radius; next to a wall the
 //! floor's disc is cut by the wall. A photon on a tilted surface (its normal
 //! neither along nor against the query's) marks where the query's own
-//! surface stops being the disc: the estimate uses the disc up to the
-//! nearest such photon, `E = Σ Φ_p / (π r_c²)` over the accepted photons
-//! within `r_c` (tilted photons at `r_c` fail the normal test). For a Poisson field of photons, `r_c` is set by photons of
-//! another region than the ones it counts, so the estimate stays unbiased
+//! surface has ended: the estimate uses the disc up to there,
+//! `E = Σ Φ_p / (π r_c²)` over the accepted photons within `r_c`, with
+//! `r_c` between the nearest tilted photon and the farthest accepted one
+//! before it ([`surface_radius2`]), which keeps it nearly unbiased
 //! on the query's surface. `r_c` is kept at least `r / 2` (a crease in a
 //! coarse mesh must not make the disc empty), and photons on the back of a
 //! thin surface (normal against the query's) are rejected without
@@ -52,15 +52,24 @@ fn on_tilted_surface(photon_normal: Vec3, n: Vec3) -> bool {
 }
 
 /// The squared radius of the disc at a query with normal `n` and radius²
-/// `r2`, given the photons `found` within `r` (unsorted): up to the nearest
-/// photon on a tilted surface, at least [`MIN_DISC_FRACTION`]` · r2`.
+/// `r2`, given the photons `found` within `r` (unsorted): where the query's
+/// surface ends — between the nearest photon on a tilted surface and the
+/// farthest of the others nearer than it (the middle, by area: the edge
+/// itself lies somewhere in that photon-free gap, and ending the disc at
+/// the tilted photon would count the whole gap as surface) — and at least
+/// [`MIN_DISC_FRACTION`]` · r2`.
 pub fn surface_radius2(map: &PhotonMap, n: Vec3, r2: f32, found: &[Neighbor]) -> f32 {
-    let nearest_tilted = found
+    let tilted = |nb: &&Neighbor| on_tilted_surface(map.payload(nb.index).normal(), n);
+    let nearest_tilted = found.iter().filter(tilted).map(|nb| nb.dist2).fold(r2, f32::min);
+    if nearest_tilted >= r2 {
+        return r2;
+    }
+    let farthest_before = found
         .iter()
-        .filter(|nb| on_tilted_surface(map.payload(nb.index).normal(), n))
+        .filter(|nb| nb.dist2 < nearest_tilted && !tilted(nb))
         .map(|nb| nb.dist2)
-        .fold(r2, f32::min);
-    nearest_tilted.max(r2 * MIN_DISC_FRACTION)
+        .fold(0.0, f32::max);
+    (0.5 * (nearest_tilted + farthest_before)).max(r2 * MIN_DISC_FRACTION)
 }
 
 /// Reflected radiance at `x` (normal `n`) with radius at most `r`, the disc

@@ -183,15 +183,26 @@ impl BucketKdTree {
     /// The `k` nearest points within squared radius `max_dist2`, into `heap`
     /// (reset first). Indices are leaf-order positions (see `build`).
     pub fn nearest_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
+        self.search_k(q, k, max_dist2, heap);
+        heap.finish();
+    }
+
+    /// The k-NN search. Far subtrees are pruned by the squared distance
+    /// from `q` to their cell, kept incrementally (Arya & Mount 1993): the
+    /// per-axis offsets from `q` to the cell travel with each stacked
+    /// subtree, and crossing a split on axis `a` changes only offset `a`
+    /// (`rd' = rd − off_a² + δ²`). A split plane's distance alone is a
+    /// weaker bound: in 3-D, cells diagonal to `q` pass it.
+    fn search_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
         heap.reset(k);
         if self.is_empty() || k == 0 {
             return;
         }
         let first_leaf = 1usize << self.depth;
         let mut bound = max_dist2;
-        let mut stack = [(0u32, 0.0f32); 64];
+        let mut stack = [(0u32, 0.0f32, [0.0f32; 3]); 64];
         let mut sp = 0;
-        let mut node = 1usize;
+        let (mut node, mut rd, mut off) = (1usize, 0.0f32, [0.0f32; 3]);
         let mut d2 = [0.0f32; 2 * BUCKET];
         loop {
             while node < first_leaf {
@@ -202,8 +213,11 @@ impl BucketKdTree {
                 } else {
                     (2 * node + 1, 2 * node)
                 };
-                if delta * delta < bound {
-                    stack[sp] = (far as u32, delta * delta);
+                let far_rd = rd - off[axis] * off[axis] + delta * delta;
+                if far_rd < bound {
+                    let mut far_off = off;
+                    far_off[axis] = delta;
+                    stack[sp] = (far as u32, far_rd, far_off);
                     sp += 1;
                 }
                 node = near;
@@ -225,9 +239,9 @@ impl BucketKdTree {
                     return;
                 }
                 sp -= 1;
-                let (f, plane2) = stack[sp];
-                if plane2 < bound {
-                    node = f as usize;
+                let (f, f_rd, f_off) = stack[sp];
+                if f_rd < bound {
+                    (node, rd, off) = (f as usize, f_rd, f_off);
                     break;
                 }
             }

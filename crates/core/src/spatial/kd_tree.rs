@@ -169,6 +169,11 @@ impl KdTree {
     /// The `k` nearest points to `q` within `max_dist2` (squared radius),
     /// into `heap` (reset first). Neighbour indices are heap nodes (1-based).
     pub fn nearest_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
+        self.search_k(q, k, max_dist2, heap);
+        heap.finish();
+    }
+
+    fn search_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
         heap.reset(k);
         let n = self.len();
         if n == 0 || k == 0 {
