@@ -86,63 +86,82 @@ struct Emission {
 }
 
 /// Directions towards the specular objects from `x`: cones about each
-/// bounding sphere, chosen in proportion to solid angle. `None` if `x` is
-/// inside a sphere (then the caller emits unaimed).
-fn aim_cones(x: Vec3, spheres: &[Sphere]) -> Option<Vec<(Vec3, f32, f32)>> {
-    let mut cones = Vec::with_capacity(spheres.len());
-    for s in spheres {
-        let d = s.center - x;
-        let dist2 = d.length_squared();
-        if dist2 <= s.radius * s.radius {
+/// bounding sphere, chosen in proportion to solid angle. Computed from the
+/// spheres on every use rather than collected: it runs once per caustic
+/// photon emitted and once per emitter hit of ptc's caustic paths, and a
+/// few square roots per sphere cost less than an allocation.
+#[derive(Clone, Copy)]
+struct AimCones<'a> {
+    x: Vec3,
+    spheres: &'a [Sphere],
+    /// Sum of the cones' solid angles.
+    total: f32,
+}
+
+/// One cone: axis, cosine of its half-angle, solid angle.
+type Cone = (Vec3, f32, f32);
+
+impl<'a> AimCones<'a> {
+    /// `None` if `x` is inside a sphere (then the caller emits unaimed).
+    fn new(x: Vec3, spheres: &'a [Sphere]) -> Option<AimCones<'a>> {
+        if spheres
+            .iter()
+            .any(|s| (s.center - x).length_squared() <= s.radius * s.radius)
+        {
             return None;
         }
-        let cos_max = (1.0 - s.radius * s.radius / dist2).max(0.0).sqrt();
-        let solid = 2.0 * PI * (1.0 - cos_max);
-        cones.push((d / dist2.sqrt(), cos_max, solid));
+        let mut cones = AimCones { x, spheres, total: 0.0 };
+        cones.total = cones.iter().map(|c| c.2).sum();
+        Some(cones)
     }
-    Some(cones)
-}
 
-/// Samples a direction from the cone mixture; returns it with its density.
-fn sample_cones(cones: &[(Vec3, f32, f32)], u_pick: f32, u: Vec2) -> Option<(Vec3, f32)> {
-    let total: f32 = cones.iter().map(|c| c.2).sum();
-    if total.is_nan() || total <= 0.0 {
-        return None;
+    fn iter(&self) -> impl Iterator<Item = Cone> + '_ {
+        self.spheres.iter().map(|s| {
+            let d = s.center - self.x;
+            let dist2 = d.length_squared();
+            let cos_max = (1.0 - s.radius * s.radius / dist2).max(0.0).sqrt();
+            (d / dist2.sqrt(), cos_max, 2.0 * PI * (1.0 - cos_max))
+        })
     }
-    let mut acc = 0.0;
-    let mut pick = cones.len() - 1;
-    for (i, c) in cones.iter().enumerate() {
-        acc += c.2 / total;
-        if u_pick < acc {
-            pick = i;
-            break;
+
+    /// Samples a direction from the cone mixture; returns it with its density.
+    fn sample(&self, u_pick: f32, u: Vec2) -> Option<(Vec3, f32)> {
+        if self.total.is_nan() || self.total <= 0.0 {
+            return None;
         }
+        let mut acc = 0.0;
+        let mut picked = None;
+        for c in self.iter() {
+            acc += c.2 / self.total;
+            picked = Some(c);
+            if u_pick < acc {
+                break;
+            }
+        }
+        let (axis, cos_max, _) = picked?;
+        let dir = Frame::from_normal(axis)
+            .to_world(uniform_cone(u, cos_max))
+            .try_normalize()?;
+        let pdf = self.pdf(dir);
+        (pdf > 0.0).then_some((dir, pdf))
     }
-    let (axis, cos_max, _) = cones[pick];
-    let dir = Frame::from_normal(axis)
-        .to_world(uniform_cone(u, cos_max))
-        .try_normalize()?;
-    let pdf = cones_pdf(cones, dir);
-    (pdf > 0.0).then_some((dir, pdf))
-}
 
-/// Density of the cone mixture at `dir`: every cone containing it
-/// contributes.
-fn cones_pdf(cones: &[(Vec3, f32, f32)], dir: Vec3) -> f32 {
-    let total: f32 = cones.iter().map(|c| c.2).sum();
-    cones
-        .iter()
-        .filter(|c| dir.dot(c.0) >= c.1)
-        .map(|c| (c.2 / total) * uniform_cone_pdf(c.1))
-        .sum()
+    /// Density of the cone mixture at `dir`: every cone containing it
+    /// contributes.
+    fn pdf(&self, dir: Vec3) -> f32 {
+        self.iter()
+            .filter(|c| dir.dot(c.0) >= c.1)
+            .map(|c| (c.2 / self.total) * uniform_cone_pdf(c.1))
+            .sum()
+    }
 }
 
 /// Density of a caustic photon's direction `dir` from `x` on an area light
 /// of normal `n`: the aimed cones, or the cosine lobe when `x` is inside a
 /// specular object's bounding sphere.
 fn aimed_direction_pdf(spheres: &[Sphere], x: Vec3, n: Vec3, dir: Vec3) -> f32 {
-    match aim_cones(x, spheres) {
-        Some(c) => cones_pdf(&c, dir),
+    match AimCones::new(x, spheres) {
+        Some(c) => c.pdf(dir),
         None => cosine_hemisphere_pdf(dir.dot(n)),
     }
 }
@@ -201,9 +220,9 @@ struct EmitFrom<'a> {
 
 impl EmitFrom<'_> {
     /// The aimed cones from `x`, when aiming and there are any.
-    fn cones(&self, x: Vec3) -> Option<Vec<(Vec3, f32, f32)>> {
+    fn cones(&self, x: Vec3) -> Option<AimCones<'_>> {
         if self.aim {
-            aim_cones(x, &self.scene.specular_bounds)
+            AimCones::new(x, &self.scene.specular_bounds)
         } else {
             None
         }
@@ -218,7 +237,7 @@ impl EmitFrom<'_> {
         let le = if emitted.max_element() > 0.0 { emitted } else { le };
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
         let (dir, pdf_dir) = match self.cones(x) {
-            Some(c) => sample_cones(&c, u_pick, u)?,
+            Some(c) => c.sample(u_pick, u)?,
             None => {
                 let d = Frame::from_normal(n).to_world(cosine_hemisphere(u));
                 (d, cosine_hemisphere_pdf(d.dot(n)))
@@ -240,7 +259,7 @@ impl EmitFrom<'_> {
     fn point(&self, position: Vec3, intensity: Rgb, rng: &mut Rng) -> Option<Emission> {
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
         let (dir, pdf) = match self.cones(position) {
-            Some(c) => sample_cones(&c, u_pick, u)?,
+            Some(c) => c.sample(u_pick, u)?,
             None => (uniform_sphere(u), UNIFORM_SPHERE_PDF),
         };
         Some(Emission {
@@ -263,7 +282,7 @@ impl EmitFrom<'_> {
         let (cos_inner, cos_outer) = cos;
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
         let (dir, pdf) = match self.cones(position) {
-            Some(c) => sample_cones(&c, u_pick, u)?,
+            Some(c) => c.sample(u_pick, u)?,
             None => (
                 Frame::from_normal(direction).to_world(uniform_cone(u, cos_outer)),
                 uniform_cone_pdf(cos_outer),
