@@ -7,6 +7,17 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_photonmap"))
 }
 
+/// Runs `cmd` and asserts that it succeeded (its stderr in the message).
+fn succeeds(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{cmd:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn scenes() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes")
 }
@@ -15,35 +26,33 @@ fn scenes() -> PathBuf {
 fn render_then_compare_prints_relmse_and_rmse() {
     let dir = tempfile::tempdir().unwrap();
     let exr = dir.path().join("x.exr");
-    let out = bin()
-        .args(["render"])
-        .arg(scenes().join("cornell-diffuse.gltf"))
-        .args([
-            "--method",
-            "pt",
-            "--spp",
-            "4",
-            "--width",
-            "320",
-            "--height",
-            "240",
-            "--threads",
-            "2",
-            "-o",
-        ])
-        .arg(&exr)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let out = bin()
-        .arg("compare")
-        .arg(&exr)
-        .arg(scenes().join("cornell-diffuse.ref.exr"))
-        .arg("--diff")
-        .arg(dir.path().join("d.png"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = succeeds(
+        bin()
+            .args(["render"])
+            .arg(scenes().join("cornell-diffuse.gltf"))
+            .args([
+                "--method",
+                "pt",
+                "--spp",
+                "4",
+                "--width",
+                "320",
+                "--height",
+                "240",
+                "--threads",
+                "2",
+                "-o",
+            ])
+            .arg(&exr),
+    );
+    let out = succeeds(
+        bin()
+            .arg("compare")
+            .arg(&exr)
+            .arg(scenes().join("cornell-diffuse.ref.exr"))
+            .arg("--diff")
+            .arg(dir.path().join("d.png")),
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let value = |key: &str| -> f64 {
         text.lines()
@@ -68,12 +77,11 @@ fn render_then_compare_prints_relmse_and_rmse() {
 fn png_output_and_time_budget() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("default.png");
-    let out = bin()
-        .args(["render", "--time", "0.5", "--width", "64", "--height", "48", "-o"])
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = succeeds(
+        bin()
+            .args(["render", "--time", "0.5", "--width", "64", "--height", "48", "-o"])
+            .arg(&png),
+    );
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
@@ -138,22 +146,21 @@ fn bench_csv_relmse_equals_compare() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("b.csv");
     let plot = dir.path().join("b.png");
-    let out = bin()
-        .arg("bench")
-        .arg(scenes().join("cornell-diffuse.gltf"))
-        .arg("--reference")
-        .arg(scenes().join("cornell-diffuse.ref.exr"))
-        .args(["--budgets", "0.3", "--width", "80", "--height", "60", "--csv"])
-        .arg(&csv)
-        .arg("--plot")
-        .arg(&plot)
-        .arg("--sidecar")
-        .arg(scenes().join("cornell-diffuse.json"))
-        .arg("--save-images")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = succeeds(
+        bin()
+            .arg("bench")
+            .arg(scenes().join("cornell-diffuse.gltf"))
+            .arg("--reference")
+            .arg(scenes().join("cornell-diffuse.ref.exr"))
+            .args(["--budgets", "0.3", "--width", "80", "--height", "60", "--csv"])
+            .arg(&csv)
+            .arg("--plot")
+            .arg(&plot)
+            .arg("--sidecar")
+            .arg(scenes().join("cornell-diffuse.json"))
+            .arg("--save-images")
+            .arg(dir.path()),
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -220,28 +227,19 @@ fn merged_pass_ranges_equal_a_single_run() {
         "20000",
     ];
     let render = |extra: &[&str], out: &str| {
-        let o = bin()
-            .arg("render")
-            .args(common)
-            .args(extra)
-            .arg("-o")
-            .arg(d.join(out))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = succeeds(bin().arg("render").args(common).args(extra).arg("-o").arg(d.join(out)));
     };
     render(&["--pass-range", "0..4"], "whole.exr");
     render(&["--pass-range", "0..2"], "a.exr");
     render(&["--pass-range", "2..4"], "b.exr");
-    let o = bin()
-        .arg("merge")
-        .arg(d.join("a.exr"))
-        .arg(d.join("b.exr"))
-        .arg("-o")
-        .arg(d.join("merged.exr"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = succeeds(
+        bin()
+            .arg("merge")
+            .arg(d.join("a.exr"))
+            .arg(d.join("b.exr"))
+            .arg("-o")
+            .arg(d.join("merged.exr")),
+    );
     let whole = photonmap::image_io::read_image(&d.join("whole.exr")).unwrap();
     let merged = photonmap::image_io::read_image(&d.join("merged.exr")).unwrap();
     // Equal up to float rounding of the intermediate EXRs.
@@ -340,17 +338,16 @@ fn photon_budgets_that_cannot_fit_are_refused() {
 fn aov_files_are_every_component_and_sum_to_the_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = bin()
-        .args([
-            "render", "--method", "pm", "--passes", "2", "--width", "40", "--height", "30",
-        ])
-        .args(["--global-photons", "20000", "--caustic-photons", "20000", "--aov"])
-        .arg(d.join("aov"))
-        .arg("-o")
-        .arg(d.join("beauty.exr"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = succeeds(
+        bin()
+            .args([
+                "render", "--method", "pm", "--passes", "2", "--width", "40", "--height", "30",
+            ])
+            .args(["--global-photons", "20000", "--caustic-photons", "20000", "--aov"])
+            .arg(d.join("aov"))
+            .arg("-o")
+            .arg(d.join("beauty.exr")),
+    );
     let beauty = photonmap::image_io::read_image(&d.join("beauty.exr")).unwrap();
     let parts: Vec<_> = photonmap::integrator::Component::ALL
         .iter()
@@ -394,16 +391,15 @@ fn out_of_range_settings_are_refused_with_the_shared_message() {
 /// stderr and the image.
 fn render_with(dir: &Path, scene: &Path, extra: &[&std::ffi::OsStr]) -> (String, photonmap::Image) {
     let exr = dir.join("env-test.exr");
-    let out = bin()
-        .arg("render")
-        .arg(scene)
-        .args(["--method", "pt", "--spp", "16", "--width", "32", "--height", "24", "-o"])
-        .arg(&exr)
-        .args(extra)
-        .output()
-        .unwrap();
+    let out = succeeds(
+        bin()
+            .arg("render")
+            .arg(scene)
+            .args(["--method", "pt", "--spp", "16", "--width", "32", "--height", "24", "-o"])
+            .arg(&exr)
+            .args(extra),
+    );
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{err}");
     (err, photonmap::image_io::read_image(&exr).unwrap())
 }
 
@@ -488,44 +484,36 @@ fn slurm_scripts_render_every_camera_in_pieces_that_merge_exactly() {
     let d = dir.path();
     let scene = two_camera_scene(d);
     let flags = ["--method", "pt", "--width", "32", "--height", "24", "--seed", "9"];
-    let o = bin()
-        .arg("slurm")
-        .arg(&scene)
-        .args(flags)
-        .args(["--passes", "6", "--tasks", "3", "--cameras", "all", "-o"])
-        .arg(d.join("f.exr"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = succeeds(
+        bin()
+            .arg("slurm")
+            .arg(&scene)
+            .args(flags)
+            .args(["--passes", "6", "--tasks", "3", "--cameras", "all", "-o"])
+            .arg(d.join("f.exr")),
+    );
     let printed = String::from_utf8_lossy(&o.stdout);
     assert!(printed.contains("#SBATCH --array=0-5"), "{printed}");
     let parts = d.join("f.parts");
     for task in 0..6 {
-        let o = Command::new("bash")
-            .arg(parts.join("render.sbatch"))
-            .env("SLURM_ARRAY_TASK_ID", task.to_string())
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "task {task}: {}",
-            String::from_utf8_lossy(&o.stderr)
+        succeeds(
+            Command::new("bash")
+                .arg(parts.join("render.sbatch"))
+                .env("SLURM_ARRAY_TASK_ID", task.to_string()),
         );
     }
-    let o = Command::new("bash").arg(parts.join("merge.sbatch")).output().unwrap();
-    assert!(o.status.success(), "merge: {}", String::from_utf8_lossy(&o.stderr));
+    succeeds(Command::new("bash").arg(parts.join("merge.sbatch")));
     let mut images = Vec::new();
     for camera in ["camera", "side"] {
         let one = d.join(format!("one-{camera}.exr"));
-        let o = bin()
-            .arg("render")
-            .arg(&scene)
-            .args(flags)
-            .args(["--camera", camera, "--spp", "6", "-o"])
-            .arg(&one)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = succeeds(
+            bin()
+                .arg("render")
+                .arg(&scene)
+                .args(flags)
+                .args(["--camera", camera, "--spp", "6", "-o"])
+                .arg(&one),
+        );
         let whole = photonmap::image_io::read_image(&one).unwrap();
         let merged = photonmap::image_io::read_image(&d.join(format!("f-{camera}.exr"))).unwrap();
         for (a, b) in whole.pixels.iter().zip(&merged.pixels) {
@@ -610,16 +598,15 @@ fn merge_refuses_gaps_and_pieces_of_other_renders_naming_the_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let render = |extra: &[&str], out: &str| {
-        let o = bin()
-            .arg("render")
-            .arg(scenes().join("cornell-diffuse.gltf"))
-            .args(["--method", "pt", "--width", "16", "--height", "12"])
-            .args(extra)
-            .arg("-o")
-            .arg(d.join(out))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = succeeds(
+            bin()
+                .arg("render")
+                .arg(scenes().join("cornell-diffuse.gltf"))
+                .args(["--method", "pt", "--width", "16", "--height", "12"])
+                .args(extra)
+                .arg("-o")
+                .arg(d.join(out)),
+        );
     };
     render(&["--pass-range", "0..2"], "a.exr");
     render(&["--pass-range", "3..4"], "c.exr");

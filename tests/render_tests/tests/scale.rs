@@ -88,7 +88,7 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
         pm_pt / noise
     );
     assert!(worst < 0.03, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
-    // Not yet within noise: 1.82× measured in session 8 (the pebbles are
+    // Not yet within noise: 1.73–1.82× measured in session 8 (the pebbles are
     // still ≈ 3 % dark in red); the session-7 estimates gave ≈ 40×.
     assert!(
         pm_pt < 2.5 * noise,
