@@ -26,7 +26,7 @@ fn scenes() -> PathBuf {
 fn render_then_compare_prints_relmse_and_rmse() {
     let dir = tempfile::tempdir().unwrap();
     let exr = dir.path().join("x.exr");
-    let out = succeeds(
+    succeeds(
         bin()
             .args(["render"])
             .arg(scenes().join("cornell-diffuse.gltf"))
@@ -77,7 +77,7 @@ fn render_then_compare_prints_relmse_and_rmse() {
 fn png_output_and_time_budget() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("default.png");
-    let out = succeeds(
+    succeeds(
         bin()
             .args(["render", "--time", "0.5", "--width", "64", "--height", "48", "-o"])
             .arg(&png),
@@ -146,7 +146,7 @@ fn bench_csv_relmse_equals_compare() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("b.csv");
     let plot = dir.path().join("b.png");
-    let out = succeeds(
+    succeeds(
         bin()
             .arg("bench")
             .arg(scenes().join("cornell-diffuse.gltf"))
@@ -227,12 +227,12 @@ fn merged_pass_ranges_equal_a_single_run() {
         "20000",
     ];
     let render = |extra: &[&str], out: &str| {
-        let o = succeeds(bin().arg("render").args(common).args(extra).arg("-o").arg(d.join(out)));
+        succeeds(bin().arg("render").args(common).args(extra).arg("-o").arg(d.join(out)));
     };
     render(&["--pass-range", "0..4"], "whole.exr");
     render(&["--pass-range", "0..2"], "a.exr");
     render(&["--pass-range", "2..4"], "b.exr");
-    let o = succeeds(
+    succeeds(
         bin()
             .arg("merge")
             .arg(d.join("a.exr"))
@@ -338,7 +338,7 @@ fn photon_budgets_that_cannot_fit_are_refused() {
 fn aov_files_are_every_component_and_sum_to_the_image() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = succeeds(
+    succeeds(
         bin()
             .args([
                 "render", "--method", "pm", "--passes", "2", "--width", "40", "--height", "30",
@@ -506,7 +506,7 @@ fn slurm_scripts_render_every_camera_in_pieces_that_merge_exactly() {
     let mut images = Vec::new();
     for camera in ["camera", "side"] {
         let one = d.join(format!("one-{camera}.exr"));
-        let o = succeeds(
+        succeeds(
             bin()
                 .arg("render")
                 .arg(&scene)
@@ -598,7 +598,7 @@ fn merge_refuses_gaps_and_pieces_of_other_renders_naming_the_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let render = |extra: &[&str], out: &str| {
-        let o = succeeds(
+        succeeds(
             bin()
                 .arg("render")
                 .arg(scenes().join("cornell-diffuse.gltf"))
