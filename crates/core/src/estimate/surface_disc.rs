@@ -57,7 +57,7 @@ fn on_tilted_surface(photon_normal: Vec3, n: Vec3) -> bool {
 /// farthest of the others nearer than it (the middle, by area: the edge
 /// itself lies somewhere in that photon-free gap, and ending the disc at
 /// the tilted photon would count the whole gap as surface) — and at least
-/// [`MIN_DISC_FRACTION`]` · r2`.
+/// `r2 / 4` (`MIN_DISC_FRACTION`).
 pub fn surface_radius2(map: &PhotonMap, n: Vec3, r2: f32, found: &[Neighbor]) -> f32 {
     let tilted = |nb: &&Neighbor| on_tilted_surface(map.payload(nb.index).normal(), n);
     let nearest_tilted = found.iter().filter(tilted).map(|nb| nb.dist2).fold(r2, f32::min);
