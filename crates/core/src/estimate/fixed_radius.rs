@@ -28,19 +28,41 @@ pub fn fixed_radius_estimate(
     brdf: impl Fn(Vec3, &PhotonPayload) -> Rgb,
     buf: &mut Vec<Neighbor>,
 ) -> Rgb {
-    if map.is_empty() || r <= 0.0 {
+    if !find_within(map, x, r, buf) {
         return Rgb::ZERO;
+    }
+    disc_sum(map, n, r * r, buf, brdf).0 / (PI * r * r)
+}
+
+/// The photons within `r` of `x` (unsorted) into `buf`; false when there is
+/// nothing to search (an empty map or no radius). Every disc estimate's
+/// range query.
+pub(super) fn find_within(map: &PhotonMap, x: Vec3, r: f32, buf: &mut Vec<Neighbor>) -> bool {
+    if map.is_empty() || r <= 0.0 {
+        return false;
     }
     buf.clear();
     map.tree.within_radius_unsorted(x.to_array(), r * r, buf);
-    let mut l = Rgb::ZERO;
-    for nb in buf.iter() {
+    true
+}
+
+/// `Σ f · Φ_p` over the photons of `found` within squared radius `r2` that
+/// arrive on `n`'s side ([`PhotonPayload::arrives_on`]), and how many: what
+/// every disc estimate divides by its disc's area.
+pub(super) fn disc_sum(
+    map: &PhotonMap,
+    n: Vec3,
+    r2: f32,
+    found: &[Neighbor],
+    brdf: impl Fn(Vec3, &PhotonPayload) -> Rgb,
+) -> (Rgb, usize) {
+    let (mut sum, mut count) = (Rgb::ZERO, 0);
+    for nb in found.iter().filter(|nb| nb.dist2 <= r2) {
         let p = map.payload(nb.index);
-        if !p.arrives_on(n, MIN_NORMAL_COS) {
-            continue;
+        if p.arrives_on(n, MIN_NORMAL_COS) {
+            sum += brdf(p.wi(), p) * p.flux();
+            count += 1;
         }
-        let wi = p.wi();
-        l += brdf(wi, p) * p.flux();
     }
-    l / (PI * r * r)
+    (sum, count)
 }

@@ -25,6 +25,7 @@
 //! the caustic estimate keeps the plain disc.
 
 use super::MIN_NORMAL_COS;
+use super::fixed_radius::{disc_sum, find_within};
 use crate::Rgb;
 use crate::photon::{PhotonMap, PhotonPayload};
 use crate::spatial::Neighbor;
@@ -83,25 +84,15 @@ pub fn surface_disc_estimate(
     brdf: impl Fn(Vec3, &PhotonPayload) -> Rgb,
     buf: &mut Vec<Neighbor>,
 ) -> DiscEstimate {
-    let empty = DiscEstimate {
-        value: Rgb::ZERO,
-        photons: 0,
-        radius2: r * r,
-    };
-    if map.is_empty() || r <= 0.0 {
-        return empty;
+    if !find_within(map, x, r, buf) {
+        return DiscEstimate {
+            value: Rgb::ZERO,
+            photons: 0,
+            radius2: r * r,
+        };
     }
-    buf.clear();
-    map.tree.within_radius_unsorted(x.to_array(), r * r, buf);
     let rc2 = surface_radius2(map, n, r * r, buf);
-    let (mut sum, mut photons) = (Rgb::ZERO, 0);
-    for nb in buf.iter().filter(|nb| nb.dist2 <= rc2) {
-        let p = map.payload(nb.index);
-        if p.arrives_on(n, MIN_NORMAL_COS) {
-            sum += brdf(p.wi(), p) * p.flux();
-            photons += 1;
-        }
-    }
+    let (sum, photons) = disc_sum(map, n, rc2, buf, brdf);
     DiscEstimate {
         value: sum / (PI * rc2),
         photons,
