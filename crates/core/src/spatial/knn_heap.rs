@@ -99,10 +99,14 @@ impl KnnHeap {
         self.items.push(n);
         let len = self.items.len();
         if len == self.k && self.bound == f32::INFINITY {
-            self.bound = self.items.iter().fold(0.0, |m, c| c.dist2.max(m));
+            self.bound = self.farthest();
         } else if len == 2 * self.k {
             self.compact();
         }
+    }
+
+    fn farthest(&self) -> f32 {
+        self.items.iter().fold(0.0, |m, c| c.dist2.max(m))
     }
 
     /// Keeps the k nearest buffered candidates; the bound becomes the
@@ -124,7 +128,7 @@ impl KnnHeap {
         if self.items.len() > self.k {
             self.compact();
         } else if self.is_full() {
-            self.bound = self.items.iter().fold(0.0, |m, c| c.dist2.max(m));
+            self.bound = self.farthest();
         }
     }
 
