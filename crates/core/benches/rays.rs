@@ -4,7 +4,13 @@
 //!
 //! `cargo bench -p photonmap --bench rays`: criterion reports per case, then
 //! one line per case `rays <scene> <kind> mrays_per_s=<x>` (single thread,
-//! best of 5 timed batches).
+//! best of 5 timed batches). `RAYS_BENCH_ONLY=cornell-glass` runs one scene.
+//!
+//! `bounds-accel-closest` is `../shared/tools/embree_rays.py`'s workload
+//! (origins uniform in the scene's bounds, uniform directions, the BVH's
+//! closest hit and nothing else): the like-for-like comparison with Embree.
+//! The other cases go through `Scene::intersect`, which also builds the
+//! surface attributes a renderer needs at a hit.
 
 use criterion::{Criterion, Throughput};
 use photonmap::Scene;
@@ -52,6 +58,22 @@ fn incoherent_rays(scene: &Scene) -> Vec<Ray> {
     out
 }
 
+/// Origins uniform in the scene's bounds, directions uniform on the sphere.
+fn bounds_rays(scene: &Scene) -> Vec<Ray> {
+    let mut rng = Rng::for_key(3, 0, 0);
+    let b = scene.bounds;
+    (0..RAYS)
+        .map(|_| {
+            let u = photonmap::glam::Vec3::new(rng.uniform(), rng.uniform(), rng.uniform());
+            Ray::new(b.min + (b.max - b.min) * u, uniform_sphere(rng.uniform2()))
+        })
+        .collect()
+}
+
+fn accel_closest(scene: &Scene, rays: &[Ray]) -> usize {
+    rays.iter().filter(|r| scene.accel.intersect(r).is_some()).count()
+}
+
 fn closest(scene: &Scene, rays: &[Ray]) -> usize {
     rays.iter().filter(|r| scene.intersect(r).is_some()).count()
 }
@@ -79,7 +101,11 @@ fn main() {
         .configure_from_args();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
     let mut summary = Vec::new();
+    let only = std::env::var("RAYS_BENCH_ONLY").ok();
     for name in ["cornell-diffuse", "cornell-glass", "point-caustic", "sds"] {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
         let sets = [("camera", camera_rays(&scene)), ("incoherent", incoherent_rays(&scene))];
         let mut g = c.benchmark_group(format!("rays/{name}"));
@@ -98,6 +124,14 @@ fn main() {
                 mrays_per_s(|| occlusion(&scene, rays), rays.len()),
             ));
         }
+        let bounds = bounds_rays(&scene);
+        g.throughput(Throughput::Elements(bounds.len() as u64));
+        g.bench_function("bounds-accel-closest", |b| b.iter(|| accel_closest(&scene, &bounds)));
+        summary.push((
+            name,
+            "bounds-accel-closest".to_string(),
+            mrays_per_s(|| accel_closest(&scene, &bounds), bounds.len()),
+        ));
         g.finish();
     }
     c.final_summary();

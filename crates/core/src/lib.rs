@@ -2,7 +2,7 @@
 //!
 //! The pipeline, and where each step lives:
 //! 1. load a glTF scene into plain data — [`scene::load_gltf`] → [`SceneDescription`];
-//! 2. build the BVH and light sampler — [`Scene::build`] ([`scene::Accel`] wraps `obvhs`);
+//! 2. build the BVH and light sampler — [`Scene::build`] ([`scene::Accel`]: obvhs builds, our 8-wide BVH traverses);
 //! 3. choose the settings — [`RenderSettings`] (presets, [`RenderSettings::validate`]);
 //! 4. render passes — [`integrator::ProgressiveRender`], the one render loop:
 //!    per pass, for the photon mapper, trace the global and caustic photons

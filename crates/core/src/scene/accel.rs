@@ -1,19 +1,24 @@
-//! Ray-tracing acceleration: an `obvhs` compressed wide BVH (CWBVH) over all
-//! triangles, with the triangles stored in the BVH's primitive order so a hit
-//! id indexes them directly (no `primitive_indices` indirection per test).
+//! Ray-tracing acceleration: a BVH over all triangles (built by `obvhs`,
+//! flattened and traversed by [`super::wide_bvh`]), with the triangles
+//! stored in the BVH's primitive order so a leaf's triangles are one
+//! contiguous run (no `primitive_indices` indirection per test).
 
 use glam::{Vec3, Vec3A};
-use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh_from_tris, ray::RayHit, triangle::Triangle};
+use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, triangle::Triangle};
 use std::time::Duration;
 
+use super::wide_bvh::{BoxRay, MAX_LEAF, WideBvh};
 use crate::geometry::Ray;
 
-/// Triangle in the form the intersection test wants: a vertex and two edges.
+/// Triangle in the form the intersection test wants: a vertex and two
+/// edges, packed in 36 bytes (`Vec3`, not the 16-byte-aligned `Vec3A`:
+/// triangle loads are a third of traversal time on a 164k-triangle scene,
+/// and a quarter less memory is a quarter fewer cache lines).
 #[derive(Clone, Copy, Debug)]
 struct TriAccel {
-    v0: Vec3A,
-    e1: Vec3A,
-    e2: Vec3A,
+    v0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
 }
 
 /// A closest hit: BVH slot and barycentrics of vertices 1 and 2.
@@ -25,19 +30,12 @@ pub struct Hit {
     pub b2: f32,
 }
 
-/// The BVH is built over the triangles mapped to a unit-sized frame
-/// (`(p − centre) · scale`), and rays are mapped the same way for
-/// traversal; triangles are intersected in world space. obvhs's CWBVH
-/// traversal clamps the entry distance of every node box to an absolute
-/// 1e-4, which in world units lost most hits of a scene 10⁻⁴ in size and all
-/// of one 10⁻⁵ in size (tests/render_tests/tests/robustness.rs); in the unit
-/// frame that clamp is 10⁻⁴ of the scene's size whatever its scale.
+/// Boxes and triangles are both in world space: the slab test and the
+/// triangle test are relative, so a scene 10⁻⁶ or 10⁶ in size traverses
+/// alike (tests/render_tests/tests/robustness.rs).
 pub struct Accel {
-    bvh: Option<CwBvh>,
+    bvh: Option<WideBvh>,
     tris: Vec<TriAccel>,
-    centre: Vec3A,
-    /// World → BVH distance factor.
-    scale: f32,
 }
 
 impl Accel {
@@ -49,76 +47,47 @@ impl Accel {
                 Accel {
                     bvh: None,
                     tris: Vec::new(),
-                    centre: Vec3A::ZERO,
-                    scale: 1.0,
                 },
                 Vec::new(),
             );
         }
-        let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
-        for t in &triangles {
-            for v in t {
-                lo = lo.min((*v).into());
-                hi = hi.max((*v).into());
-            }
-        }
-        let centre = (lo + hi) * 0.5;
-        let half_diagonal = ((hi - lo) * 0.5).length();
-        let scale = if half_diagonal.is_finite() && half_diagonal > 0.0 {
-            1.0 / half_diagonal
-        } else {
-            1.0
-        };
-        let to_bvh = |v: Vec3| (Vec3A::from(v) - centre) * scale;
         let obvhs_tris: Vec<Triangle> = triangles
             .iter()
             .map(|t| Triangle {
-                v0: to_bvh(t[0]),
-                v1: to_bvh(t[1]),
-                v2: to_bvh(t[2]),
+                v0: t[0].into(),
+                v1: t[1].into(),
+                v2: t[2].into(),
             })
             .collect();
         // No pre-splits: `primitive_indices` is then a permutation and each
         // slot holds exactly one triangle.
-        let params = BvhBuildParams::medium_build();
-        let bvh = build_cwbvh_from_tris(&obvhs_tris, params, &mut Duration::default());
-        let order = bvh.primitive_indices.clone();
+        // At most MAX_LEAF triangles per leaf; obvhs's SAH collapse picks
+        // fewer where that is cheaper.
+        let params = BvhBuildParams {
+            max_prims_per_leaf: MAX_LEAF,
+            ..BvhBuildParams::medium_build()
+        };
+        let bvh2 = build_bvh2_from_tris(&obvhs_tris, params, &mut Duration::default());
+        drop(obvhs_tris);
+        let bvh = WideBvh::from_bvh2(&bvh2);
+        let order = bvh2.primitive_indices;
         let tris = order
             .iter()
             .map(|&i| {
                 let t = &triangles[i as usize];
                 TriAccel {
-                    v0: t[0].into(),
-                    e1: (t[1] - t[0]).into(),
-                    e2: (t[2] - t[0]).into(),
+                    v0: t[0],
+                    e1: (t[1] - t[0]),
+                    e2: (t[2] - t[0]),
                 }
             })
             .collect();
-        (
-            Accel {
-                bvh: Some(bvh),
-                tris,
-                centre,
-                scale,
-            },
-            order,
-        )
+        (Accel { bvh: Some(bvh), tris }, order)
     }
 
-    /// The traversal ray in the BVH's unit frame, with a unit direction
-    /// (obvhs's node clamp is in its ray's t units), and the factor `k`
-    /// with `t_bvh = t_world · k` for the world ray `origin + t·dir`.
-    fn bvh_ray(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> (obvhs::ray::Ray, f32) {
-        let len = dir.length();
-        let k = self.scale * len;
-        // `+ 0.0` turns −0 into +0: obvhs's traversal lost every hit of a
-        // ray with a −0 component (`-Vec3::Z`, straight down at a plane)
-        // when the node boxes are flat in that axis; +0 traverses right.
-        let unit = dir / len + Vec3A::ZERO;
-        (
-            obvhs::ray::Ray::new((origin - self.centre) * self.scale, unit, 0.0, t_max * k),
-            k,
-        )
+    /// Bytes of the BVH's nodes plus the triangles.
+    pub fn bytes(&self) -> usize {
+        self.bvh.as_ref().map_or(0, WideBvh::bytes) + self.tris.len() * std::mem::size_of::<TriAccel>()
     }
 
     pub fn len(&self) -> usize {
@@ -129,27 +98,37 @@ impl Accel {
         self.tris.is_empty()
     }
 
-    /// Möller–Trumbore; returns `(t, b1, b2)` for `t` in `(t_min, t_max)`.
+    /// Möller–Trumbore; returns `(t, b1, b2)` for `t` in `(0, t_max)`.
+    /// The bounds are tested on `det`-scaled values, so a miss (most
+    /// tests) never pays the division.
     #[inline(always)]
     fn intersect_tri(tri: &TriAccel, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<(f32, f32, f32)> {
-        let p = dir.cross(tri.e2);
-        let det = tri.e1.dot(p);
+        let (v0, e1, e2) = (Vec3A::from(tri.v0), Vec3A::from(tri.e1), Vec3A::from(tri.e2));
+        let p = dir.cross(e2);
+        let det = e1.dot(p);
+        // Work with |det| and the signs folded in, so the tests below read
+        // as for a front-facing triangle.
+        let sign = det.signum();
+        let abs_det = det.abs();
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let inv = 1.0 / det;
-        let s = origin - tri.v0;
-        let b1 = s.dot(p) * inv;
-        if !(0.0..=1.0).contains(&b1) {
+        let s = origin - v0;
+        let u = s.dot(p) * sign;
+        if !(0.0..=abs_det).contains(&u) {
             return None;
         }
-        let q = s.cross(tri.e1);
-        let b2 = dir.dot(q) * inv;
-        if b2 < 0.0 || b1 + b2 > 1.0 {
+        let q = s.cross(e1);
+        let v = dir.dot(q) * sign;
+        if v < 0.0 || u + v > abs_det {
             return None;
         }
-        let t = tri.e2.dot(q) * inv;
-        (t > 0.0 && t < t_max).then_some((t, b1, b2))
+        let t = e2.dot(q) * sign;
+        if t <= 0.0 || t >= t_max * abs_det {
+            return None;
+        }
+        let inv = 1.0 / abs_det;
+        Some((t * inv, u * inv, v * inv))
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
@@ -167,27 +146,27 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return None;
         }
-        let (r, k) = self.bvh_ray(origin, dir, ray.t_max);
-        let mut rh = RayHit::none();
-        let mut best = (0.0f32, 0.0f32, 0.0f32);
-        let hit = bvh.ray_traverse(r, &mut rh, |r, id| {
-            match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
-                // Only a hit the traversal will accept (t·k below its
-                // current closest) may update the barycentrics.
-                Some((t, b1, b2)) if t * k < r.tmax && accept(id as u32, b1, b2) => {
-                    best = (t, b1, b2);
-                    t * k
+        let mut best = None;
+        bvh.traverse(
+            &self.tris,
+            &BoxRay::new(origin, dir),
+            ray.t_max,
+            false,
+            |first, count, mut t_max| {
+                let mut nearer = None;
+                for slot in first..first + count {
+                    if let Some((t, b1, b2)) = Self::intersect_tri(&self.tris[slot as usize], origin, dir, t_max)
+                        && accept(slot, b1, b2)
+                    {
+                        t_max = t;
+                        nearer = Some(t);
+                        best = Some(Hit { prim: slot, t, b1, b2 });
+                    }
                 }
-                Some(_) => f32::INFINITY,
-                None => f32::INFINITY,
-            }
-        });
-        hit.then_some(Hit {
-            prim: rh.primitive_id,
-            t: best.0,
-            b1: best.1,
-            b2: best.2,
-        })
+                nearer
+            },
+        );
+        best
     }
 
     /// Any hit in `(0, t_max)` along `dir` from `origin`.
@@ -206,26 +185,32 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return false;
         }
-        let (r, k) = self.bvh_ray(origin, dir, t_max);
-        !bvh.ray_traverse_miss(r, |r, id| {
-            match Self::intersect_tri(&self.tris[id], origin, dir, r.tmax / k) {
-                Some((t, b1, b2)) if accept(id as u32, b1, b2) => t * k,
-                _ => f32::INFINITY,
-            }
-        })
+        bvh.traverse(
+            &self.tris,
+            &BoxRay::new(origin, dir),
+            t_max,
+            true,
+            |first, count, t_max| {
+                (first..first + count).find_map(|slot| {
+                    let (t, b1, b2) = Self::intersect_tri(&self.tris[slot as usize], origin, dir, t_max)?;
+                    accept(slot, b1, b2).then_some(t)
+                })
+            },
+        )
+        .is_some()
     }
 
     /// Point at barycentrics `(b1, b2)`: computed from the vertices, not from
     /// `o + t·d`, so it lies on the triangle to float precision.
     pub fn point(&self, prim: u32, b1: f32, b2: f32) -> Vec3 {
         let t = &self.tris[prim as usize];
-        Vec3::from(t.v0 + b1 * t.e1 + b2 * t.e2)
+        t.v0 + b1 * t.e1 + b2 * t.e2
     }
 
     /// Unit geometric normal `(v1−v0)×(v2−v0)`.
     pub fn geometric_normal(&self, prim: u32) -> Vec3 {
         let t = &self.tris[prim as usize];
-        Vec3::from(t.e1.cross(t.e2)).try_normalize().unwrap_or(Vec3::Z)
+        t.e1.cross(t.e2).try_normalize().unwrap_or(Vec3::Z)
     }
 
     pub fn area(&self, prim: u32) -> f32 {
@@ -235,7 +220,7 @@ impl Accel {
 
     pub fn vertices(&self, prim: u32) -> [Vec3; 3] {
         let t = &self.tris[prim as usize];
-        [t.v0.into(), (t.v0 + t.e1).into(), (t.v0 + t.e2).into()]
+        [t.v0, (t.v0 + t.e1), (t.v0 + t.e2)]
     }
 }
 
@@ -248,9 +233,9 @@ mod tests {
         let mut best: Option<(usize, f32)> = None;
         for (i, t) in tris.iter().enumerate() {
             let ta = TriAccel {
-                v0: t[0].into(),
-                e1: (t[1] - t[0]).into(),
-                e2: (t[2] - t[0]).into(),
+                v0: t[0],
+                e1: (t[1] - t[0]),
+                e2: (t[2] - t[0]),
             };
             let tmax = best.map_or(f32::INFINITY, |b| b.1);
             if let Some((t, _, _)) = Accel::intersect_tri(&ta, o.into(), d.into(), tmax) {

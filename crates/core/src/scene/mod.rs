@@ -10,6 +10,7 @@ mod light;
 mod shading;
 mod tangents;
 mod texture;
+mod wide_bvh;
 
 pub use accel::{Accel, Hit};
 pub use camera::Camera;
