@@ -85,11 +85,6 @@ impl Accel {
         (Accel { bvh: Some(bvh), tris }, order)
     }
 
-    /// Bytes of the BVH's nodes plus the triangles.
-    pub fn bytes(&self) -> usize {
-        self.bvh.as_ref().map_or(0, WideBvh::bytes) + self.tris.len() * std::mem::size_of::<TriAccel>()
-    }
-
     pub fn len(&self) -> usize {
         self.tris.len()
     }

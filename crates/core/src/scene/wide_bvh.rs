@@ -211,18 +211,15 @@ impl WideBvh {
         WideBvh { nodes }
     }
 
-    pub(super) fn bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node>()
-    }
-
     /// Visits the leaves `ray` may hit, nearest first, until `leaf(first,
     /// count, t_max)` has nothing nearer to find: `leaf` tests the
     /// triangles `first .. first + count` and returns the distance of a
     /// hit nearer than `t_max`. With `any_hit`, stops at the first hit.
     /// Returns the nearest hit distance found, if any.
     ///
-    /// The crate's one `unsafe`: calling the AVX2 build, which is sound
-    /// only on a CPU that has AVX2 — checked on the line before.
+    /// One of the crate's two `unsafe` sites (the other: `prefetch`):
+    /// calling the AVX2 build, sound only on a CPU that has AVX2 — checked
+    /// on the line before.
     #[inline(always)]
     #[allow(unsafe_code)]
     pub(super) fn traverse<P>(
