@@ -123,6 +123,11 @@ fn main() {
                 format!("{kind}-occlusion"),
                 mrays_per_s(|| occlusion(&scene, rays), rays.len()),
             ));
+            summary.push((
+                name,
+                format!("{kind}-accel-closest"),
+                mrays_per_s(|| accel_closest(&scene, rays), rays.len()),
+            ));
         }
         let bounds = bounds_rays(&scene);
         g.throughput(Throughput::Elements(bounds.len() as u64));

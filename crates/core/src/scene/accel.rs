@@ -1,25 +1,15 @@
 //! Ray-tracing acceleration: a BVH over all triangles (built by `obvhs`,
-//! flattened and traversed by [`super::wide_bvh`]), with the triangles
-//! stored in the BVH's primitive order so a leaf's triangles are one
-//! contiguous run (no `primitive_indices` indirection per test).
+//! flattened and traversed by [`super::wide_bvh`]), each leaf's triangles
+//! one [`TriPack`] tested four at a time. Triangle slots are the BVH's
+//! primitive order, so a leaf's triangles are one contiguous run of slots.
 
 use glam::{Vec3, Vec3A};
-use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, triangle::Triangle};
+use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris};
 use std::time::Duration;
 
+use super::tri_pack::{LANES, TriPack, lanes};
 use super::wide_bvh::{BoxRay, MAX_LEAF, WideBvh};
 use crate::geometry::Ray;
-
-/// Triangle in the form the intersection test wants: a vertex and two
-/// edges, packed in 36 bytes (`Vec3`, not the 16-byte-aligned `Vec3A`:
-/// triangle loads are a third of traversal time on a 164k-triangle scene,
-/// and a quarter less memory is a quarter fewer cache lines).
-#[derive(Clone, Copy, Debug)]
-struct TriAccel {
-    v0: Vec3,
-    e1: Vec3,
-    e2: Vec3,
-}
 
 /// A closest hit: BVH slot and barycentrics of vertices 1 and 2.
 #[derive(Clone, Copy, Debug)]
@@ -28,6 +18,38 @@ pub struct Hit {
     pub t: f32,
     pub b1: f32,
     pub b2: f32,
+    /// The leaf whose pack holds the triangle: [`Accel::hit_triangle`]
+    /// reads the pack just tested (in cache) instead of looking it up.
+    leaf: u32,
+}
+
+/// A triangle as its vertex 0 and two edges.
+#[derive(Clone, Copy, Debug)]
+pub struct Triangle {
+    pub v0: Vec3,
+    pub e1: Vec3,
+    pub e2: Vec3,
+}
+
+impl Triangle {
+    /// Point at barycentrics `(b1, b2)`: computed from the vertices, not
+    /// from `o + t·d`, so it lies on the triangle to float precision.
+    pub fn point(&self, b1: f32, b2: f32) -> Vec3 {
+        self.v0 + b1 * self.e1 + b2 * self.e2
+    }
+
+    /// Unit geometric normal `(v1−v0)×(v2−v0)`.
+    pub fn normal(&self) -> Vec3 {
+        self.e1.cross(self.e2).try_normalize().unwrap_or(Vec3::Z)
+    }
+
+    pub fn area(&self) -> f32 {
+        0.5 * self.e1.cross(self.e2).length()
+    }
+
+    pub fn vertices(&self) -> [Vec3; 3] {
+        [self.v0, (self.v0 + self.e1), (self.v0 + self.e2)]
+    }
 }
 
 /// Boxes and triangles are both in world space: the slab test and the
@@ -35,25 +57,33 @@ pub struct Hit {
 /// alike (tests/render_tests/tests/robustness.rs).
 pub struct Accel {
     bvh: Option<WideBvh>,
-    tris: Vec<TriAccel>,
+    /// One pack per BVH leaf, in the traversal's leaf numbering.
+    packs: Vec<TriPack>,
+    /// Leaf `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
+    leaf_first: Vec<u32>,
+    /// The leaf of each slot (for the per-hit lookups: point, normal).
+    slot_leaf: Vec<u32>,
 }
+
+// A leaf fills at most one pack.
+const _: () = assert!(MAX_LEAF as usize <= LANES);
 
 impl Accel {
     /// Builds the BVH. Returns it with `order`, where `order[slot]` is the
     /// input index of the triangle now at `slot`.
     pub fn build(triangles: Vec<[Vec3; 3]>) -> (Accel, Vec<u32>) {
         if triangles.is_empty() {
-            return (
-                Accel {
-                    bvh: None,
-                    tris: Vec::new(),
-                },
-                Vec::new(),
-            );
+            let empty = Accel {
+                bvh: None,
+                packs: Vec::new(),
+                leaf_first: Vec::new(),
+                slot_leaf: Vec::new(),
+            };
+            return (empty, Vec::new());
         }
-        let obvhs_tris: Vec<Triangle> = triangles
+        let obvhs_tris: Vec<obvhs::triangle::Triangle> = triangles
             .iter()
-            .map(|t| Triangle {
+            .map(|t| obvhs::triangle::Triangle {
                 v0: t[0].into(),
                 v1: t[1].into(),
                 v2: t[2].into(),
@@ -69,61 +99,35 @@ impl Accel {
         };
         let bvh2 = build_bvh2_from_tris(&obvhs_tris, params, &mut Duration::default());
         drop(obvhs_tris);
-        let bvh = WideBvh::from_bvh2(&bvh2);
+        let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
         let order = bvh2.primitive_indices;
-        let tris = order
+        let mut slot_leaf = vec![0; order.len()];
+        let packs = leaves
             .iter()
-            .map(|&i| {
-                let t = &triangles[i as usize];
-                TriAccel {
-                    v0: t[0],
-                    e1: (t[1] - t[0]),
-                    e2: (t[2] - t[0]),
-                }
+            .enumerate()
+            .map(|(leaf, &(first, count))| {
+                let slots = first as usize..(first + count) as usize;
+                slot_leaf[slots.clone()].fill(leaf as u32);
+                let tris: Vec<[Vec3; 3]> = slots.map(|s| triangles[order[s] as usize]).collect();
+                TriPack::new(&tris)
             })
             .collect();
-        (Accel { bvh: Some(bvh), tris }, order)
+        let leaf_first = leaves.iter().map(|l| l.0).collect();
+        let accel = Accel {
+            bvh: Some(bvh),
+            packs,
+            leaf_first,
+            slot_leaf,
+        };
+        (accel, order)
     }
 
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.slot_leaf.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
-    }
-
-    /// Möller–Trumbore; returns `(t, b1, b2)` for `t` in `(0, t_max)`.
-    /// The bounds are tested on `det`-scaled values, so a miss (most
-    /// tests) never pays the division.
-    #[inline(always)]
-    fn intersect_tri(tri: &TriAccel, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<(f32, f32, f32)> {
-        let (v0, e1, e2) = (Vec3A::from(tri.v0), Vec3A::from(tri.e1), Vec3A::from(tri.e2));
-        let p = dir.cross(e2);
-        let det = e1.dot(p);
-        // Work with |det| and the signs folded in, so the tests below read
-        // as for a front-facing triangle.
-        let sign = det.signum();
-        let abs_det = det.abs();
-        if det == 0.0 || !det.is_finite() {
-            return None;
-        }
-        let s = origin - v0;
-        let u = s.dot(p) * sign;
-        if !(0.0..=abs_det).contains(&u) {
-            return None;
-        }
-        let q = s.cross(e1);
-        let v = dir.dot(q) * sign;
-        if v < 0.0 || u + v > abs_det {
-            return None;
-        }
-        let t = e2.dot(q) * sign;
-        if t <= 0.0 || t >= t_max * abs_det {
-            return None;
-        }
-        let inv = 1.0 / abs_det;
-        Some((t * inv, u * inv, v * inv))
+        self.slot_leaf.is_empty()
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
@@ -143,22 +147,30 @@ impl Accel {
         }
         let mut best = None;
         bvh.traverse(
-            &self.tris,
+            &self.packs,
             &BoxRay::new(origin, dir),
             ray.t_max,
             false,
-            |first, count, mut t_max| {
-                let mut nearer = None;
-                for slot in first..first + count {
-                    if let Some((t, b1, b2)) = Self::intersect_tri(&self.tris[slot as usize], origin, dir, t_max)
-                        && accept(slot, b1, b2)
-                    {
-                        t_max = t;
-                        nearer = Some(t);
-                        best = Some(Hit { prim: slot, t, b1, b2 });
+            |leaf, count, t_max| {
+                let hits = self.packs[leaf as usize].intersect(origin, dir, t_max, lanes(count));
+                let mut mask = hits.mask;
+                // Nearest first: the first one accepted is the leaf's hit.
+                while let Some(lane) = hits.nearest(mask) {
+                    let slot = self.leaf_first[leaf as usize] + lane as u32;
+                    let (t, b1, b2) = (hits.t[lane], hits.b1[lane], hits.b2[lane]);
+                    if accept(slot, b1, b2) {
+                        best = Some(Hit {
+                            prim: slot,
+                            t,
+                            b1,
+                            b2,
+                            leaf,
+                        });
+                        return Some(t);
                     }
+                    mask &= !(1 << lane);
                 }
-                nearer
+                None
             },
         );
         best
@@ -181,41 +193,59 @@ impl Accel {
             return false;
         }
         bvh.traverse(
-            &self.tris,
+            &self.packs,
             &BoxRay::new(origin, dir),
             t_max,
             true,
-            |first, count, t_max| {
-                (first..first + count).find_map(|slot| {
-                    let (t, b1, b2) = Self::intersect_tri(&self.tris[slot as usize], origin, dir, t_max)?;
-                    accept(slot, b1, b2).then_some(t)
-                })
+            |leaf, count, t_max| {
+                let hits = self.packs[leaf as usize].intersect(origin, dir, t_max, lanes(count));
+                let mut mask = hits.mask;
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let slot = self.leaf_first[leaf as usize] + lane as u32;
+                    if accept(slot, hits.b1[lane], hits.b2[lane]) {
+                        return Some(hits.t[lane]);
+                    }
+                }
+                None
             },
         )
         .is_some()
     }
 
-    /// Point at barycentrics `(b1, b2)`: computed from the vertices, not from
-    /// `o + t·d`, so it lies on the triangle to float precision.
-    pub fn point(&self, prim: u32, b1: f32, b2: f32) -> Vec3 {
-        let t = &self.tris[prim as usize];
-        t.v0 + b1 * t.e1 + b2 * t.e2
+    /// Triangle `prim` (a slot).
+    pub fn triangle(&self, prim: u32) -> Triangle {
+        self.in_leaf(self.slot_leaf[prim as usize], prim)
     }
 
-    /// Unit geometric normal `(v1−v0)×(v2−v0)`.
+    /// The triangle `hit` hit, from the pack its test just read.
+    pub fn hit_triangle(&self, hit: &Hit) -> Triangle {
+        self.in_leaf(hit.leaf, hit.prim)
+    }
+
+    fn in_leaf(&self, leaf: u32, prim: u32) -> Triangle {
+        let lane = prim - self.leaf_first[leaf as usize];
+        let (v0, e1, e2) = self.packs[leaf as usize].edges(lane as usize);
+        Triangle { v0, e1, e2 }
+    }
+
+    /// [`Triangle::point`] of slot `prim`.
+    pub fn point(&self, prim: u32, b1: f32, b2: f32) -> Vec3 {
+        self.triangle(prim).point(b1, b2)
+    }
+
+    /// [`Triangle::normal`] of slot `prim`.
     pub fn geometric_normal(&self, prim: u32) -> Vec3 {
-        let t = &self.tris[prim as usize];
-        t.e1.cross(t.e2).try_normalize().unwrap_or(Vec3::Z)
+        self.triangle(prim).normal()
     }
 
     pub fn area(&self, prim: u32) -> f32 {
-        let t = &self.tris[prim as usize];
-        0.5 * t.e1.cross(t.e2).length()
+        self.triangle(prim).area()
     }
 
     pub fn vertices(&self, prim: u32) -> [Vec3; 3] {
-        let t = &self.tris[prim as usize];
-        [t.v0, (t.v0 + t.e1), (t.v0 + t.e2)]
+        self.triangle(prim).vertices()
     }
 }
 
@@ -224,20 +254,21 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    /// The nearest triangle along the ray, one at a time in f64.
     fn brute(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> Option<(usize, f32)> {
-        let mut best: Option<(usize, f32)> = None;
-        for (i, t) in tris.iter().enumerate() {
-            let ta = TriAccel {
-                v0: t[0],
-                e1: (t[1] - t[0]),
-                e2: (t[2] - t[0]),
-            };
-            let tmax = best.map_or(f32::INFINITY, |b| b.1);
-            if let Some((t, _, _)) = Accel::intersect_tri(&ta, o.into(), d.into(), tmax) {
-                best = Some((i, t));
-            }
-        }
-        best
+        let f = |v: Vec3| glam::DVec3::new(v.x.into(), v.y.into(), v.z.into());
+        let hit = |t: &[Vec3; 3]| {
+            let (v0, e1, e2, o, d) = (f(t[0]), f(t[1] - t[0]), f(t[2] - t[0]), f(o), f(d));
+            let (p, s) = (d.cross(e2), o - v0);
+            let det = e1.dot(p);
+            let (u, q) = (s.dot(p) / det, s.cross(e1));
+            let (v, t) = (d.dot(q) / det, e2.dot(q) / det);
+            (det != 0.0 && u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t as f32)
+        };
+        tris.iter()
+            .enumerate()
+            .filter_map(|(i, t)| Some((i, hit(t)?)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     #[test]

@@ -10,9 +10,10 @@ mod light;
 mod shading;
 mod tangents;
 mod texture;
+mod tri_pack;
 mod wide_bvh;
 
-pub use accel::{Accel, Hit};
+pub use accel::{Accel, Hit, Triangle};
 pub use camera::Camera;
 pub use environment::{
     DEFAULT_ENVIRONMENT, Environment, EnvironmentChoice, EnvironmentError, environment_bytes, light_scene,
@@ -292,6 +293,11 @@ fn add_punctual_lights(lights: &mut Vec<Light>, punctual: Vec<PunctualLight>, st
 }
 
 /// A vertex attribute at barycentrics `(b1, b2)`.
+/// See [`SurfaceHit::offset_scale`].
+fn offset_scale(tri: &Triangle) -> f32 {
+    tri.vertices().iter().fold(0.0f32, |m, v| m.max(v.abs().max_element()))
+}
+
 fn interpolate<T>(corners: &[T; 3], bary: Vec2) -> T
 where
     T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
@@ -599,22 +605,27 @@ impl Scene {
     fn surface(&self, _ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
         SurfaceHit {
             t: hit.t,
-            ..self.surface_at(hit.prim, hit.b1, hit.b2)
+            ..self.surface_on(&self.accel.hit_triangle(&hit), hit.prim, hit.b1, hit.b2)
         }
     }
 
     /// Shading data at barycentrics `(b1, b2)` on triangle `prim` (a ray's
     /// hit, or a point sampled on a light).
     pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
+        self.surface_on(&self.accel.triangle(prim), prim, b1, b2)
+    }
+
+    /// [`Self::surface_at`] on `tri`, triangle `prim`.
+    fn surface_on(&self, tri: &Triangle, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
-        let n_geo = self.accel.geometric_normal(prim);
+        let n_geo = tri.normal();
         let n_interp = (b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2])
             .try_normalize()
             .unwrap_or(n_geo);
         let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
         let mut hit = SurfaceHit {
-            p: self.accel.point(prim, b1, b2),
+            p: tri.point(b1, b2),
             t: 0.0,
             n_geo,
             n_shading: n_interp,
@@ -623,7 +634,7 @@ impl Scene {
             material: s.material,
             prim,
             light: (s.light != u32::MAX).then_some(s.light),
-            offset_scale: self.offset_scale(prim),
+            offset_scale: offset_scale(tri),
         };
         hit.n_shading = self.mapped_normal(&hit);
         hit
@@ -647,14 +658,6 @@ impl Scene {
         } else {
             hit.n_shading
         }
-    }
-
-    /// See [`SurfaceHit::offset_scale`].
-    fn offset_scale(&self, prim: u32) -> f32 {
-        self.accel
-            .vertices(prim)
-            .iter()
-            .fold(0.0f32, |m, v| m.max(v.abs().max_element()))
     }
 
     pub fn material(&self, hit: &SurfaceHit) -> &Material {

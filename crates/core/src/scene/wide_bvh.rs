@@ -48,7 +48,7 @@ struct Node {
     /// quantised box contains its true box.
     q: [[u8; WIDTH]; 6],
     /// Inner child: its node index. Leaf child:
-    /// `LEAF | (count − 1) << COUNT_SHIFT | first triangle slot`.
+    /// `LEAF | (count − 1) << COUNT_SHIFT | leaf index`.
     child: [u32; WIDTH],
     /// A bit per slot in use.
     used: u8,
@@ -173,16 +173,23 @@ impl Stack {
 impl WideBvh {
     /// Flattens `bvh2`, whose leaves index `primitive_indices` (the triangle
     /// slots of a leaf are `first_index .. first_index + prim_count`).
-    pub(super) fn from_bvh2(bvh2: &Bvh2) -> WideBvh {
+    /// Returns the tree and its leaves, numbered as traversal names them:
+    /// leaf `i` holds the slots `leaves[i].0 .. leaves[i].0 + leaves[i].1`.
+    pub(super) fn from_bvh2(bvh2: &Bvh2) -> (WideBvh, Vec<(u32, u32)>) {
         let b = &bvh2.nodes;
         let root = &b[0];
         let mut nodes = vec![Node::new(root.aabb.min, root.aabb.max)];
+        let mut leaves = Vec::new();
+        let mut leaf = |first: u32, count: u32| {
+            leaves.push((first, count));
+            leaf_child(leaves.len() as u32 - 1, count)
+        };
         // (binary node whose children fill wide node, wide node)
         let mut work = vec![(0usize, 0usize)];
         if root.prim_count > 0 {
             // A root that is itself a leaf: one child.
             nodes[0].set_box(0, root.aabb.min, root.aabb.max);
-            nodes[0].child[0] = leaf_child(root.first_index, root.prim_count);
+            nodes[0].child[0] = leaf(root.first_index, root.prim_count);
             work.clear();
         }
         while let Some((bin, wide)) = work.pop() {
@@ -200,7 +207,7 @@ impl WideBvh {
                 let n = &b[c];
                 nodes[wide].set_box(slot, n.aabb.min, n.aabb.max);
                 nodes[wide].child[slot] = if n.prim_count > 0 {
-                    leaf_child(n.first_index, n.prim_count)
+                    leaf(n.first_index, n.prim_count)
                 } else {
                     work.push((c, nodes.len()));
                     nodes.push(Node::new(n.aabb.min, n.aabb.max)); // filled when popped
@@ -208,14 +215,15 @@ impl WideBvh {
                 };
             }
         }
-        WideBvh { nodes }
+        (WideBvh { nodes }, leaves)
     }
 
-    /// Visits the leaves `ray` may hit, nearest first, until `leaf(first,
-    /// count, t_max)` has nothing nearer to find: `leaf` tests the
-    /// triangles `first .. first + count` and returns the distance of a
-    /// hit nearer than `t_max`. With `any_hit`, stops at the first hit.
-    /// Returns the nearest hit distance found, if any.
+    /// Visits the leaves `ray` may hit, nearest first, until `leaf(index,
+    /// count, t_max)` has nothing nearer to find: `leaf` tests leaf
+    /// `index`'s `count` triangles (`prims[index]`, prefetched when the
+    /// leaf is stacked) and returns the distance of a hit nearer than
+    /// `t_max`. With `any_hit`, stops at the first hit. Returns the
+    /// nearest hit distance found, if any.
     ///
     /// One of the crate's two `unsafe` sites (the other: `prefetch`):
     /// calling the AVX2 build, sound only on a CPU that has AVX2 — checked
@@ -274,8 +282,8 @@ impl WideBvh {
                     continue;
                 }
             } else {
-                let (first, count) = leaf_range(cur);
-                if let Some(t) = leaf(first, count, t_max) {
+                let (index, count) = leaf_range(cur);
+                if let Some(t) = leaf(index, count, t_max) {
                     t_max = t;
                     found = Some(t);
                     if any_hit {
@@ -320,8 +328,7 @@ fn visit_order<P>(
         if c & LEAF == 0 {
             prefetch(&nodes[c as usize], std::mem::size_of::<Node>());
         } else {
-            let (first, count) = leaf_range(c);
-            prefetch(&prims[first as usize], count as usize * std::mem::size_of::<P>());
+            prefetch(&prims[leaf_range(c).0 as usize], std::mem::size_of::<P>());
         }
         stack.push(e);
     };
@@ -459,13 +466,13 @@ const COUNT_SHIFT: u32 = 29;
 /// Triangles per leaf at most (what the two count bits hold).
 pub(super) const MAX_LEAF: u32 = 4;
 
-fn leaf_child(first: u32, count: u32) -> u32 {
+fn leaf_child(index: u32, count: u32) -> u32 {
     assert!((1..=MAX_LEAF).contains(&count), "a leaf of {count} triangles");
-    assert!(first < 1 << COUNT_SHIFT, "over 2^29 triangles");
-    LEAF | (count - 1) << COUNT_SHIFT | first
+    assert!(index < 1 << COUNT_SHIFT, "over 2^29 leaves");
+    LEAF | (count - 1) << COUNT_SHIFT | index
 }
 
-/// `(first, count)` of a leaf child.
+/// `(leaf index, count)` of a leaf child.
 #[inline(always)]
 fn leaf_range(child: u32) -> (u32, u32) {
     (child & ((1 << COUNT_SHIFT) - 1), ((child >> COUNT_SHIFT) & 3) + 1)
@@ -542,13 +549,15 @@ mod tests {
 
     /// Triangles as obvhs boxes, a wide BVH over them, and a brute-force
     /// box-hit list to compare traversal with.
-    fn tree(boxes: &[Aabb]) -> (WideBvh, Vec<u32>) {
+    /// Returns the tree, its leaves and the slot order.
+    fn tree(boxes: &[Aabb]) -> (WideBvh, Vec<(u32, u32)>, Vec<u32>) {
         let params = BvhBuildParams {
             max_prims_per_leaf: MAX_LEAF,
             ..BvhBuildParams::medium_build()
         };
         let bvh2 = build_bvh2(boxes, params, &mut std::time::Duration::default());
-        (WideBvh::from_bvh2(&bvh2), bvh2.primitive_indices)
+        let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+        (bvh, leaves, bvh2.primitive_indices)
     }
 
     /// The nearest box entry along the ray, by brute force (slabs in f64).
@@ -574,7 +583,7 @@ mod tests {
     /// Traversal that reports each leaf box's entry distance as its "hit":
     /// the nearest must be the brute-force nearest, so no box is missed.
     fn check(boxes: &[Aabb], rays: usize, seed: u64) {
-        let (bvh, order) = tree(boxes);
+        let (bvh, leaves, order) = tree(boxes);
         let mut rng = Rng::for_key(seed, 0, 0);
         let (lo, hi) = boxes.iter().fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(l, h), b| {
             (l.min(b.min), h.max(b.max))
@@ -585,11 +594,13 @@ mod tests {
             let d = Vec3A::from(crate::sampling::uniform_sphere(rng.uniform2()));
             let want = nearest_entry(boxes, o, d);
             let got = bvh.traverse(
-                &order,
+                &leaves,
                 &BoxRay::new(o, d),
                 f32::INFINITY,
                 false,
-                |first, count, t_max| {
+                |leaf, count, t_max| {
+                    let (first, n) = leaves[leaf as usize];
+                    assert_eq!(n, count);
                     let slots = first as usize..(first + count) as usize;
                     let t = nearest_entry(&slots.map(|s| boxes[order[s] as usize]).collect::<Vec<_>>(), o, d)? as f32;
                     (t < t_max).then_some(t)
@@ -632,9 +643,9 @@ mod tests {
             })
             .collect();
         check(&flat, 300, 7);
-        let (bvh, order) = tree(&flat);
+        let (bvh, leaves, _) = tree(&flat);
         let down = bvh.traverse(
-            &order,
+            &leaves,
             &BoxRay::new(Vec3A::new(3.5, 4.5, 2.0), -Vec3A::Z),
             f32::INFINITY,
             true,
@@ -660,19 +671,21 @@ mod tests {
         // 4000 copies of one box: as deep a tree as obvhs makes, every leaf
         // entered at the same distance.
         let same = vec![Aabb::new(Vec3A::ZERO, Vec3A::ONE); 4000];
-        let (bvh, order) = tree(&same);
-        let mut leaves = 0;
+        let (bvh, leaves, _) = tree(&same);
+        let mut seen = vec![0; leaves.len()];
         let got = bvh.traverse(
-            &order,
+            &leaves,
             &BoxRay::new(Vec3A::new(0.5, 0.5, -1.0), Vec3A::Z),
             f32::INFINITY,
             false,
-            |_, count, _| {
-                leaves += count;
+            |leaf, _, _| {
+                seen[leaf as usize] += 1;
                 None
             },
         );
-        assert_eq!((got, leaves), (None, 4000), "every leaf visited once");
+        assert_eq!(got, None);
+        assert!(seen.iter().all(|&n| n == 1), "every leaf visited once");
+        assert_eq!(leaves.iter().map(|l| l.1).sum::<u32>(), 4000);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -684,7 +697,7 @@ mod tests {
             return;
         }
         let boxes = random_boxes(2000, 10.0, Vec3A::splat(-3.0), 8);
-        let (bvh, _) = tree(&boxes);
+        let (bvh, _, _) = tree(&boxes);
         let mut rng = Rng::for_key(9, 0, 0);
         for n in &bvh.nodes {
             let o = Vec3A::new(rng.uniform(), rng.uniform(), rng.uniform()) * 14.0 - 5.0;
