@@ -155,9 +155,8 @@ mod tests {
     fn each_lane_is_the_one_triangle_test() {
         let mut rng = Rng::for_key(11, 0, 0);
         let mut v = || Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
-        let mut checked = 0;
-        for _ in 0..20_000 {
-            let count = 1 + (checked % 4);
+        for case in 0..20_000 {
+            let count = 1 + (case % 4);
             let tris: Vec<[Vec3; 3]> = (0..count).map(|_| [v(), v(), v()]).collect();
             let (o, d) = (v() * 3.0, v().normalize());
             let hits = TriPack::new(&tris).intersect(o.into(), d.into(), f32::INFINITY, lanes(count as u32));
@@ -176,7 +175,6 @@ mod tests {
                     _ => {}
                 }
             }
-            checked += 1;
         }
     }
 
