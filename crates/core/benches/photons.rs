@@ -4,6 +4,7 @@
 //! summary lines `photons <scene> <map> photons_per_s=<x> stored=<n>`,
 //! `photons <scene> <map> build_ms=<x> memory_mb=<y>` and
 //! `estimate <scene> k=<k> ns_per_estimate=<x>` (all threads).
+//! `PHOTONS_BENCH_ONLY=cornell-glass` runs one scene.
 
 use criterion::{Criterion, Throughput};
 use photonmap::Rgb;
@@ -36,7 +37,11 @@ fn main() {
         .configure_from_args();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
     let mut summary = Vec::new();
+    let only = std::env::var("PHOTONS_BENCH_ONLY").ok();
     for name in ["cornell-diffuse", "cornell-glass", "point-caustic", "sds"] {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).expect("kit scene loads");
         let mut g = c.benchmark_group(format!("photons/{name}"));
         g.throughput(Throughput::Elements(EMITTED));

@@ -539,7 +539,13 @@ impl Scene {
             self.accel
                 .intersect_where(ray, |slot, b1, b2| self.present(slot, b1, b2))?
         } else {
-            self.accel.intersect(ray)?
+            // The first hit found is usually the nearest (traversal is
+            // nearest first): fetch its shading data while traversal
+            // finishes.
+            self.accel.intersect_where(ray, |slot, _, _| {
+                wide_bvh::prefetch(&self.shading[slot as usize], std::mem::size_of::<TriangleShading>());
+                true
+            })?
         };
         Some(self.surface(ray, hit))
     }

@@ -429,9 +429,10 @@ mod avx2 {
 
 /// Asks for the cache lines of a child (node or leaf triangles) as soon as
 /// the ray is known to enter it: traversal is bound by memory latency, and
-/// what is stacked for later is then often in cache when popped.
+/// what is stacked for later is then often in cache when popped. (The
+/// scene also asks for a hit triangle's shading data this way.)
 #[inline(always)]
-fn prefetch<T>(x: &T, bytes: usize) {
+pub(super) fn prefetch<T>(x: &T, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
