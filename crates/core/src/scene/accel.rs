@@ -8,7 +8,7 @@ use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris};
 use std::time::Duration;
 
 use super::tri_pack::{LANES, TriPack, lanes};
-use super::wide_bvh::{BoxRay, MAX_LEAF, WideBvh};
+use super::wide_bvh::{BoxRay, LeafTest, MAX_LEAF, WideBvh};
 use crate::geometry::Ray;
 
 /// A closest hit: BVH slot and barycentrics of vertices 1 and 2.
@@ -145,35 +145,15 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return None;
         }
-        let mut best = None;
-        bvh.traverse(
-            &self.packs,
-            &BoxRay::new(origin, dir),
-            ray.t_max,
-            false,
-            |leaf, count, t_max| {
-                let hits = self.packs[leaf as usize].intersect(origin, dir, t_max, lanes(count));
-                let mut mask = hits.mask;
-                // Nearest first: the first one accepted is the leaf's hit.
-                while let Some(lane) = hits.nearest(mask) {
-                    let slot = self.leaf_first[leaf as usize] + lane as u32;
-                    let (t, b1, b2) = (hits.t[lane], hits.b1[lane], hits.b2[lane]);
-                    if accept(slot, b1, b2) {
-                        best = Some(Hit {
-                            prim: slot,
-                            t,
-                            b1,
-                            b2,
-                            leaf,
-                        });
-                        return Some(t);
-                    }
-                    mask &= !(1 << lane);
-                }
-                None
-            },
-        );
-        best
+        let mut closest = Closest {
+            accel: self,
+            origin,
+            dir,
+            accept,
+            best: None,
+        };
+        bvh.traverse(&self.packs, &BoxRay::new(origin, dir), ray.t_max, false, &mut closest);
+        closest.best
     }
 
     /// Any hit in `(0, t_max)` along `dir` from `origin`.
@@ -192,26 +172,14 @@ impl Accel {
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
             return false;
         }
-        bvh.traverse(
-            &self.packs,
-            &BoxRay::new(origin, dir),
-            t_max,
-            true,
-            |leaf, count, t_max| {
-                let hits = self.packs[leaf as usize].intersect(origin, dir, t_max, lanes(count));
-                let mut mask = hits.mask;
-                while mask != 0 {
-                    let lane = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let slot = self.leaf_first[leaf as usize] + lane as u32;
-                    if accept(slot, hits.b1[lane], hits.b2[lane]) {
-                        return Some(hits.t[lane]);
-                    }
-                }
-                None
-            },
-        )
-        .is_some()
+        let any = AnyHit {
+            accel: self,
+            origin,
+            dir,
+            accept,
+        };
+        bvh.traverse(&self.packs, &BoxRay::new(origin, dir), t_max, true, any)
+            .is_some()
     }
 
     /// Triangle `prim` (a slot).
@@ -246,6 +214,65 @@ impl Accel {
 
     pub fn vertices(&self, prim: u32) -> [Vec3; 3] {
         self.triangle(prim).vertices()
+    }
+}
+
+/// The closest-hit leaf test: lanes nearest first, the first one
+/// `accept` lets count is the leaf's hit.
+struct Closest<'a, A> {
+    accel: &'a Accel,
+    origin: Vec3A,
+    dir: Vec3A,
+    accept: A,
+    best: Option<Hit>,
+}
+
+impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
+    #[inline(always)]
+    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
+        let mut mask = hits.mask;
+        while let Some(lane) = hits.nearest(mask) {
+            let slot = self.accel.leaf_first[leaf as usize] + lane as u32;
+            let (t, b1, b2) = (hits.t[lane], hits.b1[lane], hits.b2[lane]);
+            if (self.accept)(slot, b1, b2) {
+                self.best = Some(Hit {
+                    prim: slot,
+                    t,
+                    b1,
+                    b2,
+                    leaf,
+                });
+                return Some(t);
+            }
+            mask &= !(1 << lane);
+        }
+        None
+    }
+}
+
+/// The occlusion leaf test: any lane `accept` lets count.
+struct AnyHit<'a, A> {
+    accel: &'a Accel,
+    origin: Vec3A,
+    dir: Vec3A,
+    accept: A,
+}
+
+impl<A: Fn(u32, f32, f32) -> bool> LeafTest for AnyHit<'_, A> {
+    #[inline(always)]
+    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
+        let mut mask = hits.mask;
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let slot = self.accel.leaf_first[leaf as usize] + lane as u32;
+            if (self.accept)(slot, hits.b1[lane], hits.b2[lane]) {
+                return Some(hits.t[lane]);
+            }
+        }
+        None
     }
 }
 

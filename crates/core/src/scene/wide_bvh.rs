@@ -218,11 +218,10 @@ impl WideBvh {
         (WideBvh { nodes }, leaves)
     }
 
-    /// Visits the leaves `ray` may hit, nearest first, until `leaf(index,
-    /// count, t_max)` has nothing nearer to find: `leaf` tests leaf
-    /// `index`'s `count` triangles (`prims[index]`, prefetched when the
-    /// leaf is stacked) and returns the distance of a hit nearer than
-    /// `t_max`. With `any_hit`, stops at the first hit. Returns the
+    /// Visits the leaves `ray` may hit, nearest first, until
+    /// `leaf.test(index, count, t_max)` has nothing nearer to find (see
+    /// [`LeafTest`]; `prims[index]` is prefetched when the leaf is
+    /// stacked). With `any_hit`, stops at the first hit. Returns the
     /// nearest hit distance found, if any.
     ///
     /// One of the crate's two `unsafe` sites (the other: `prefetch`):
@@ -236,7 +235,7 @@ impl WideBvh {
         ray: &BoxRay,
         t_max: f32,
         any_hit: bool,
-        leaf: impl FnMut(u32, u32, f32) -> Option<f32>,
+        leaf: impl LeafTest,
     ) -> Option<f32> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -255,7 +254,7 @@ impl WideBvh {
         ray: &BoxRay,
         t_max: f32,
         any_hit: bool,
-        leaf: impl FnMut(u32, u32, f32) -> Option<f32>,
+        leaf: impl LeafTest,
     ) -> Option<f32> {
         self.traverse_in(prims, ray, t_max, any_hit, leaf, |n, r, t| avx2::slab_test(n, r, t))
     }
@@ -267,7 +266,7 @@ impl WideBvh {
         ray: &BoxRay,
         mut t_max: f32,
         any_hit: bool,
-        mut leaf: impl FnMut(u32, u32, f32) -> Option<f32>,
+        mut leaf: impl LeafTest,
         slab: impl Fn(&Node, &BoxRay, f32) -> (u32, [f32; WIDTH]),
     ) -> Option<f32> {
         let mut found = None;
@@ -283,7 +282,7 @@ impl WideBvh {
                 }
             } else {
                 let (index, count) = leaf_range(cur);
-                if let Some(t) = leaf(index, count, t_max) {
+                if let Some(t) = leaf.test(index, count, t_max) {
                     t_max = t;
                     found = Some(t);
                     if any_hit {
@@ -302,6 +301,17 @@ impl WideBvh {
             };
         }
     }
+}
+
+/// What traversal does at a leaf: tests leaf `index`'s `count` triangles
+/// and returns the distance of a hit nearer than `t_max`, if any.
+///
+/// A trait rather than a closure so that the implementations can say
+/// `#[inline(always)]`: the leaf test is most of a traversal's work, and
+/// as a closure LLVM stopped inlining it into the AVX2 loop once it grew
+/// (9 % of a path-traced render went to the call).
+pub(super) trait LeafTest {
+    fn test(&mut self, index: u32, count: u32, t_max: f32) -> Option<f32>;
 }
 
 /// The child to visit next among those `mask` marks, nearest first; the
@@ -550,6 +560,15 @@ mod tests {
 
     /// Triangles as obvhs boxes, a wide BVH over them, and a brute-force
     /// box-hit list to compare traversal with.
+    /// A closure as a [`LeafTest`].
+    struct Leaf<F>(F);
+
+    impl<F: FnMut(u32, u32, f32) -> Option<f32>> LeafTest for Leaf<F> {
+        fn test(&mut self, index: u32, count: u32, t_max: f32) -> Option<f32> {
+            (self.0)(index, count, t_max)
+        }
+    }
+
     /// Returns the tree, its leaves and the slot order.
     fn tree(boxes: &[Aabb]) -> (WideBvh, Vec<(u32, u32)>, Vec<u32>) {
         let params = BvhBuildParams {
@@ -599,13 +618,13 @@ mod tests {
                 &BoxRay::new(o, d),
                 f32::INFINITY,
                 false,
-                |leaf, count, t_max| {
+                Leaf(|leaf, count, t_max| {
                     let (first, n) = leaves[leaf as usize];
                     assert_eq!(n, count);
                     let slots = first as usize..(first + count) as usize;
                     let t = nearest_entry(&slots.map(|s| boxes[order[s] as usize]).collect::<Vec<_>>(), o, d)? as f32;
                     (t < t_max).then_some(t)
-                },
+                }),
             );
             match (got, want) {
                 (None, None) => {}
@@ -650,7 +669,7 @@ mod tests {
             &BoxRay::new(Vec3A::new(3.5, 4.5, 2.0), -Vec3A::Z),
             f32::INFINITY,
             true,
-            |_, _, t| (t > 2.0).then_some(2.0),
+            Leaf(|_, _, t| (t > 2.0).then_some(2.0)),
         );
         assert_eq!(down, Some(2.0));
     }
@@ -679,10 +698,10 @@ mod tests {
             &BoxRay::new(Vec3A::new(0.5, 0.5, -1.0), Vec3A::Z),
             f32::INFINITY,
             false,
-            |leaf, _, _| {
+            Leaf(|leaf: u32, _, _| {
                 seen[leaf as usize] += 1;
                 None
-            },
+            }),
         );
         assert_eq!(got, None);
         assert!(seen.iter().all(|&n| n == 1), "every leaf visited once");
