@@ -1,12 +1,16 @@
 //! The kd-tree the photon maps use: the same median-split, heap-ordered
 //! tree as [`super::KdTree`] (children of `i` at `2i`, `2i+1`, no
 //! pointers), but splitting stops at buckets of at most [`BUCKET`] points
-//! and the points are stored in leaf order as separate x/y/z arrays.
+//! and the points are stored in leaf order, each leaf's as its x's, then
+//! its y's, then its z's, side by side in one array.
 //!
 //! Why a second layout: with one point per node, a k-NN query visits a
 //! node — a dependent load and an unpredictable branch — for every point
 //! it examines. Buckets turn the last levels into a straight loop over
-//! contiguous coordinates that the compiler vectorises; `benches/kdtree.rs`
+//! contiguous coordinates that the compiler vectorises, and a leaf's
+//! coordinates share cache lines (three separate x/y/z arrays cost three
+//! cache misses per leaf; a leaf is at most 192 contiguous bytes here).
+//! `benches/kdtree.rs`
 //! measures both against `kiddo`. `KdTree` stays as the textbook
 //! reference and is tested against the same brute-force oracle.
 //!
@@ -23,9 +27,10 @@ const PARALLEL_CUTOFF: usize = 1 << 15;
 
 #[derive(Clone, Debug, Default)]
 pub struct BucketKdTree {
-    xs: Vec<f32>,
-    ys: Vec<f32>,
-    zs: Vec<f32>,
+    /// Leaf `j`, points `lo..hi`: x's at `3·lo ..`, then y's, then z's.
+    coords: Vec<f32>,
+    /// Points.
+    n: usize,
     /// Split plane of internal node `i` (index 0 unused).
     splits: Vec<f32>,
     axes: Vec<u8>,
@@ -140,10 +145,16 @@ impl BucketKdTree {
         for (node, split, axis) in nodes {
             splits[node as usize] = (split, axis);
         }
+        let mut coords = Vec::with_capacity(3 * n);
+        for j in 0..1usize << depth {
+            let (lo, hi) = range(n, depth, j);
+            for a in 0..3 {
+                coords.extend(items[lo..hi].iter().map(|i| i.p[a]));
+            }
+        }
         let tree = BucketKdTree {
-            xs: items.iter().map(|i| i.p[0]).collect(),
-            ys: items.iter().map(|i| i.p[1]).collect(),
-            zs: items.iter().map(|i| i.p[2]).collect(),
+            coords,
+            n,
             splits: splits.iter().map(|s| s.0).collect(),
             axes: splits.iter().map(|s| s.1).collect(),
             depth,
@@ -152,27 +163,39 @@ impl BucketKdTree {
     }
 
     pub fn len(&self) -> usize {
-        self.xs.len()
+        self.n
     }
 
     pub fn is_empty(&self) -> bool {
-        self.xs.is_empty()
+        self.n == 0
     }
 
+    /// Point `i` (leaf order).
     pub fn point(&self, i: usize) -> [f32; 3] {
-        [self.xs[i], self.ys[i], self.zs[i]]
+        assert!(i < self.n, "point {i} of {}", self.n);
+        // The leaf j with lo(j) ≤ i < hi(j): ⌊i·2^d / n⌋, or the next one
+        // when i is that leaf's end.
+        let mut j = ((i as u128) << self.depth) as usize / self.n.max(1);
+        let (mut lo, mut hi) = range(self.n, self.depth, j);
+        if i >= hi {
+            j += 1;
+            (lo, hi) = range(self.n, self.depth, j);
+        }
+        let (m, off) = (hi - lo, i - lo);
+        [0, 1, 2].map(|a| self.coords[3 * lo + a * m + off])
     }
 
     pub fn memory_bytes(&self) -> usize {
-        (self.xs.capacity() + self.ys.capacity() + self.zs.capacity() + self.splits.capacity()) * 4
-            + self.axes.capacity()
+        (self.coords.capacity() + self.splits.capacity()) * 4 + self.axes.capacity()
     }
 
     /// Squared distances from `q` to the points of leaf `j`, into `out`.
     #[inline]
     fn leaf_dist2(&self, j: usize, q: [f32; 3], out: &mut [f32; 2 * BUCKET]) -> (usize, usize) {
         let (lo, hi) = range(self.len(), self.depth, j);
-        let (xs, ys, zs) = (&self.xs[lo..hi], &self.ys[lo..hi], &self.zs[lo..hi]);
+        let leaf = &self.coords[3 * lo..3 * hi];
+        let (xs, rest) = leaf.split_at(hi - lo);
+        let (ys, zs) = rest.split_at(hi - lo);
         for i in 0..xs.len() {
             let (dx, dy, dz) = (xs[i] - q[0], ys[i] - q[1], zs[i] - q[2]);
             out[i] = dx * dx + dy * dy + dz * dz;
@@ -223,17 +246,7 @@ impl BucketKdTree {
                 node = near;
             }
             let (lo, hi) = self.leaf_dist2(node - first_leaf, q, &mut d2);
-            for (i, &d) in d2[..hi - lo].iter().enumerate() {
-                if d < bound {
-                    heap.push(Neighbor {
-                        dist2: d,
-                        index: (lo + i) as u32,
-                    });
-                    if heap.is_full() {
-                        bound = bound.min(heap.max_dist2());
-                    }
-                }
-            }
+            bound = heap.offer(&d2[..hi - lo], lo as u32, bound);
             loop {
                 if sp == 0 {
                     return;

@@ -91,6 +91,56 @@ impl KnnHeap {
         }
     }
 
+    /// Offers the points `first, first + 1, …` at squared distances
+    /// `d2`, skipping those at `cap` or farther; returns the bound the
+    /// search may prune with afterwards: `cap`, or nearer once k are kept.
+    /// One leaf of a tree at a time, the mode chosen once per leaf rather
+    /// than once per point.
+    #[inline]
+    pub fn offer(&mut self, d2: &[f32], first: u32, cap: f32) -> f32 {
+        if self.k == 0 {
+            return cap;
+        }
+        if self.buffered() {
+            let mut bound = cap.min(self.bound);
+            for (i, &d) in d2.iter().enumerate() {
+                if d < bound {
+                    self.push_buffered(Neighbor {
+                        dist2: d,
+                        index: first + i as u32,
+                    });
+                    bound = cap.min(self.bound);
+                }
+            }
+            return bound;
+        }
+        let mut bound = if self.is_full() {
+            cap.min(self.items[0].dist2)
+        } else {
+            cap
+        };
+        for (i, &d) in d2.iter().enumerate() {
+            if d < bound {
+                let n = Neighbor {
+                    dist2: d,
+                    index: first + i as u32,
+                };
+                if self.items.len() < self.k {
+                    self.items.push(n);
+                    self.sift_up(self.items.len() - 1);
+                    if self.items.len() == self.k {
+                        bound = cap.min(self.items[0].dist2);
+                    }
+                } else {
+                    self.items[0] = n;
+                    self.sift_down(0);
+                    bound = cap.min(self.items[0].dist2);
+                }
+            }
+        }
+        bound
+    }
+
     #[inline]
     fn push_buffered(&mut self, n: Neighbor) {
         if n.dist2 >= self.bound {
