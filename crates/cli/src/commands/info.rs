@@ -85,6 +85,13 @@ pub fn run(args: InfoArgs) -> Result<()> {
     let s = &scene.stats;
     outln!(o, "scene: {}", scene.name);
     outln!(o, "triangles: {}", s.triangles);
+    let bvh = scene.accel.memory_bytes();
+    outln!(
+        o,
+        "BVH with triangles: {:.1} MB ({:.0} B per triangle)",
+        bvh as f64 / 1e6,
+        bvh as f64 / scene.accel.len().max(1) as f64
+    );
     if s.dropped_triangles > 0 {
         outln!(o, "dropped degenerate triangles: {}", s.dropped_triangles);
     }

@@ -126,6 +126,13 @@ impl Accel {
         self.slot_leaf.len()
     }
 
+    /// Bytes held: nodes, triangle packs and the slot tables.
+    pub fn memory_bytes(&self) -> usize {
+        self.bvh.as_ref().map_or(0, WideBvh::memory_bytes)
+            + self.packs.capacity() * std::mem::size_of::<TriPack>()
+            + (self.leaf_first.capacity() + self.slot_leaf.capacity()) * 4
+    }
+
     pub fn is_empty(&self) -> bool {
         self.slot_leaf.is_empty()
     }

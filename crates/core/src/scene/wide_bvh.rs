@@ -171,6 +171,10 @@ impl Stack {
 }
 
 impl WideBvh {
+    pub(super) fn memory_bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node>()
+    }
+
     /// Flattens `bvh2`, whose leaves index `primitive_indices` (the triangle
     /// slots of a leaf are `first_index .. first_index + prim_count`).
     /// Returns the tree and its leaves, numbered as traversal names them:
