@@ -1,7 +1,7 @@
 //! Loader tests: every kit scene loads as its README says; malformed files
 //! give errors that name the file and the problem, never a panic.
 
-use photonmap::scene::{Light, load_gltf};
+use photonmap::scene::{Filter, Light, WrapMode, load_gltf};
 use photonmap::{LoadError, Scene};
 use std::path::{Path, PathBuf};
 
@@ -291,6 +291,45 @@ fn bad_textures_give_clear_errors() {
         let msg = error_of(&p);
         assert!(msg.contains(expect), "{uri}: {msg}");
     }
+}
+
+#[test]
+fn samplers_set_each_textures_filter_and_wrap_modes() {
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba([200, 100, 50, 255]))
+        .save(dir.path().join("t.png"))
+        .unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        j["images"] = serde_json::json!([{ "uri": "t.png" }]);
+        // NEAREST = 9728, LINEAR = 9729; CLAMP_TO_EDGE = 33071,
+        // MIRRORED_REPEAT = 33648.
+        j["samplers"] = serde_json::json!([
+            { "magFilter": 9728, "minFilter": 9728, "wrapS": 33071, "wrapT": 33648 },
+            { "magFilter": 9729 },
+            {}
+        ]);
+        j["textures"] = serde_json::json!([
+            { "source": 0, "sampler": 0 },
+            { "source": 0, "sampler": 1 },
+            { "source": 0, "sampler": 2 },
+            { "source": 0 }
+        ]);
+        for (m, t) in [(0, 0), (1, 1), (2, 2), (3, 3)] {
+            j["materials"][m]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": t });
+        }
+    });
+    let desc = load_gltf(&p).unwrap();
+    let got: Vec<_> = desc.textures.iter().map(|t| (t.filter, t.wrap_s, t.wrap_t)).collect();
+    let linear_repeat = (Filter::Linear, WrapMode::Repeat, WrapMode::Repeat);
+    assert_eq!(
+        got,
+        [
+            (Filter::Nearest, WrapMode::ClampToEdge, WrapMode::MirroredRepeat),
+            linear_repeat,
+            linear_repeat,
+            linear_repeat
+        ]
+    );
 }
 
 #[test]

@@ -3,7 +3,7 @@
 //! [`SceneDescription`], following the conventions of the scene kit
 //! (`tests/scenes/README.md`).
 
-use super::{Camera, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
+use super::{Camera, Filter, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
 use crate::Rgb;
 use crate::error::LoadError;
 use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
@@ -638,6 +638,10 @@ impl Loader<'_> {
             texels,
             wrap_s: wrap(sampler.wrap_s()),
             wrap_t: wrap(sampler.wrap_t()),
+            filter: match sampler.mag_filter() {
+                Some(gltf::texture::MagFilter::Nearest) => Filter::Nearest,
+                _ => Filter::Linear,
+            },
         })
     }
 

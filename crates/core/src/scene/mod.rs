@@ -23,7 +23,7 @@ pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
 pub use tangents::perturbed_normal;
-pub use texture::{Texture, WrapMode};
+pub use texture::{Filter, Texture, WrapMode};
 
 use crate::Rgb;
 use crate::material::{AlphaMode, Bsdf, Material, ShadingParams, TextureRef};

@@ -1,4 +1,6 @@
-//! Image textures with bilinear filtering.
+//! Image textures: bilinear or nearest filtering (the sampler's
+//! `magFilter`), with the sampler's wrap modes. No mipmaps: a lookup has
+//! no footprint (no ray differentials), so `minFilter` is not used.
 
 use crate::color::srgb_to_linear;
 use glam::{Vec2, Vec4};
@@ -11,6 +13,17 @@ pub enum WrapMode {
     ClampToEdge,
 }
 
+/// How a lookup between texel centres is filtered.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Filter {
+    /// Bilinear between the four nearest texels (glTF's `LINEAR`, and
+    /// what viewers do when the sampler says nothing).
+    #[default]
+    Linear,
+    /// The texel under the point (`NEAREST`: pixel art, lookup tables).
+    Nearest,
+}
+
 /// 8-bit RGBA texels as stored in the file; sRGB decoding happens on lookup
 /// because one image may be used both as colour (sRGB) and as data (linear).
 #[derive(Clone, Debug)]
@@ -20,6 +33,7 @@ pub struct Texture {
     pub texels: Vec<[u8; 4]>,
     pub wrap_s: WrapMode,
     pub wrap_t: WrapMode,
+    pub filter: Filter,
 }
 
 fn srgb_lut() -> &'static [f32; 256] {
@@ -51,22 +65,25 @@ impl Texture {
         Vec4::new(lin(t[0]), lin(t[1]), lin(t[2]), t[3] as f32 / 255.0)
     }
 
-    /// Bilinear lookup at glTF texture coordinates (origin top-left).
-    /// RGB decoded from sRGB when `srgb`; alpha always linear.
+    /// Lookup at glTF texture coordinates (origin top-left), filtered as
+    /// `self.filter` says. RGB decoded from sRGB when `srgb` (per texel,
+    /// before filtering); alpha always linear.
     pub fn sample(&self, uv: Vec2, srgb: bool) -> Vec4 {
         if self.width == 0 || self.height == 0 || self.texels.is_empty() {
             return Vec4::ONE;
         }
         let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
+        // Keep indices in range even for huge uv values.
+        let index = |c: f32| (c.floor() as i64).clamp(-(1 << 40), 1 << 40);
+        if self.filter == Filter::Nearest {
+            let (x, y) = (uv.x * self.width as f32, uv.y * self.height as f32);
+            return self.texel(index(x), index(y), srgb);
+        }
         let x = uv.x * self.width as f32 - 0.5;
         let y = uv.y * self.height as f32 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        // Keep indices in range even for huge uv values.
-        let (xi, yi) = (
-            (x0 as i64).clamp(-(1 << 40), 1 << 40),
-            (y0 as i64).clamp(-(1 << 40), 1 << 40),
-        );
+        let (xi, yi) = (index(x0), index(y0));
         let a = self.texel(xi, yi, srgb);
         let b = self.texel(xi + 1, yi, srgb);
         let c = self.texel(xi, yi + 1, srgb);
@@ -87,6 +104,7 @@ mod tests {
             texels: vec![[0, 0, 0, 255], [255, 255, 255, 255]],
             wrap_s: WrapMode::ClampToEdge,
             wrap_t: WrapMode::ClampToEdge,
+            filter: Filter::Linear,
         };
         assert!((t.sample(Vec2::new(0.25, 0.5), false).x).abs() < 1e-6);
         assert!((t.sample(Vec2::new(0.5, 0.5), false).x - 0.5).abs() < 1e-6);
@@ -98,5 +116,41 @@ mod tests {
         assert_eq!(wrap(-1, 4, WrapMode::Repeat), 3);
         assert_eq!(wrap(-1, 4, WrapMode::MirroredRepeat), 0);
         assert_eq!(wrap(5, 4, WrapMode::MirroredRepeat), 2);
+    }
+
+    #[test]
+    fn nearest_reads_the_texel_under_the_point_and_wraps() {
+        // 4×1: black, white, black, white; x in texels = u · 4.
+        let t = Texture {
+            width: 4,
+            height: 1,
+            texels: vec![
+                [0, 0, 0, 255],
+                [255, 255, 255, 255],
+                [0, 0, 0, 255],
+                [255, 255, 255, 255],
+            ],
+            wrap_s: WrapMode::Repeat,
+            wrap_t: WrapMode::Repeat,
+            filter: Filter::Nearest,
+        };
+        for (u, want) in [
+            (0.01, 0.0),
+            (0.24, 0.0),
+            (0.26, 1.0),
+            (0.49, 1.0),
+            (0.51, 0.0),
+            (0.99, 1.0),
+            (1.01, 0.0),
+            (-0.01, 1.0),
+        ] {
+            assert_eq!(t.sample(Vec2::new(u, 0.5), false).x, want, "u = {u}");
+        }
+        // Bilinear at the same point between texels blends.
+        let linear = Texture {
+            filter: Filter::Linear,
+            ..t
+        };
+        assert!((linear.sample(Vec2::new(0.25, 0.5), false).x - 0.5).abs() < 1e-6);
     }
 }

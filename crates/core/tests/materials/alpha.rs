@@ -6,7 +6,7 @@ use photonmap::geometry::Ray;
 use photonmap::glam::{Vec2, Vec3};
 use photonmap::material::{AlphaMode, Material, TextureRef};
 use photonmap::rng::Rng;
-use photonmap::scene::{SceneDescription, Texture, TriangleDesc, WrapMode};
+use photonmap::scene::{Filter, SceneDescription, Texture, TriangleDesc, WrapMode};
 use photonmap::{Rgb, Scene};
 
 /// A unit quad in the plane z = 0 (uv = xy), in front of a large opaque
@@ -64,6 +64,7 @@ fn checker(cells: u32) -> Texture {
             .collect(),
         wrap_s: WrapMode::Repeat,
         wrap_t: WrapMode::Repeat,
+        filter: Filter::Linear,
     }
 }
 

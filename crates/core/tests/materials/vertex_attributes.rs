@@ -4,7 +4,7 @@
 use photonmap::geometry::Ray;
 use photonmap::glam::{Vec2, Vec3, Vec4};
 use photonmap::material::{Bsdf, Material, TextureRef, UvTransform};
-use photonmap::scene::{SceneDescription, Texture, TriangleDesc, WrapMode};
+use photonmap::scene::{Filter, SceneDescription, Texture, TriangleDesc, WrapMode};
 use photonmap::{Rgb, Scene};
 
 /// The diffuse albedo at the centre of a unit quad at z = 0 built by `tri`.
@@ -70,6 +70,7 @@ fn a_texture_on_the_second_uv_set_reads_it() {
         texels: vec![[0, 0, 0, 255], [255, 255, 255, 255]],
         wrap_s: WrapMode::ClampToEdge,
         wrap_t: WrapMode::ClampToEdge,
+        filter: Filter::Linear,
     };
     let slot = |tex_coord| TextureRef {
         texture: 0,
