@@ -440,3 +440,84 @@ fn a_mesh_under_two_nodes_is_placed_by_each() {
         }
     }
 }
+
+/// A quad (two triangles, normal +z) written with `KHR_mesh_quantization`
+/// encodings — positions as normalized shorts under a node scale, normals
+/// as normalized bytes, TEXCOORD_0 as plain (not normalized) bytes — or
+/// as floats, into `dir`; returns the file's path.
+fn quad_file(dir: &Path, quantized: bool) -> PathBuf {
+    let corners: [[f32; 3]; 4] = [[-1., -1., 0.], [1., -1., 0.], [1., 1., 0.], [-1., 1., 0.]];
+    let uvs: [[f32; 2]; 4] = [[0., 1.], [1., 1.], [1., 0.], [0., 0.]];
+    let mut bin: Vec<u8> = Vec::new();
+    // Each attribute padded to a 4-byte stride, as glTF requires.
+    let (pos_type, nrm_type, uv_type, strides) = if quantized {
+        for c in corners {
+            c.iter().for_each(|&v| bin.extend(((v * 32767.0) as i16).to_le_bytes()));
+            bin.extend([0, 0]);
+        }
+        for _ in 0..4 {
+            bin.extend([0u8, 0, 127, 0]);
+        }
+        for uv in uvs {
+            bin.extend([uv[0] as i8 as u8, uv[1] as i8 as u8, 0, 0]);
+        }
+        (5122, 5120, 5120, [8, 4, 4])
+    } else {
+        corners.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
+        [[0f32, 0., 1.]; 4]
+            .iter()
+            .flatten()
+            .for_each(|v| bin.extend(v.to_le_bytes()));
+        uvs.iter().flatten().for_each(|v| bin.extend(v.to_le_bytes()));
+        (5126, 5126, 5126, [12, 12, 8])
+    };
+    let at = [0, 4 * strides[0], 4 * (strides[0] + strides[1])];
+    let index_at = 4 * strides.iter().sum::<usize>();
+    [0u16, 1, 2, 0, 2, 3].iter().for_each(|v| bin.extend(v.to_le_bytes()));
+    let name = if quantized { "quantized" } else { "float" };
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let view = |i: usize| serde_json::json!({"buffer": 0, "byteOffset": at[i], "byteLength": 4 * strides[i], "byteStride": strides[i]});
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_mesh_quantization"],
+        "extensionsRequired": ["KHR_mesh_quantization"],
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "scale": [1.5, 1.5, 1.5]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3}]}],
+        "buffers": [{"uri": format!("{name}.bin"), "byteLength": bin.len()}],
+        "bufferViews": [view(0), view(1), view(2), {"buffer": 0, "byteOffset": index_at, "byteLength": 12}],
+        "accessors": [
+            {"bufferView": 0, "componentType": pos_type, "normalized": quantized, "count": 4, "type": "VEC3",
+             "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": nrm_type, "normalized": quantized, "count": 4, "type": "VEC3"},
+            {"bufferView": 2, "componentType": uv_type, "count": 4, "type": "VEC2"},
+            {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn quantized_attributes_load_as_their_float_equivalents() {
+    let dir = tempfile::tempdir().unwrap();
+    let float = load_gltf(&quad_file(dir.path(), false)).unwrap();
+    let quantized = load_gltf(&quad_file(dir.path(), true)).unwrap();
+    assert!(quantized.warnings.is_empty(), "{:?}", quantized.warnings);
+    assert_eq!(float.triangles.len(), 2);
+    assert_eq!(quantized.triangles.len(), 2);
+    for (f, q) in float.triangles.iter().zip(&quantized.triangles) {
+        for i in 0..3 {
+            assert!(
+                (f.positions[i] - q.positions[i]).abs().max_element() < 1e-6,
+                "{f:?} / {q:?}"
+            );
+            assert!(f.positions[i].x.abs() == 1.5, "the node's scale applies");
+            let (fnrm, qnrm) = (f.normals.unwrap()[i], q.normals.unwrap()[i]);
+            assert!((fnrm - qnrm.normalize()).abs().max_element() < 1e-6);
+            assert_eq!(f.uvs.unwrap()[i], q.uvs.unwrap()[i]);
+        }
+    }
+}

@@ -3,6 +3,7 @@
 //! [`SceneDescription`], following the conventions of the scene kit
 //! (`tests/scenes/README.md`).
 
+use super::attributes;
 use super::{Camera, Filter, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
 use crate::Rgb;
 use crate::error::LoadError;
@@ -24,6 +25,8 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     // inside it (`Scene::volume_transmittance`).
     "KHR_materials_volume",
     "KHR_texture_transform",
+    // 8- and 16-bit vertex attributes (`attributes::read`).
+    "KHR_mesh_quantization",
 ];
 
 /// Deepest node hierarchy followed (guards against cyclic `children`).
@@ -255,12 +258,28 @@ fn precheck_primitive(root: &gltf::json::Root, prim: &gltf::json::mesh::Primitiv
         let a = &root.accessors[acc.value()];
         let (ty, ct) = (&a.type_, &a.component_type);
         let ok = match sem {
-            Checked::Valid(Semantic::Positions | Semantic::Normals) => {
-                matches!((ty, ct), (Checked::Valid(T::Vec3), Checked::Valid(G(C::F32))))
-            }
+            // Floats, or KHR_mesh_quantization's 8/16-bit integers.
+            Checked::Valid(Semantic::Positions) => matches!(
+                (ty, ct),
+                (
+                    Checked::Valid(T::Vec3),
+                    Checked::Valid(G(C::F32 | C::I8 | C::U8 | C::I16 | C::U16))
+                )
+            ),
+            Checked::Valid(Semantic::Normals) => matches!(
+                (ty, ct),
+                (Checked::Valid(T::Vec3), Checked::Valid(G(C::F32 | C::I8 | C::I16)))
+            ),
+            Checked::Valid(Semantic::Tangents) => matches!(
+                (ty, ct),
+                (Checked::Valid(T::Vec4), Checked::Valid(G(C::F32 | C::I8 | C::I16)))
+            ),
             Checked::Valid(Semantic::TexCoords(_)) => matches!(
                 (ty, ct),
-                (Checked::Valid(T::Vec2), Checked::Valid(G(C::F32 | C::U8 | C::U16)))
+                (
+                    Checked::Valid(T::Vec2),
+                    Checked::Valid(G(C::F32 | C::I8 | C::U8 | C::I16 | C::U16))
+                )
             ),
             _ => true,
         };
@@ -825,7 +844,7 @@ impl Loader<'_> {
             .is_some_and(|m| m.normal_texture.is_some());
         let tangents = if normal_mapped {
             let attributes = (&v.positions[..], v.normals.as_deref(), v.uvs.as_deref());
-            self.corner_tangents(&reader, attributes, &tris, label)
+            self.corner_tangents(prim, attributes, &tris, label)
         } else {
             None
         };
@@ -848,9 +867,12 @@ impl Loader<'_> {
     where
         F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
     {
-        let positions = self.positions(prim, reader, label)?;
+        let positions = self.positions(prim, label)?;
         let n = positions.len();
-        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(Vec3::from).collect());
+        let buffers = self.buffers;
+        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let normals: Option<Vec<Vec3>> =
+            attributes::read(prim, &gltf::Semantic::Normals, data).map(|v| v.into_iter().map(Vec3::from).collect());
         let normals = match normals {
             Some(ns) if ns.len() == n => Some(ns),
             Some(_) => {
@@ -862,9 +884,8 @@ impl Loader<'_> {
             None => None,
         };
         let uv_set = |set| {
-            reader
-                .read_tex_coords(set)
-                .map(|t| t.into_f32().map(Vec2::from).collect::<Vec<_>>())
+            attributes::read(prim, &gltf::Semantic::TexCoords(set), data)
+                .map(|t| t.into_iter().map(Vec2::from).collect::<Vec<_>>())
                 .filter(|t| t.len() == n)
         };
         let colors: Option<Vec<Vec4>> = reader
@@ -931,19 +952,17 @@ impl Loader<'_> {
     /// primitive: its `TANGENT` attribute, else MikkTSpace's from the
     /// positions, normals and UVs. `None` (with a warning: the map is then
     /// ignored there) without UVs or when MikkTSpace fails.
-    fn corner_tangents<'a, 's, F>(
+    fn corner_tangents(
         &mut self,
-        reader: &gltf::mesh::Reader<'a, 's, F>,
+        prim: &gltf::Primitive,
         (positions, normals, uvs): (&[Vec3], Option<&[Vec3]>, Option<&[Vec2]>),
         tris: &[[u32; 3]],
         label: &str,
-    ) -> Option<Vec<[Vec4; 3]>>
-    where
-        F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
-    {
-        let from_file: Option<Vec<Vec4>> = reader
-            .read_tangents()
-            .map(|it| it.map(Vec4::from_array).collect::<Vec<_>>())
+    ) -> Option<Vec<[Vec4; 3]>> {
+        let buffers = self.buffers;
+        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let from_file: Option<Vec<Vec4>> = attributes::read(prim, &gltf::Semantic::Tangents, data)
+            .map(|v| v.into_iter().map(Vec4::from_array).collect::<Vec<_>>())
             .filter(|t| t.len() == positions.len() && t.iter().all(|v| v.is_finite()));
         if let Some(t) = from_file {
             return Some(tris.iter().map(|tri| tri.map(|i| t[i as usize])).collect());
@@ -964,17 +983,11 @@ impl Loader<'_> {
     }
 
     /// A primitive's POSITION attribute, all of it.
-    fn positions<'a, 's, F>(
-        &self,
-        prim: &gltf::Primitive,
-        reader: &gltf::mesh::Reader<'a, 's, F>,
-        label: &str,
-    ) -> Result<Vec<Vec3>, LoadError>
-    where
-        F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
-    {
-        let positions: Vec<Vec3> = match reader.read_positions() {
-            Some(it) => it.map(Vec3::from).collect(),
+    fn positions(&self, prim: &gltf::Primitive, label: &str) -> Result<Vec<Vec3>, LoadError> {
+        let buffers = self.buffers;
+        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let positions: Vec<Vec3> = match attributes::read(prim, &gltf::Semantic::Positions, data) {
+            Some(v) => v.into_iter().map(Vec3::from).collect(),
             None if prim.get(&gltf::Semantic::Positions).is_some() => {
                 return Err(self.invalid(format!("{label}: POSITION accessor lies outside its buffer")));
             }

@@ -2,6 +2,7 @@
 //! the renderer traces (`Scene`: triangles in BVH order, lights, camera).
 
 mod accel;
+mod attributes;
 mod camera;
 pub mod default_scene;
 mod environment;
