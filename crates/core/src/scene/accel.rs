@@ -24,7 +24,7 @@ pub struct Hit {
 }
 
 /// A triangle as its vertex 0 and two edges.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Triangle {
     pub v0: Vec3,
     pub e1: Vec3,

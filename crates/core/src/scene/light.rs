@@ -1,6 +1,6 @@
 //! Lights and the power-proportional light sampler.
 
-use super::{Accel, Bounds, Environment, PunctualLight};
+use super::{Accel, Bounds, Environment, PunctualLight, Triangle};
 use crate::Rgb;
 use crate::color::luminance;
 use crate::sampling::{AliasTable, uniform_triangle};
@@ -128,6 +128,10 @@ pub struct LightSampler {
     scene_center: Vec3,
     /// The environment map and its index in the light list.
     environment: Option<(usize, Environment)>,
+    /// Per light: its triangle and unit normal (`Light::Triangle`; zero
+    /// for the others), copied out of the BVH so that a light sample reads
+    /// one small table instead of the BVH's slot tables and packs.
+    shapes: Vec<(Triangle, Vec3)>,
 }
 
 impl LightSampler {
@@ -139,10 +143,20 @@ impl LightSampler {
     /// weighed by the power it sends into the scene's bounding sphere.
     pub fn with_environment(
         lights: &[Light],
-        _accel: &Accel,
+        accel: &Accel,
         bounds: &Bounds,
         environment: Option<Environment>,
     ) -> Self {
+        let shapes = lights
+            .iter()
+            .map(|l| match l {
+                Light::Triangle { prim, .. } => {
+                    let t = accel.triangle(*prim);
+                    (t, t.normal())
+                }
+                _ => (Triangle::default(), Vec3::ZERO),
+            })
+            .collect();
         let scene_radius = bounds.radius().max(1e-3);
         let powers: Vec<f32> = lights
             .iter()
@@ -157,6 +171,7 @@ impl LightSampler {
             scene_radius,
             scene_center: if bounds.is_empty() { Vec3::ZERO } else { bounds.center() },
             environment: index.zip(environment),
+            shapes,
         }
     }
 
@@ -197,10 +212,10 @@ impl LightSampler {
     }
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
-    pub fn sample_li(&self, lights: &[Light], accel: &Accel, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+    pub fn sample_li(&self, lights: &[Light], p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         let (i, pmf, rest) = self.choose(u_light)?;
         let s = match lights[i] {
-            Light::Triangle { prim, le, area } => self.sample_triangle(accel, (i, pmf), (prim, le, area), p, u)?,
+            Light::Triangle { le, area, .. } => self.sample_triangle((i, pmf), (le, area), p, u)?,
             Light::Point { position, intensity } => {
                 let d = position - p;
                 let wi = d.try_normalize()?;
@@ -266,19 +281,12 @@ impl LightSampler {
         (s.pdf > 0.0 && s.pdf.is_finite() && s.li.max_element() > 0.0).then_some(s)
     }
 
-    /// A uniform point on emissive triangle `prim` seen from `p` (light
-    /// `i`, chosen with probability `pmf`).
-    fn sample_triangle(
-        &self,
-        accel: &Accel,
-        (i, pmf): (usize, f32),
-        (prim, le, area): (u32, Rgb, f32),
-        p: Vec3,
-        u: Vec2,
-    ) -> Option<LightSample> {
+    /// A uniform point on emissive triangle light `i` (chosen with
+    /// probability `pmf`) seen from `p`.
+    fn sample_triangle(&self, (i, pmf): (usize, f32), (le, area): (Rgb, f32), p: Vec3, u: Vec2) -> Option<LightSample> {
         let b = uniform_triangle(u);
-        let q = accel.point(prim, b.x, b.y);
-        let n = accel.geometric_normal(prim);
+        let (tri, n) = &self.shapes[i];
+        let (q, n) = (tri.point(b.x, b.y), *n);
         let d = q - p;
         let dist2 = d.length_squared();
         let wi = d.try_normalize()?;
@@ -365,7 +373,7 @@ mod tests {
         let n = 200_000;
         let mut e_light = 0.0f64;
         for _ in 0..n {
-            if let Some(s) = sampler.sample_li(&lights, &accel, p, rng.uniform(), rng.uniform2()) {
+            if let Some(s) = sampler.sample_li(&lights, p, rng.uniform(), rng.uniform2()) {
                 // The returned pdf agrees with pdf_triangle for the same point.
                 let Light::Triangle { area, .. } = lights[s.light] else {
                     panic!("not a triangle light")
