@@ -816,8 +816,7 @@ impl Loader<'_> {
                 .push(format!("{label}: {mode:?} primitives are not rendered"));
             return Ok(None);
         }
-        let buffers = self.buffers;
-        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+        let reader = prim.reader(buffer_data(self.buffers));
         let v = self.vertices(prim, &reader, label)?;
         let indices: Vec<u32> = match reader.read_indices() {
             Some(it) => it.into_u32().collect(),
@@ -869,8 +868,7 @@ impl Loader<'_> {
     {
         let positions = self.positions(prim, label)?;
         let n = positions.len();
-        let buffers = self.buffers;
-        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let data = buffer_data(self.buffers);
         let normals: Option<Vec<Vec3>> =
             attributes::read(prim, &gltf::Semantic::Normals, data).map(|v| v.into_iter().map(Vec3::from).collect());
         let normals = match normals {
@@ -959,8 +957,7 @@ impl Loader<'_> {
         tris: &[[u32; 3]],
         label: &str,
     ) -> Option<Vec<[Vec4; 3]>> {
-        let buffers = self.buffers;
-        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let data = buffer_data(self.buffers);
         let from_file: Option<Vec<Vec4>> = attributes::read(prim, &gltf::Semantic::Tangents, data)
             .map(|v| v.into_iter().map(Vec4::from_array).collect::<Vec<_>>())
             .filter(|t| t.len() == positions.len() && t.iter().all(|v| v.is_finite()));
@@ -984,8 +981,7 @@ impl Loader<'_> {
 
     /// A primitive's POSITION attribute, all of it.
     fn positions(&self, prim: &gltf::Primitive, label: &str) -> Result<Vec<Vec3>, LoadError> {
-        let buffers = self.buffers;
-        let data = move |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| d.0.as_slice());
+        let data = buffer_data(self.buffers);
         let positions: Vec<Vec3> = match attributes::read(prim, &gltf::Semantic::Positions, data) {
             Some(v) => v.into_iter().map(Vec3::from).collect(),
             None if prim.get(&gltf::Semantic::Positions).is_some() => {
@@ -1006,6 +1002,13 @@ impl Loader<'_> {
 
 /// The triangles of a triangle list, strip or fan (strips alternate their
 /// winding back to the first triangle's).
+/// What the gltf crate's readers take to find a buffer's bytes.
+fn buffer_data<'s>(
+    buffers: &'s [gltf::buffer::Data],
+) -> impl for<'b> Fn(gltf::Buffer<'b>) -> Option<&'s [u8]> + Copy + 's {
+    move |b| buffers.get(b.index()).map(|d| d.0.as_slice())
+}
+
 /// A `COLOR_0` value in [0, 1] (glTF's range; a non-finite one is white).
 fn unit_color(c: Vec4) -> Vec4 {
     if c.is_finite() {
