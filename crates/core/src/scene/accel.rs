@@ -108,8 +108,7 @@ impl Accel {
             .map(|(leaf, &(first, count))| {
                 let slots = first as usize..(first + count) as usize;
                 slot_leaf[slots.clone()].fill(leaf as u32);
-                let tris: Vec<[Vec3; 3]> = slots.map(|s| triangles[order[s] as usize]).collect();
-                TriPack::new(&tris)
+                TriPack::new(slots.map(|s| triangles[order[s] as usize]))
             })
             .collect();
         let leaf_first = leaves.iter().map(|l| l.0).collect();

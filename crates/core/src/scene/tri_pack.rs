@@ -55,15 +55,15 @@ impl PackHits {
 }
 
 impl TriPack {
-    /// A pack of `tris` (one to four triangles, lane `i` = `tris[i]`).
-    pub(super) fn new(tris: &[[Vec3; 3]]) -> TriPack {
+    /// A pack of `tris` (one to four triangles, lane `i` = the `i`-th).
+    pub(super) fn new(tris: impl ExactSizeIterator<Item = [Vec3; 3]>) -> TriPack {
         assert!((1..=LANES).contains(&tris.len()), "a pack of {} triangles", tris.len());
         let mut p = TriPack {
             v0: [Vec4::ZERO; 3],
             e1: [Vec4::ZERO; 3],
             e2: [Vec4::ZERO; 3],
         };
-        for (lane, t) in tris.iter().enumerate() {
+        for (lane, t) in tris.enumerate() {
             let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
             for a in 0..3 {
                 p.v0[a][lane] = t[0][a];
@@ -159,7 +159,8 @@ mod tests {
             let count = 1 + (case % 4);
             let tris: Vec<[Vec3; 3]> = (0..count).map(|_| [v(), v(), v()]).collect();
             let (o, d) = (v() * 3.0, v().normalize());
-            let hits = TriPack::new(&tris).intersect(o.into(), d.into(), f32::INFINITY, lanes(count as u32));
+            let hits =
+                TriPack::new(tris.iter().copied()).intersect(o.into(), d.into(), f32::INFINITY, lanes(count as u32));
             for (lane, tri) in tris.iter().enumerate() {
                 let want = reference(tri, o, d);
                 let got = hits.mask >> lane & 1 == 1;
@@ -185,7 +186,7 @@ mod tests {
             Vec3::new(1.0, -1.0, 0.0),
             Vec3::new(0.0, 1.0, 0.0),
         ];
-        let pack = TriPack::new(&[tri, tri]);
+        let pack = TriPack::new([tri, tri].into_iter());
         let (o, d) = (Vec3A::new(0.0, 0.0, 2.0), -Vec3A::Z);
         assert_eq!(pack.intersect(o, d, 3.0, lanes(4)).mask, 0b11, "zero lanes never hit");
         assert_eq!(pack.intersect(o, d, 3.0, lanes(1)).mask, 0b1);
