@@ -44,12 +44,10 @@ pub(crate) const MIN_PHOTONS_PER_CACHED_DISC: usize = 16;
 impl IrradianceCache {
     /// The irradiance of the nearest cache point within `r` of `p` whose
     /// normal faces within [`MIN_NORMAL_COS`] of `n`.
-    fn nearest(&self, p: Vec3, n: Vec3, r: f32, heap: &mut KnnHeap) -> Option<Rgb> {
-        self.tree.nearest_k(p.to_array(), 4, r * r, heap);
-        heap.as_slice_unsorted()
-            .iter()
-            .filter(|nb| self.values[nb.index as usize].1.dot(n) >= MIN_NORMAL_COS)
-            .min_by(|a, b| a.dist2.total_cmp(&b.dist2))
+    fn nearest(&self, p: Vec3, n: Vec3, r: f32) -> Option<Rgb> {
+        let faces = |i: u32| self.values[i as usize].1.dot(n) >= MIN_NORMAL_COS;
+        self.tree
+            .nearest_where(p.to_array(), r * r, faces)
             .map(|nb| self.values[nb.index as usize].0)
     }
 }
@@ -75,9 +73,9 @@ impl PassMaps {
     /// pass's radius: the nearest cached value (Christensen), or where no
     /// cache point is near (or the pass has no cache) the estimate at `p`
     /// itself — never the zero of an empty lookup.
-    pub(crate) fn irradiance_at(&self, p: Vec3, n: Vec3, heap: &mut KnnHeap, buf: &mut Vec<Neighbor>) -> Rgb {
+    pub(crate) fn irradiance_at(&self, p: Vec3, n: Vec3, buf: &mut Vec<Neighbor>) -> Rgb {
         let r = self.global_radius;
-        let cached = self.irradiance.as_ref().and_then(|c| c.nearest(p, n, r, heap));
+        let cached = self.irradiance.as_ref().and_then(|c| c.nearest(p, n, r));
         cached.unwrap_or_else(|| surface_disc_estimate(&self.global, p, n, r, |_, _| Rgb::ONE, buf).value)
     }
 }
@@ -375,13 +373,13 @@ mod tests {
                 .flatten(),
             ..maps
         };
-        let (mut heap, mut buf, mut rng) = (KnnHeap::new(4), Vec::new(), Rng::for_key(3, 2, 0));
+        let (mut buf, mut rng) = (Vec::new(), Rng::for_key(3, 2, 0));
         let queries = 40_000;
         let inner = side - 4.0 * r;
         let sum: f64 = (0..queries)
             .map(|_| {
                 let p = Vec3::new(2.0 * r + rng.uniform() * inner, 2.0 * r + rng.uniform() * inner, 0.0);
-                maps.irradiance_at(p, Vec3::Z, &mut heap, &mut buf).x as f64
+                maps.irradiance_at(p, Vec3::Z, &mut buf).x as f64
             })
             .sum();
         (sum / queries as f64 * (side * side) as f64 / count as f64) as f32

@@ -32,7 +32,7 @@ use crate::material::Bsdf;
 use crate::photon::PhotonSettings;
 use crate::rng::Rng;
 use crate::scene::{Camera, Scene, ShadedHit};
-use crate::spatial::{KnnHeap, Neighbor};
+use crate::spatial::Neighbor;
 use std::cell::Cell;
 use std::f32::consts::PI;
 
@@ -125,16 +125,12 @@ impl PhotonMapperSettings {
 
 /// Per-thread scratch of the density estimates.
 pub(super) struct Scratch {
-    heap: KnnHeap,
     pub(super) buf: Vec<Neighbor>,
 }
 
 impl Scratch {
     pub(super) fn new() -> Scratch {
-        Scratch {
-            heap: KnnHeap::new(4),
-            buf: Vec::new(),
-        }
+        Scratch { buf: Vec::new() }
     }
 }
 
@@ -155,7 +151,7 @@ pub(super) fn map_estimate(
 fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rgb {
     let n = at.sp.n_geo;
     if let Bsdf::Lambertian(l) = &at.bsdf {
-        return l.albedo / PI * maps.irradiance_at(at.hit.p, n, &mut scratch.heap, &mut scratch.buf);
+        return l.albedo / PI * maps.irradiance_at(at.hit.p, n, &mut scratch.buf);
     }
     surface_disc_estimate(
         &maps.global,

@@ -210,15 +210,48 @@ impl BucketKdTree {
         heap.finish();
     }
 
-    /// The k-NN search. Far subtrees are pruned by the squared distance
-    /// from `q` to their cell, kept incrementally (Arya & Mount 1993): the
-    /// per-axis offsets from `q` to the cell travel with each stacked
-    /// subtree, and crossing a split on axis `a` changes only offset `a`
-    /// (`rd' = rd − off_a² + δ²`). A split plane's distance alone is a
-    /// weaker bound: in 3-D, cells diagonal to `q` pass it.
+    /// The k-NN search: [`Self::descend`] with the heap's bound.
     fn search_k(&self, q: [f32; 3], k: usize, max_dist2: f32, heap: &mut KnnHeap) {
         heap.reset(k);
-        if self.is_empty() || k == 0 {
+        if k == 0 {
+            return;
+        }
+        self.descend(q, max_dist2, |d2, first, bound| heap.offer(d2, first, bound));
+    }
+
+    /// The nearest point within squared radius `max_dist2` that `accept`s
+    /// (called with leaf-order indices, nearest candidates first within a
+    /// leaf not guaranteed). Rejected points do not tighten the bound, so
+    /// this finds what a k-NN search followed by a filter finds only when k
+    /// is large enough, for the cost of one nearest-point search when most
+    /// points are accepted.
+    pub fn nearest_where(&self, q: [f32; 3], max_dist2: f32, accept: impl Fn(u32) -> bool) -> Option<Neighbor> {
+        let mut best = None;
+        self.descend(q, max_dist2, |d2, first, mut bound| {
+            for (i, &d) in d2.iter().enumerate() {
+                let index = first + i as u32;
+                if d < bound && accept(index) {
+                    bound = d;
+                    best = Some(Neighbor { dist2: d, index });
+                }
+            }
+            bound
+        });
+        best
+    }
+
+    /// Visits the leaves that may hold points nearer than the bound,
+    /// nearest cells first: `leaf(d2, first, bound)` gets a leaf's squared
+    /// distances (points `first, first + 1, …`) and returns the new bound
+    /// (at most the one it got). Far subtrees are pruned by the squared
+    /// distance from `q` to their cell, kept incrementally (Arya & Mount
+    /// 1993): the per-axis offsets from `q` to the cell travel with each
+    /// stacked subtree, and crossing a split on axis `a` changes only
+    /// offset `a` (`rd' = rd − off_a² + δ²`). A split plane's distance
+    /// alone is a weaker bound: in 3-D, cells diagonal to `q` pass it.
+    #[inline(always)]
+    fn descend(&self, q: [f32; 3], max_dist2: f32, mut leaf: impl FnMut(&[f32], u32, f32) -> f32) {
+        if self.is_empty() {
             return;
         }
         let first_leaf = 1usize << self.depth;
@@ -246,7 +279,7 @@ impl BucketKdTree {
                 node = near;
             }
             let (lo, hi) = self.leaf_dist2(node - first_leaf, q, &mut d2);
-            bound = heap.offer(&d2[..hi - lo], lo as u32, bound);
+            bound = leaf(&d2[..hi - lo], lo as u32, bound);
             loop {
                 if sp == 0 {
                     return;

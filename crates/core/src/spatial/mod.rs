@@ -136,6 +136,39 @@ mod tests {
         }
     }
 
+    /// The nearest accepted point, against brute force over the accepted
+    /// points, for predicates that accept all, some, or none.
+    #[test]
+    fn nearest_where_is_the_nearest_accepted_point() {
+        let mut rng = Rng::for_key(5, 0, 0);
+        let points: Vec<[f32; 3]> = (0..3000)
+            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
+            .collect();
+        let (tree, order) = BucketKdTree::build(&points);
+        for modulus in [1u32, 3, 50, 5000] {
+            let accepted = |input: u32| input % modulus == 0;
+            for _ in 0..200 {
+                let q = [rng.uniform(), rng.uniform(), rng.uniform()];
+                for r2 in [f32::INFINITY, 0.01, 0.0] {
+                    let got = tree.nearest_where(q, r2, |i| accepted(order[i as usize]));
+                    let want = points
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| accepted(*i as u32))
+                        .map(|(_, &p)| dist2(p, q))
+                        .filter(|&d| d < r2)
+                        .min_by(f32::total_cmp);
+                    assert_eq!(got.map(|n| n.dist2), want, "modulus {modulus} r2 {r2}");
+                    if let Some(n) = got {
+                        assert!(accepted(order[n.index as usize]));
+                        assert_eq!(dist2(tree.point(n.index as usize), q), n.dist2);
+                    }
+                }
+            }
+        }
+        assert_eq!(BucketKdTree::build(&[]).0.nearest_where([0.0; 3], 1.0, |_| true), None);
+    }
+
     #[test]
     fn parallel_builds_match_brute_force() {
         let mut rng = Rng::for_key(9, 0, 0);
