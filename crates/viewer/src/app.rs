@@ -400,10 +400,13 @@ impl ViewerApp {
 
     fn readings(&self) -> panels::stats::Readings {
         let status = match (self.state.paused, &self.worker) {
-            (true, _) => "paused",
-            (false, None) => "not rendering",
-            (false, Some(w)) if w.is_busy() => "rendering",
-            (false, Some(_)) => "idle",
+            (true, _) => "paused".to_string(),
+            (false, None) => "not rendering".to_string(),
+            (false, Some(w)) if w.is_busy() => {
+                let (done, preview) = w.progress();
+                panels::stats::rendering_status(done, preview, self.state.render.acc.passes)
+            }
+            (false, Some(_)) => "idle".to_string(),
         };
         panels::stats::Readings {
             status,
@@ -472,7 +475,8 @@ struct TextureKey {
     display: crate::settings::DisplayConfig,
     generation: u64,
     passes: u32,
-    preview: bool,
+    /// The preview's size: a sharper preview replaces a smaller one.
+    preview: Option<(u32, u32)>,
 }
 
 impl TextureKey {
@@ -482,7 +486,7 @@ impl TextureKey {
             display: s.display,
             generation: s.render.generation,
             passes: s.render.acc.passes,
-            preview: s.render.preview.is_some(),
+            preview: s.render.preview.as_ref().map(|p| p.size),
         }
     }
 }

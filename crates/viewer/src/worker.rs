@@ -17,7 +17,7 @@
 use photonmap::integrator::{Pass, PassMaps, PhotonCache, ProgressiveRender, knn_radius_image};
 use photonmap::scene::Camera;
 use photonmap::{RenderSettings, Scene};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
@@ -91,8 +91,36 @@ pub struct Worker {
     generation: Arc<AtomicU64>,
     /// Set while the worker is inside a pass (for tests and the status line).
     busy: Arc<AtomicBool>,
+    progress: Arc<PassProgress>,
     hold: Arc<Hold>,
     handle: Option<JoinHandle<()>>,
+}
+
+/// How far the pass in flight is: a big image's pass takes seconds (a
+/// 1080p photon-mapped pass, tens of them on two cores), and the status
+/// line says how much of it is done.
+#[derive(Default)]
+pub struct PassProgress {
+    /// Rows begun (the core calls the pass's stop check once per row).
+    rows_begun: AtomicU32,
+    rows: AtomicU32,
+    /// The pass in flight is a preview, not counted in the render.
+    preview: AtomicBool,
+}
+
+impl PassProgress {
+    fn begin(&self, rows: u32, preview: bool) {
+        self.rows_begun.store(0, Ordering::Relaxed);
+        self.rows.store(rows, Ordering::Relaxed);
+        self.preview.store(preview, Ordering::Relaxed);
+    }
+
+    /// The fraction of the pass's rows begun, and whether it is a preview.
+    pub fn get(&self) -> (f32, bool) {
+        let rows = self.rows.load(Ordering::Relaxed).max(1);
+        let begun = self.rows_begun.load(Ordering::Relaxed).min(rows);
+        (begun as f32 / rows as f32, self.preview.load(Ordering::Relaxed))
+    }
 }
 
 /// Passes in flight to the UI at most; a slow UI holds the worker back
@@ -107,12 +135,14 @@ impl Worker {
         let (up_tx, up_rx) = std::sync::mpsc::sync_channel(CHANNEL_DEPTH);
         let generation = Arc::new(AtomicU64::new(0));
         let busy = Arc::new(AtomicBool::new(false));
+        let progress = Arc::new(PassProgress::default());
         let hold = Arc::new(Hold::default());
         let state = WorkerState {
             commands: cmd_rx,
             updates: up_tx,
             generation: generation.clone(),
             busy: busy.clone(),
+            progress: progress.clone(),
             hold: hold.clone(),
             wake: Box::new(wake),
             photons: None,
@@ -127,6 +157,7 @@ impl Worker {
             updates: up_rx,
             generation,
             busy,
+            progress,
             hold,
             handle: Some(handle),
         }
@@ -156,6 +187,11 @@ impl Worker {
         self.busy.load(Ordering::Relaxed)
     }
 
+    /// The pass in flight's progress (meaningful while [`Self::is_busy`]).
+    pub fn progress(&self) -> (f32, bool) {
+        self.progress.get()
+    }
+
     /// The test hook: hold the worker inside its next pass row.
     pub fn hold(&self) -> &Hold {
         &self.hold
@@ -180,6 +216,7 @@ struct WorkerState {
     updates: SyncSender<PassUpdate>,
     generation: Arc<AtomicU64>,
     busy: Arc<AtomicBool>,
+    progress: Arc<PassProgress>,
     hold: Arc<Hold>,
     wake: Box<dyn Fn() + Send>,
     /// Pass 0's photons of the last photon-mapped job.
@@ -292,12 +329,16 @@ impl WorkerState {
             }
             self.busy.store(true, Ordering::Relaxed);
             let stop = self.stop_fn(g);
-            if render.passes() == 0 && job.settings.method.uses_photons() {
-                let preview = render.preview_pass(preview_size(job.size()), &stop);
-                if let Some(p) = preview {
-                    self.send(update(g, true, p, None, &render));
+            if render.passes() == 0 {
+                for size in preview_sizes(job.size(), job.settings.method.uses_photons()) {
+                    self.progress.begin(size.1, true);
+                    match render.preview_pass(size, &stop) {
+                        Some(p) => self.send(update(g, true, p, None, &render)),
+                        None => break,
+                    }
                 }
             }
+            self.progress.begin(job.size().1, false);
             let pass = render.next_pass(&stop);
             self.busy.store(false, Ordering::Relaxed);
             if render.photon_cache().is_some() {
@@ -310,10 +351,12 @@ impl WorkerState {
         }
     }
 
+    /// The pass's stop check, called once per row: it also counts the rows.
     fn stop_fn(&self, g: u64) -> impl Fn() -> bool + Sync + 'static {
-        let (hold, generation) = (self.hold.clone(), self.generation.clone());
+        let (hold, generation, progress) = (self.hold.clone(), self.generation.clone(), self.progress.clone());
         move || {
             hold.wait();
+            progress.rows_begun.fetch_add(1, Ordering::Relaxed);
             generation.load(Ordering::SeqCst) != g
         }
     }
@@ -358,9 +401,37 @@ fn radius_map(job: &Job, pass: &Pass) -> Option<Vec<f32>> {
     ))
 }
 
-/// Size of the preview pass: a quarter of the width and height.
-pub fn preview_size(size: (u32, u32)) -> (u32, u32) {
-    ((size.0 / 4).max(1), (size.1 / 4).max(1))
+/// Pixels of the smallest preview at most: on two cores its photon-mapped
+/// pass takes a few hundred milliseconds.
+const SMALLEST_PREVIEW_PIXELS: u64 = 40_000;
+
+/// Images from this many pixels up also get a half-size preview: their
+/// full pass is long (1080p: ≈ 27 passes' work of a 320×240 image).
+const BIG_IMAGE_PIXELS: u64 = 1_000_000;
+
+/// The quick looks rendered before a render's first pass, smallest first,
+/// each halving the last's pixel size: from the first size (a power-of-two
+/// fraction, at least a quarter, of the width and height) with at most
+/// [`SMALLEST_PREVIEW_PIXELS`] up to a quarter of the image's size, or a
+/// half for big images — the pass size adapts to the image, so a 1080p
+/// image shows something within a fraction of a second and sharper looks
+/// while its first pass runs. A small image gets one quarter-size look for
+/// the photon methods (whose first pass also traces photons) and none for
+/// the path tracer, whose first pass is one quick sample.
+pub fn preview_sizes(size: (u32, u32), uses_photons: bool) -> Vec<(u32, u32)> {
+    let pixels = size.0 as u64 * size.1 as u64;
+    if !uses_photons && pixels < BIG_IMAGE_PIXELS {
+        return Vec::new();
+    }
+    let last = if pixels >= BIG_IMAGE_PIXELS { 1 } else { 2 };
+    let mut first = 2;
+    while first < 12 && pixels >> (2 * first) > SMALLEST_PREVIEW_PIXELS {
+        first += 1;
+    }
+    (last..=first)
+        .rev()
+        .map(|k| ((size.0 >> k).max(1), (size.1 >> k).max(1)))
+        .collect()
 }
 
 /// At most `max` photons of each map, chosen uniformly at random (a hash of
@@ -469,6 +540,59 @@ mod tests {
         worker.hold().set(false);
         let got = wait_for(&worker, g2, 2);
         assert_eq!(got[1].pass.size, (16, 12));
+    }
+
+    #[test]
+    fn previews_grow_to_a_quarter_or_for_big_images_a_half() {
+        // The kit's 320×240: one quarter-size look, none for the path tracer.
+        assert_eq!(preview_sizes((320, 240), true), vec![(80, 60)]);
+        assert!(preview_sizes((320, 240), false).is_empty());
+        // 1080p: from ≤ 40k pixels (1/8 a side) to half size, for every method.
+        let hd = vec![(240, 135), (480, 270), (960, 540)];
+        assert_eq!(preview_sizes((1920, 1080), true), hd);
+        assert_eq!(preview_sizes((1920, 1080), false), hd);
+        assert_eq!(preview_sizes((1280, 720), true), vec![(160, 90), (320, 180)]);
+        // Degenerate sizes never give an empty side.
+        assert_eq!(preview_sizes((1, 1), true), vec![(1, 1)]);
+        assert_eq!(preview_sizes((8192, 1), true), vec![(2048, 1)]);
+        for size in [(7, 3), (640, 480), (4000, 3000), (16384, 16384)] {
+            let p = preview_sizes(size, true);
+            assert!(
+                p[0].0 as u64 * p[0].1 as u64 <= SMALLEST_PREVIEW_PIXELS.max(4),
+                "{size:?}: {p:?}"
+            );
+            assert!(p.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].1 > w[0].1), "{p:?}");
+            assert!(
+                p.iter().all(|s| 2 * s.0 <= size.0.max(2) && 2 * s.1 <= size.1.max(2)),
+                "{p:?}"
+            );
+        }
+    }
+
+    /// A big image: previews from 1/8 to 1/2 of its size arrive in order,
+    /// before its first pass, and the worker reports that pass's progress.
+    #[test]
+    fn a_big_image_streams_growing_previews_before_its_first_pass() {
+        let scene = Arc::new(Scene::build(default_scene::description()));
+        let worker = Worker::spawn(|| {});
+        let size = (1024, 1024);
+        let g = worker.start(job(&scene, size));
+        let got = wait_for(&worker, g, 3);
+        let sizes: Vec<(u32, u32)> = got.iter().map(|u| u.pass.size).collect();
+        assert_eq!(sizes, vec![(128, 128), (256, 256), (512, 512)]);
+        assert!(got.iter().all(|u| u.preview));
+        // The full pass runs next: its progress is not a preview's.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while worker.progress().1 {
+            assert!(Instant::now() < deadline, "still in a preview");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let done = worker.progress().0;
+        assert!((0.0..=1.0).contains(&done), "{done}");
+        // Abandon it for a small job.
+        let g2 = worker.start(job(&scene, (16, 12)));
+        let small = wait_for(&worker, g2, 2);
+        assert_eq!(small[1].pass.size, (16, 12));
     }
 
     #[test]

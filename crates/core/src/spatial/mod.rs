@@ -146,7 +146,7 @@ mod tests {
             .collect();
         let (tree, order) = BucketKdTree::build(&points);
         for modulus in [1u32, 3, 50, 5000] {
-            let accepted = |input: u32| input % modulus == 0;
+            let accepted = |input: u32| input.is_multiple_of(modulus);
             for _ in 0..200 {
                 let q = [rng.uniform(), rng.uniform(), rng.uniform()];
                 for r2 in [f32::INFINITY, 0.01, 0.0] {

@@ -10,7 +10,7 @@ use photonmap::integrator::Probe;
 /// What the app knows besides the state: the worker's status line and
 /// recent frame timings (mean, max in seconds).
 pub struct Readings {
-    pub status: &'static str,
+    pub status: String,
     pub frame_interval: Option<(f32, f32)>,
     pub ui_work: Option<(f32, f32)>,
 }
@@ -102,7 +102,7 @@ fn progress_rows(ui: &mut egui::Ui, state: &ViewerState, readings: &Readings) {
             );
         }
     }
-    row(ui, "Status", readings.status.to_string());
+    row(ui, "Status", readings.status.clone());
 }
 
 fn convergence(ui: &mut egui::Ui, state: &ViewerState) {
@@ -167,6 +167,18 @@ pub fn format_count(n: u64) -> String {
     }
 }
 
+/// The status line while a pass runs: which pass, and how much of it is
+/// done (a big image's pass takes seconds).
+pub fn rendering_status(done: f32, preview: bool, passes: u32) -> String {
+    let done = if done.is_nan() { 0.0 } else { done.clamp(0.0, 1.0) };
+    let percent = (done * 100.0).floor();
+    if preview {
+        format!("rendering a preview ({percent:.0} %)")
+    } else {
+        format!("rendering pass {} ({percent:.0} %)", passes + 1)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -176,5 +188,13 @@ mod tests {
         assert_eq!(format_count(999), "999");
         assert_eq!(format_count(125_000), "125.0 k");
         assert_eq!(format_count(2_500_000), "2.50 M");
+    }
+
+    #[test]
+    fn the_status_line_names_the_pass_and_its_progress() {
+        assert_eq!(rendering_status(0.0, true, 0), "rendering a preview (0 %)");
+        assert_eq!(rendering_status(0.376, false, 0), "rendering pass 1 (37 %)");
+        assert_eq!(rendering_status(1.5, false, 9), "rendering pass 10 (100 %)");
+        assert_eq!(rendering_status(f32::NAN, false, 2), "rendering pass 3 (0 %)");
     }
 }
