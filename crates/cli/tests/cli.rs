@@ -51,7 +51,8 @@ fn render_then_compare_prints_relmse_and_rmse() {
             .arg(&exr)
             .arg(scenes().join("cornell-diffuse.ref.exr"))
             .arg("--diff")
-            .arg(dir.path().join("d.png")),
+            .arg(dir.path().join("d.png"))
+            .args(["--tiles", "16"]),
     );
     let text = String::from_utf8(out.stdout).unwrap();
     let value = |key: &str| -> f64 {
@@ -67,6 +68,9 @@ fn render_then_compare_prints_relmse_and_rmse() {
     // 4 spp: Mitsuba gets 6.9e-2; anything far off means a broken render.
     assert!(relmse > 0.02 && relmse < 0.2, "relmse {relmse}");
     assert!(rmse > 0.0 && rmse < 0.5);
+    // 16×16-pixel tile means average the noise of 256 pixels away.
+    let tiles = value("tiles 16x16 relmse:");
+    assert!(tiles > 0.0 && tiles < relmse / 20.0, "tiles {tiles} against {relmse}");
     assert!(dir.path().join("d.png").exists());
     // An image compared with itself has zero error.
     let out = bin().arg("compare").arg(&exr).arg(&exr).output().unwrap();
@@ -117,6 +121,14 @@ fn bad_input_gives_a_clear_error_and_nonzero_exit() {
         .output()
         .unwrap();
     assert_clean_error(out, "a.exr");
+    let reference = scenes().join("cornell-diffuse.ref.exr");
+    let out = bin()
+        .arg("compare")
+        .args([&reference, &reference])
+        .args(["--tiles", "0"])
+        .output()
+        .unwrap();
+    assert_clean_error(out, "--tiles 0");
 }
 
 #[test]

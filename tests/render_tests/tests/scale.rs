@@ -3,11 +3,11 @@
 //! mask, vertex colours, absorbing glass, instancing, environment light)
 //! loads through the glTF loader, and renders at 1920×1080 with the path
 //! tracer and the photon mapper without a NaN, their image means within
-//! 3 % and their 60-pixel tiles close to within noise at equal samples
+//! 1 % and their 60-pixel tiles close to within noise at equal samples
 //! (docs/assets.md, "pt against pm"). Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
 //! `cargo test --release -p render_tests --test scale -- --ignored`.
 
-use photonmap::metrics::compare;
+use photonmap::metrics::{compare, tiles};
 use photonmap::scene::{EnvironmentChoice, light_scene, load_gltf};
 use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene, render};
 use render_tests::big_scene;
@@ -27,29 +27,6 @@ fn render_at(scene: &Scene, method: Method, spp: u64, seed: u64) -> Image {
         "{method:?}: a non-finite or negative pixel"
     );
     img
-}
-
-/// Means of `block × block` pixel tiles: what two estimators must agree
-/// on (per pixel, at a few samples, both are mostly noise).
-fn tiles(img: &Image, block: u32) -> Image {
-    let (w, h) = (img.width / block, img.height / block);
-    let mut pixels = Vec::with_capacity((w * h) as usize);
-    for ty in 0..h {
-        for tx in 0..w {
-            let mut sum = photonmap::glam::DVec3::ZERO;
-            for y in ty * block..(ty + 1) * block {
-                for x in tx * block..(tx + 1) * block {
-                    sum += img.pixels[(y * img.width + x) as usize].as_dvec3();
-                }
-            }
-            pixels.push((sum / (block * block) as f64).as_vec3());
-        }
-    }
-    Image {
-        width: w,
-        height: h,
-        pixels,
-    }
 }
 
 #[test]
@@ -87,11 +64,13 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
          pt-pt {pt_pt:.3e}, pm-pm {pm_pm:.3e}: pm-pt over noise alone {:.2}",
         pm_pt / noise
     );
-    assert!(worst < 0.03, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
-    // Not yet within noise: 1.73–1.82× measured in session 8 (the pebbles are
-    // still ≈ 3 % dark in red); the session-7 estimates gave ≈ 40×.
+    // Means 0.18 % apart in session 11 (0.68 % in session 8, 2.1 % in 7).
+    assert!(worst < 0.01, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
+    // Not yet within noise: 1.41× measured in session 11 (1.73–1.82× in
+    // session 8, before short gather rays went one bounce further); the
+    // session-7 estimates gave ≈ 40×.
     assert!(
-        pm_pt < 2.5 * noise,
+        pm_pt < 2.0 * noise,
         "tiles: pm against pt {pm_pt:.3e}, noise alone {noise:.3e}"
     );
     std::fs::remove_dir_all(&dir).ok();

@@ -17,6 +17,10 @@ pub struct CompareArgs {
     /// scaled so the 99th percentile is white).
     #[arg(long)]
     pub diff: Option<PathBuf>,
+    /// Also compare the means of N×N-pixel tiles: at a few samples per
+    /// pixel the per-pixel relMSE is mostly noise, the tiles' keeps a bias.
+    #[arg(long, value_name = "N")]
+    pub tiles: Option<u32>,
 }
 
 /// Keeps the relative mean difference finite for black references.
@@ -42,6 +46,19 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let m = photonmap::metrics::compare(&image, &reference);
     outln!(o, "relmse: {}", m.relmse);
     outln!(o, "rmse: {}", m.rmse);
+    if let Some(n) = args.tiles {
+        if n == 0 || n > image.width.min(image.height) {
+            bail!(
+                "--tiles {n}: a tile must be 1 to {} pixels wide",
+                image.width.min(image.height)
+            );
+        }
+        let t = photonmap::metrics::compare(
+            &photonmap::metrics::tiles(&image, n),
+            &photonmap::metrics::tiles(&reference, n),
+        );
+        outln!(o, "tiles {n}x{n} relmse: {}", t.relmse);
+    }
     let (a, b) = (image.mean(), reference.mean());
     outln!(o, "mean: {:.6} {:.6} {:.6}", a.x, a.y, a.z);
     outln!(o, "reference mean: {:.6} {:.6} {:.6}", b.x, b.y, b.z);

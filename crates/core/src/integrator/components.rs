@@ -96,6 +96,11 @@ impl Components {
         }
     }
 
+    /// What a diffuse surface reflects: direct, caustic and indirect.
+    pub fn reflected(&self) -> Rgb {
+        self.direct + self.caustic + self.indirect
+    }
+
     /// The beauty value: the components summed in [`Component::ALL`]'s order.
     pub fn total(&self) -> Rgb {
         self.emitted + self.direct + self.caustic + self.indirect + self.specular_chain

@@ -164,6 +164,28 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
     .value
 }
 
+/// A gather ray that hits a surface nearer than this many global radii
+/// (straight, no specular surface between) does not read the global map
+/// there: it is traced one bounce further ([`Level::Secondary`]). Jensen's
+/// remedy for the kernel's bias at short range (*Realistic Image
+/// Synthesis Using Photon Mapping*, §9.3.2): where the gather hit lies
+/// within a disc's reach of `x`'s own surface — corners, contact with
+/// small objects — the disc at the hit straddles geometry (the ground
+/// under a pebble holds no photons, the wall beside a floor's edge holds
+/// others), and that blur is seen from `x` at full weight. Farther hits
+/// see it spread over many gather rays.
+const SHORT_GATHER_RADII: f32 = 2.0;
+
+/// Which shading a diffuse surface gets: at the camera path's first diffuse
+/// surface the full estimate, whose short gather rays go one bounce
+/// further; at such a secondary surface the same estimate with one gather
+/// ray that always reads the map.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Level {
+    Primary,
+    Secondary,
+}
+
 /// One gather ray from `x` (reached with throughput `beta`): the indirect
 /// light it brings from the global map, and, when it hits an emitter
 /// directly, that emitter's share of the direct-light MIS.
@@ -171,7 +193,7 @@ fn gather(
     scene: &Scene,
     maps: &PassMaps,
     s: &PhotonMapperSettings,
-    (x, beta): (&ShadedHit, Rgb),
+    (x, beta, level): (&ShadedHit, Rgb, Level),
     rng: &mut Rng,
     scratch: &mut Scratch,
 ) -> Option<(Rgb, Rgb)> {
@@ -194,7 +216,13 @@ fn gather(
     let Some(ChainEnd { at, beta: chain, depth }) = end else {
         return Some((Rgb::ZERO, sky));
     };
-    let indirect = w * (chain * gather_radiance(maps, &at, scratch));
+    let short = SHORT_GATHER_RADII * maps.global_radius;
+    let indirect = if level == Level::Primary && depth == 0 && at.hit.p.distance_squared(x.hit.p) < short * short {
+        let one = PhotonMapperSettings { gather_rays: 1, ..*s };
+        shade_diffuse(scene, maps, &one, &at, w * chain, Level::Secondary, rng, scratch).reflected()
+    } else {
+        w * (chain * gather_radiance(maps, &at, scratch))
+    };
     // Emitters reached through a specular chain are the caustic map's;
     // one hit directly is the BSDF half of the direct-light MIS.
     let mut direct = Rgb::ZERO;
@@ -209,12 +237,14 @@ fn gather(
 
 /// The radiance leaving the first diffuse surface `x` seen through a chain
 /// of throughput `beta`: direct light, caustics and final gathering.
+#[allow(clippy::too_many_arguments)]
 fn shade_diffuse(
     scene: &Scene,
     maps: &PassMaps,
     s: &PhotonMapperSettings,
     x: &ShadedHit,
     beta: Rgb,
+    level: Level,
     rng: &mut Rng,
     scratch: &mut Scratch,
 ) -> Components {
@@ -231,7 +261,7 @@ fn shade_diffuse(
         c.caustic = map_estimate(&maps.caustic, maps.caustic_radius, x, beta, &mut scratch.buf);
     }
     for _ in 0..s.gather_rays {
-        if let Some((indirect, direct)) = gather(scene, maps, s, (x, beta), rng, scratch) {
+        if let Some((indirect, direct)) = gather(scene, maps, s, (x, beta, level), rng, scratch) {
             c.indirect += indirect;
             c.direct += direct;
         }
@@ -260,9 +290,9 @@ fn camera_sample(
     let end = specular_chain::follow_to_sky(scene, ray, rng, s.chain_limits(), on_hit, on_escape);
     (c.emitted, c.specular_chain) = (seen.get(), through_chain.get());
     if let Some(ChainEnd { at, beta, depth }) = end {
-        let lit = shade_diffuse(scene, maps, s, &at, beta, rng, scratch);
+        let lit = shade_diffuse(scene, maps, s, &at, beta, Level::Primary, rng, scratch);
         if depth > 0 {
-            c.specular_chain += lit.direct + lit.caustic + lit.indirect;
+            c.specular_chain += lit.reflected();
         } else {
             (c.direct, c.caustic, c.indirect) = (lit.direct, lit.caustic, lit.indirect);
         }
