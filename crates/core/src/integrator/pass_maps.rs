@@ -281,24 +281,42 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
     }
 }
 
+/// How many of a cache's points are estimated first to decide whether the
+/// cache is kept: late passes (discs of few photons) drop it, and computing
+/// every point's estimate only to drop it cost ~5 % of such a pass.
+const CACHE_DECISION_SAMPLE: usize = 1024;
+
 /// Irradiance `E = Σ Φ_p / (π r_c²)` over photons within the surface disc
 /// (`estimate::surface_disc_estimate`: `r`, or less where another surface
-/// begins) arriving on the front of the surface, at every `stride`-th photon; `None` when the
-/// median disc holds fewer than [`MIN_PHOTONS_PER_CACHED_DISC`] photons.
+/// begins) arriving on the front of the surface, at every `stride`-th
+/// photon; `None` when the median disc holds fewer than
+/// [`MIN_PHOTONS_PER_CACHED_DISC`] photons — judged on an evenly strided
+/// sample of [`CACHE_DECISION_SAMPLE`] points first, then on all.
 fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCache> {
     let idx: Vec<u32> = (0..map.len() as u32).step_by(stride as usize).collect();
-    let values: Vec<([f32; 3], Rgb, Vec3, usize)> = idx
-        .par_iter()
-        .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
-            let p = map.tree.point(i as usize);
-            let n = map.payload(i).normal();
-            let e = surface_disc_estimate(map, Vec3::from_array(p), n, r, |_, _| Rgb::ONE, buf);
-            (p, e.value, n, e.photons)
-        })
-        .collect();
-    let mut counts: Vec<usize> = values.iter().map(|v| v.3).collect();
-    let median = *counts.select_nth_unstable(values.len() / 2).1;
-    if median < MIN_PHOTONS_PER_CACHED_DISC {
+    let estimates = |points: &[u32]| -> Vec<([f32; 3], Rgb, Vec3, usize)> {
+        points
+            .par_iter()
+            .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
+                let p = map.tree.point(i as usize);
+                let n = map.payload(i).normal();
+                let e = surface_disc_estimate(map, Vec3::from_array(p), n, r, |_, _| Rgb::ONE, buf);
+                (p, e.value, n, e.photons)
+            })
+            .collect()
+    };
+    let dense_enough = |values: &[([f32; 3], Rgb, Vec3, usize)]| {
+        let mut counts: Vec<usize> = values.iter().map(|v| v.3).collect();
+        !counts.is_empty() && *counts.select_nth_unstable(values.len() / 2).1 >= MIN_PHOTONS_PER_CACHED_DISC
+    };
+    if idx.len() > 2 * CACHE_DECISION_SAMPLE {
+        let sample: Vec<u32> = idx.iter().step_by(idx.len() / CACHE_DECISION_SAMPLE).copied().collect();
+        if !dense_enough(&estimates(&sample)) {
+            return None;
+        }
+    }
+    let values = estimates(&idx);
+    if !dense_enough(&values) {
         return None;
     }
     let positions: Vec<[f32; 3]> = values.iter().map(|v| v.0).collect();
@@ -406,6 +424,13 @@ mod tests {
     fn a_pass_drops_its_cache_when_discs_hold_few_photons() {
         let map = uniform_field(20_000, 100.0, 1);
         let r_for = |n: f32| (n * 100.0 * 100.0 / (20_000.0 * PI)).sqrt();
+        assert!(irradiance_cache(&map, r_for(60.0), 4).is_some());
+        assert!(irradiance_cache(&map, r_for(8.0), 4).is_none());
+        // Past 2 × CACHE_DECISION_SAMPLE points the sample decides first:
+        // the same answers.
+        let map = uniform_field(40_000, 100.0, 2);
+        let r_for = |n: f32| (n * 100.0 * 100.0 / (40_000.0 * PI)).sqrt();
+        assert!(40_000 / 4 > 2 * CACHE_DECISION_SAMPLE);
         assert!(irradiance_cache(&map, r_for(60.0), 4).is_some());
         assert!(irradiance_cache(&map, r_for(8.0), 4).is_none());
     }
