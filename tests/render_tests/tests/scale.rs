@@ -3,7 +3,7 @@
 //! mask, vertex colours, absorbing glass, instancing, environment light)
 //! loads through the glTF loader, and renders at 1920×1080 with the path
 //! tracer and the photon mapper without a NaN, their image means within
-//! 1 % and their 60-pixel tiles close to within noise at equal samples
+//! 1 % and their 60-pixel tiles within noise of each other at equal samples
 //! (docs/assets.md, "pt against pm"). Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
 //! `cargo test --release -p render_tests --test scale -- --ignored`.
 
@@ -64,13 +64,16 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
          pt-pt {pt_pt:.3e}, pm-pm {pm_pm:.3e}: pm-pt over noise alone {:.2}",
         pm_pt / noise
     );
-    // Means 0.18 % apart in session 11 (0.68 % in session 8, 2.1 % in 7).
+    // Means 0.16 % apart in session 11 (0.68 % in session 8, 2.1 % in 7).
     assert!(worst < 0.01, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
-    // Not yet within noise: 1.41× measured in session 11 (1.73–1.82× in
-    // session 8, before short gather rays went one bounce further); the
-    // session-7 estimates gave ≈ 40×.
+    // Within noise: 1.00× since session 11 (photon estimates weigh by the
+    // shading normal's cosine). The seeds are fixed and the images do not
+    // depend on the thread count, so the ratio is deterministic; the
+    // bound is what noise of the ratio itself allows (576 tiles), and it
+    // fails the earlier estimators: 1.41× (short gather rays alone),
+    // 1.73× (session 8), ≈ 40× (session 7).
     assert!(
-        pm_pt < 2.0 * noise,
+        pm_pt < 1.25 * noise,
         "tiles: pm against pt {pm_pt:.3e}, noise alone {noise:.3e}"
     );
     std::fs::remove_dir_all(&dir).ok();

@@ -109,7 +109,7 @@ impl<'a> Merging<'a> {
             let wi_l = at.sp.frame.to_local(wi);
             let pdf = at.bsdf.pdf(at.wo_l, wi_l);
             let r = merge_ratio(photon.emission_density(), wi.dot(n).abs(), pdf, self.area);
-            at.eval(wi) * merge_weight(r)
+            at.eval_photon(wi) * merge_weight(r)
         };
         beta * fixed_radius_estimate(
             &self.maps.caustic,

@@ -430,7 +430,7 @@ mod tests {
         // the same answers.
         let map = uniform_field(40_000, 100.0, 2);
         let r_for = |n: f32| (n * 100.0 * 100.0 / (40_000.0 * PI)).sqrt();
-        assert!(40_000 / 4 > 2 * CACHE_DECISION_SAMPLE);
+        const { assert!(40_000 / 4 > 2 * CACHE_DECISION_SAMPLE) };
         assert!(irradiance_cache(&map, r_for(60.0), 4).is_some());
         assert!(irradiance_cache(&map, r_for(8.0), 4).is_none());
     }

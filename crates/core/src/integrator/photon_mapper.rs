@@ -142,7 +142,7 @@ pub(super) fn map_estimate(
     beta: Rgb,
     buf: &mut Vec<Neighbor>,
 ) -> Rgb {
-    beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi, _| at.eval(wi), buf)
+    beta * fixed_radius_estimate(map, at.hit.p, at.sp.n_geo, r, |wi, _| at.eval_photon(wi), buf)
 }
 
 /// Reflected radiance at a gather hit from the global map: the irradiance
@@ -158,7 +158,7 @@ fn gather_radiance(maps: &PassMaps, at: &ShadedHit, scratch: &mut Scratch) -> Rg
         at.hit.p,
         n,
         maps.global_radius,
-        |wi, _| at.eval(wi),
+        |wi, _| at.eval_photon(wi),
         &mut scratch.buf,
     )
     .value
@@ -251,7 +251,8 @@ fn shade_diffuse(
     let mut c = Components::default();
     if s.visualize_global_map {
         let (p, n, r) = (x.hit.p, x.sp.n_geo, maps.global_radius);
-        c.indirect = beta * surface_disc_estimate(&maps.global, p, n, r, |wi, _| x.eval(wi), &mut scratch.buf).value;
+        c.indirect =
+            beta * surface_disc_estimate(&maps.global, p, n, r, |wi, _| x.eval_photon(wi), &mut scratch.buf).value;
         return c;
     }
     // With no gather rays (skipped), light sampling alone gets weight 1.
