@@ -71,8 +71,19 @@ const _: () = assert!(MAX_LEAF as usize <= LANES);
 impl Accel {
     /// Builds the BVH. Returns it with `order`, where `order[slot]` is the
     /// input index of the triangle now at `slot`.
-    pub fn build(triangles: Vec<[Vec3; 3]>) -> (Accel, Vec<u32>) {
-        if triangles.is_empty() {
+    pub fn build(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> (Accel, Vec<u32>) {
+        // obvhs's own triangles are the only copy of the positions while
+        // the tree is built (the packs are filled from them): the build is
+        // the load's memory peak.
+        let obvhs_tris: Vec<obvhs::triangle::Triangle> = triangles
+            .into_iter()
+            .map(|t| obvhs::triangle::Triangle {
+                v0: t[0].into(),
+                v1: t[1].into(),
+                v2: t[2].into(),
+            })
+            .collect();
+        if obvhs_tris.is_empty() {
             let empty = Accel {
                 bvh: None,
                 packs: Vec::new(),
@@ -81,14 +92,6 @@ impl Accel {
             };
             return (empty, Vec::new());
         }
-        let obvhs_tris: Vec<obvhs::triangle::Triangle> = triangles
-            .iter()
-            .map(|t| obvhs::triangle::Triangle {
-                v0: t[0].into(),
-                v1: t[1].into(),
-                v2: t[2].into(),
-            })
-            .collect();
         // No pre-splits: `primitive_indices` is then a permutation and each
         // slot holds exactly one triangle.
         // At most MAX_LEAF triangles per leaf; obvhs's SAH collapse picks
@@ -98,7 +101,6 @@ impl Accel {
             ..BvhBuildParams::medium_build()
         };
         let bvh2 = build_bvh2_from_tris(&obvhs_tris, params, &mut Duration::default());
-        drop(obvhs_tris);
         let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
         let order = bvh2.primitive_indices;
         let mut slot_leaf = vec![0; order.len()];
@@ -108,9 +110,13 @@ impl Accel {
             .map(|(leaf, &(first, count))| {
                 let slots = first as usize..(first + count) as usize;
                 slot_leaf[slots.clone()].fill(leaf as u32);
-                TriPack::new(slots.map(|s| triangles[order[s] as usize]))
+                TriPack::new(slots.map(|s| {
+                    let t = &obvhs_tris[order[s] as usize];
+                    [t.v0.into(), t.v1.into(), t.v2.into()]
+                }))
             })
             .collect();
+        drop(obvhs_tris);
         let leaf_first = leaves.iter().map(|l| l.0).collect();
         let accel = Accel {
             bvh: Some(bvh),

@@ -150,34 +150,35 @@ pub struct SceneDescription {
 }
 
 /// The triangles worth tracing: degenerate and non-finite ones are dropped
-/// (counted, with a warning), unknown materials become material 0.
+/// (counted, with a warning), unknown materials become material 0. In
+/// place: a second `Vec` of descriptions (~250 B a triangle) was the load's
+/// memory peak.
 fn valid_triangles(
-    triangles: Vec<TriangleDesc>,
+    triangles: &mut Vec<TriangleDesc>,
     materials: usize,
     stats: &mut SceneStats,
     warnings: &mut Vec<String>,
-) -> Vec<TriangleDesc> {
-    let mut kept: Vec<TriangleDesc> = Vec::with_capacity(triangles.len());
-    for mut t in triangles {
+) {
+    let before = triangles.len();
+    triangles.retain_mut(|t| {
         let [a, b, c] = t.positions;
         let finite = a.is_finite() && b.is_finite() && c.is_finite();
         let area2 = (b - a).cross(c - a).length();
         if !finite || area2.is_nan() || area2 <= 0.0 || !area2.is_finite() {
-            stats.dropped_triangles += 1;
-            continue;
+            return false;
         }
         if t.material as usize >= materials {
             t.material = 0;
         }
-        kept.push(t);
-    }
+        true
+    });
+    stats.dropped_triangles += before - triangles.len();
     if stats.dropped_triangles > 0 {
         warnings.push(format!(
             "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
             stats.dropped_triangles
         ));
     }
-    kept
 }
 
 /// Everything with a position in a scene being built, to move together.
@@ -459,7 +460,7 @@ impl Scene {
     pub fn build(desc: SceneDescription) -> Scene {
         let SceneDescription {
             name,
-            triangles,
+            mut triangles,
             mut materials,
             textures,
             lights: punctual,
@@ -474,7 +475,8 @@ impl Scene {
             materials.push(Material::default());
         }
         let mut stats = SceneStats::default();
-        let mut kept = valid_triangles(triangles, materials.len(), &mut stats, &mut warnings);
+        valid_triangles(&mut triangles, materials.len(), &mut stats, &mut warnings);
+        let mut kept = triangles;
         let mut bounds = bounds_of(&kept);
         let mut camera = camera;
         let mut punctual = punctual;
@@ -492,7 +494,7 @@ impl Scene {
                 "the scene lies far from the origin (centre {shift}); it is rendered moved to the origin"
             ));
         }
-        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions).collect());
+        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions));
         let (shading, mut lights) = triangle_shading(&accel, &order, &kept, &materials, &mut stats);
         let tangents = slot_table(&order, &kept, |t| t.tangents, [Vec4::ZERO; 3]);
         let uvs1 = slot_table(&order, &kept, |t| t.uvs1, [Vec2::ZERO; 3]);
