@@ -219,28 +219,72 @@ impl Recentred<'_> {
     }
 }
 
+/// The descriptions' vertex attributes as tables in load order, split off
+/// before the BVH is built: the descriptions (~250 B a triangle, most of
+/// it `Option` padding and attributes a scene lacks) were alive through
+/// the build, the load's memory peak. A table no triangle needs is empty.
+struct LoadOrderAttributes {
+    normals: Vec<Option<[Vec3; 3]>>,
+    uvs: Vec<[Vec2; 3]>,
+    materials: Vec<u32>,
+    tangents: Vec<[Vec4; 3]>,
+    uvs1: Vec<[Vec2; 3]>,
+    colors: Vec<[Vec4; 3]>,
+}
+
+impl LoadOrderAttributes {
+    fn of(kept: &[TriangleDesc]) -> LoadOrderAttributes {
+        LoadOrderAttributes {
+            normals: kept.iter().map(|t| t.normals).collect(),
+            uvs: kept.iter().map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3])).collect(),
+            materials: kept.iter().map(|t| t.material).collect(),
+            tangents: table(kept, |t| t.tangents, [Vec4::ZERO; 3]),
+            uvs1: table(kept, |t| t.uvs1, [Vec2::ZERO; 3]),
+            colors: table(kept, |t| t.colors, [Vec4::ONE; 3]),
+        }
+    }
+}
+
+/// Each triangle's `attr`, or nothing when no triangle has it (a scene
+/// pays only for the vertex attributes it uses).
+fn table<T: Copy>(kept: &[TriangleDesc], attr: impl Fn(&TriangleDesc) -> Option<T>, none: T) -> Vec<T> {
+    if kept.iter().all(|t| attr(t).is_none()) {
+        return Vec::new();
+    }
+    kept.iter().map(|t| attr(t).unwrap_or(none)).collect()
+}
+
+/// A load-order table in BVH slot order (empty stays empty).
+fn in_slot_order<T: Copy>(order: &[u32], table: Vec<T>) -> Vec<T> {
+    if table.is_empty() {
+        return table;
+    }
+    order.iter().map(|&i| table[i as usize]).collect()
+}
+
 /// Per-triangle shading data in BVH order, and the area lights of the
 /// emissive triangles (counted in `stats`, with the specular ones).
 fn triangle_shading(
     accel: &Accel,
     order: &[u32],
-    kept: &[TriangleDesc],
+    attrs: &LoadOrderAttributes,
     materials: &[Material],
     stats: &mut SceneStats,
 ) -> (Vec<TriangleShading>, Vec<Light>) {
     let mut shading = Vec::with_capacity(order.len());
     let mut lights = Vec::new();
     for (slot, &orig) in order.iter().enumerate() {
-        let t = &kept[orig as usize];
+        let orig = orig as usize;
         let ng = accel.geometric_normal(slot as u32);
-        let normals = match t.normals {
+        let normals = match attrs.normals[orig] {
             Some(ns) => ns.map(|n| {
                 let n = n.try_normalize().unwrap_or(ng);
                 if n.dot(ng) < 0.0 { -n } else { n }
             }),
             None => [ng; 3],
         };
-        let material = &materials[t.material as usize];
+        let material_id = attrs.materials[orig];
+        let material = &materials[material_id as usize];
         let mut light = u32::MAX;
         if material.is_emissive() {
             light = lights.len() as u32;
@@ -256,8 +300,8 @@ fn triangle_shading(
         }
         shading.push(TriangleShading {
             normals,
-            uvs: t.uvs.unwrap_or([Vec2::ZERO; 3]),
-            material: t.material,
+            uvs: attrs.uvs[orig],
+            material: material_id,
             light,
         });
     }
@@ -305,20 +349,6 @@ where
     T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
 {
     corners[0] * (1.0 - bary.x - bary.y) + corners[1] * bary.x + corners[2] * bary.y
-}
-
-/// Each BVH slot's `attr` of its triangle, or nothing when no triangle has
-/// it (a scene pays only for the vertex attributes it uses).
-fn slot_table<T: Copy>(
-    order: &[u32],
-    kept: &[TriangleDesc],
-    attr: impl Fn(&TriangleDesc) -> Option<T>,
-    none: T,
-) -> Vec<T> {
-    if kept.iter().all(|t| attr(t).is_none()) {
-        return Vec::new();
-    }
-    order.iter().map(|&i| attr(&kept[i as usize]).unwrap_or(none)).collect()
 }
 
 /// How far to move a scene to bring it to the origin: its centre when that
@@ -494,14 +524,20 @@ impl Scene {
                 "the scene lies far from the origin (centre {shift}); it is rendered moved to the origin"
             ));
         }
-        let (accel, order) = Accel::build(kept.iter().map(|t| t.positions));
-        let (shading, mut lights) = triangle_shading(&accel, &order, &kept, &materials, &mut stats);
-        let tangents = slot_table(&order, &kept, |t| t.tangents, [Vec4::ZERO; 3]);
-        let uvs1 = slot_table(&order, &kept, |t| t.uvs1, [Vec2::ZERO; 3]);
-        let colors = slot_table(&order, &kept, |t| t.colors, [Vec4::ONE; 3]);
+        let specular_bounds = specular_object_bounds(&kept, &materials);
+        let attrs = LoadOrderAttributes::of(&kept);
+        let positions: Vec<[Vec3; 3]> = kept.iter().map(|t| t.positions).collect();
+        drop(kept);
+        let (accel, order) = Accel::build(positions);
+        let (shading, mut lights) = triangle_shading(&accel, &order, &attrs, &materials, &mut stats);
+        let LoadOrderAttributes {
+            tangents, uvs1, colors, ..
+        } = attrs;
+        let tangents = in_slot_order(&order, tangents);
+        let uvs1 = in_slot_order(&order, uvs1);
+        let colors = in_slot_order(&order, colors);
         add_punctual_lights(&mut lights, punctual, &mut stats);
         stats.triangles = shading.len();
-        let specular_bounds = specular_object_bounds(&kept, &materials);
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
         let environment = environment.filter(|e| !e.is_black());
         if environment.is_some() {
