@@ -126,3 +126,43 @@ fn a_uniformly_tilting_normal_map_shades_as_the_tilted_normal() {
     // … and give the tilted plane's shading.
     assert!(rel(&a, &b) < 0.005, "mapped {:?} vs tilted {:?}", a.mean(), b.mean());
 }
+
+/// The mean of the middle half of `img` (away from the plane's edges,
+/// where a photon disc would reach past the surface).
+fn centre_mean(img: &Image) -> Vec3 {
+    let (w, h) = (img.width, img.height);
+    let mut sum = photonmap::glam::DVec3::ZERO;
+    for y in h / 4..3 * h / 4 {
+        for x in w / 4..3 * w / 4 {
+            sum += img.pixels[(y * w + x) as usize].as_dvec3();
+        }
+    }
+    (sum / f64::from((w / 2) * (h / 2))).as_vec3()
+}
+
+/// Photons land on the geometric surface, so their flux per area carries
+/// `cos(n_g, l)` (0.894 here); the path tracer weighs light by the shading
+/// normal, `cos(n_s, l)` = 0.998. The global map read at the plane (the
+/// map's own view: one density estimate per pixel) must give the path
+/// tracer's direct light: each photon weighed by `|wi·n_s| / |wi·n_g|`.
+#[test]
+fn photon_estimates_on_a_normal_mapped_plane_weigh_light_by_the_shading_normal() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sin, cos) = 30f32.to_radians().sin_cos();
+    let enc = |v: f32| ((v + 1.0) / 2.0 * 255.0).round() as u8;
+    let mapped = Scene::build(normal_mapped_plane(dir.path(), [enc(sin), 128, enc(cos)]));
+    let pt = render(&mapped);
+    let mut s = RenderSettings::for_scene(&mapped, Method::PhotonMapper);
+    (s.width, s.height, s.budget) = (24, 18, Budget::Samples(4));
+    s.photon_mapper.visualize_global_map = true;
+    s.photon_mapper.photons.global_photons = 200_000;
+    let pm = photonmap::render(&mapped, &s, &RenderControl::default())
+        .unwrap()
+        .film
+        .image();
+    let (a, b) = (centre_mean(&pm), centre_mean(&pt));
+    // Photon noise at 4 × 200k photons on a 1×1 plane is well under 1 %;
+    // the geometric cosine would read 10 % low.
+    let rel = ((a - b).abs() / b).max_element();
+    assert!(rel < 0.02, "global map {a} vs path tracer {b}");
+}
