@@ -82,10 +82,19 @@ impl KnnHeap {
         }
         if self.buffered() {
             self.push_buffered(n);
-        } else if self.items.len() < self.k {
+        } else if !self.is_full() || n.dist2 < self.items[0].dist2 {
+            self.push_heap(n);
+        }
+    }
+
+    /// Heap mode: keeps `n`, which is nearer than the farthest kept when
+    /// the heap is full (the caller checks).
+    #[inline]
+    fn push_heap(&mut self, n: Neighbor) {
+        if self.items.len() < self.k {
             self.items.push(n);
             self.sift_up(self.items.len() - 1);
-        } else if n.dist2 < self.items[0].dist2 {
+        } else {
             self.items[0] = n;
             self.sift_down(0);
         }
@@ -121,19 +130,11 @@ impl KnnHeap {
         };
         for (i, &d) in d2.iter().enumerate() {
             if d < bound {
-                let n = Neighbor {
+                self.push_heap(Neighbor {
                     dist2: d,
                     index: first + i as u32,
-                };
-                if self.items.len() < self.k {
-                    self.items.push(n);
-                    self.sift_up(self.items.len() - 1);
-                    if self.items.len() == self.k {
-                        bound = cap.min(self.items[0].dist2);
-                    }
-                } else {
-                    self.items[0] = n;
-                    self.sift_down(0);
+                });
+                if self.is_full() {
                     bound = cap.min(self.items[0].dist2);
                 }
             }
