@@ -120,5 +120,14 @@ mod tests {
         let d = img.downsample(2);
         assert_eq!((d.width, d.height), (2, 1));
         assert_eq!(d.pixels[0], Rgb::splat((0.0 + 1.0 + 4.0 + 5.0) / 4.0));
+        // A partial last column of blocks is dropped; factor 1 is the image.
+        let mut odd = Image::new(5, 2);
+        for (i, p) in odd.pixels.iter_mut().enumerate() {
+            *p = Rgb::splat(i as f32);
+        }
+        let d = odd.downsample(2);
+        assert_eq!((d.width, d.height), (2, 1));
+        assert_eq!(d.pixels, vec![Rgb::splat(3.0), Rgb::splat(5.0)]);
+        assert_eq!(odd.downsample(1).pixels, odd.pixels);
     }
 }

@@ -42,33 +42,6 @@ pub fn compare(image: &Image, reference: &Image) -> ErrorMetrics {
     }
 }
 
-/// Means of `block × block` pixel tiles (a partial last row or column of
-/// tiles is dropped). Compared tile by tile, two estimators at a few
-/// samples show what they disagree on beyond noise: per pixel both are
-/// mostly noise, a tile's mean averages it away but keeps a bias.
-pub fn tiles(image: &Image, block: u32) -> Image {
-    let block = block.max(1);
-    let (w, h) = (image.width / block, image.height / block);
-    let mut pixels = Vec::with_capacity((w * h) as usize);
-    for ty in 0..h {
-        for tx in 0..w {
-            let mut sum = glam::DVec3::ZERO;
-            for y in ty * block..(ty + 1) * block {
-                let row = (y * image.width) as usize;
-                for x in tx * block..(tx + 1) * block {
-                    sum += image.pixels[row + x as usize].as_dvec3();
-                }
-            }
-            pixels.push((sum / f64::from(block * block)).as_vec3());
-        }
-    }
-    Image {
-        width: w,
-        height: h,
-        pixels,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,18 +58,5 @@ mod tests {
         assert!((m.relmse - want).abs() < 1e-7, "{}", m.relmse);
         assert!((m.rmse - (0.01f64 / 2.0).sqrt()).abs() < 1e-7);
         assert_eq!(compare(&a, &a).relmse, 0.0);
-    }
-
-    #[test]
-    fn tiles_are_block_means_and_drop_the_partial_edge() {
-        let mut a = Image::new(5, 2);
-        for (i, p) in a.pixels.iter_mut().enumerate() {
-            *p = Rgb::splat(i as f32);
-        }
-        let t = tiles(&a, 2);
-        assert_eq!((t.width, t.height), (2, 1));
-        // Pixels 0, 1, 5, 6 and 2, 3, 7, 8; column 4 is dropped.
-        assert_eq!(t.pixels, vec![Rgb::splat(3.0), Rgb::splat(5.0)]);
-        assert_eq!(tiles(&a, 1).pixels, a.pixels);
     }
 }

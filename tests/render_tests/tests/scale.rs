@@ -7,7 +7,7 @@
 //! (docs/assets.md, "pt against pm"). Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
 //! `cargo test --release -p render_tests --test scale -- --ignored`.
 
-use photonmap::metrics::{compare, tiles};
+use photonmap::metrics::compare;
 use photonmap::scene::{EnvironmentChoice, light_scene, load_gltf};
 use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene, render};
 use render_tests::big_scene;
@@ -56,7 +56,7 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
     // twice its noise, so pm against pt should differ by the mean of the
     // two self-differences (pm's noise plus pt's). A bias (pm's radius on
     // the small pebbles, a blurred caustic) adds to pm against pt alone.
-    let tile = |a: &Image, b: &Image| compare(&tiles(a, 60), &tiles(b, 60)).relmse;
+    let tile = |a: &Image, b: &Image| compare(&a.downsample(60), &b.downsample(60)).relmse;
     let (pm_pt, pt_pt, pm_pm) = (tile(&pm, &pt), tile(&pt_again, &pt), tile(&pm_again, &pm));
     let noise = (pt_pt + pm_pm) / 2.0;
     eprintln!(

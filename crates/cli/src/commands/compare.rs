@@ -53,10 +53,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
                 image.width.min(image.height)
             );
         }
-        let t = photonmap::metrics::compare(
-            &photonmap::metrics::tiles(&image, n),
-            &photonmap::metrics::tiles(&reference, n),
-        );
+        // Tile means are the box-filtered image.
+        let t = photonmap::metrics::compare(&image.downsample(n), &reference.downsample(n));
         outln!(o, "tiles {n}x{n} relmse: {}", t.relmse);
     }
     let (a, b) = (image.mean(), reference.mean());
