@@ -44,9 +44,9 @@ pub struct PhotonSample {
 /// One finished pass.
 pub struct PassUpdate {
     pub generation: u64,
-    /// A quick low-resolution look (a quarter of the width and height) sent
-    /// before a render's first pass, so moving the camera shows something
-    /// at once; it is not added to the accumulation.
+    /// A quick low-resolution look ([`preview_sizes`]) sent before a
+    /// render's first pass, so moving the camera shows something at once;
+    /// it is not added to the accumulation.
     pub preview: bool,
     pub pass: Pass,
     /// Photons to draw (photon mapper).
@@ -410,7 +410,7 @@ const SMALLEST_PREVIEW_PIXELS: u64 = 40_000;
 const BIG_IMAGE_PIXELS: u64 = 1_000_000;
 
 /// The quick looks rendered before a render's first pass, smallest first,
-/// each halving the last's pixel size: from the first size (a power-of-two
+/// each twice the last's width and height: from the first size (a power-of-two
 /// fraction, at least a quarter, of the width and height) with at most
 /// [`SMALLEST_PREVIEW_PIXELS`] up to a quarter of the image's size, or a
 /// half for big images — the pass size adapts to the image, so a 1080p

@@ -1000,8 +1000,6 @@ impl Loader<'_> {
     }
 }
 
-/// The triangles of a triangle list, strip or fan (strips alternate their
-/// winding back to the first triangle's).
 /// What the gltf crate's readers take to find a buffer's bytes.
 fn buffer_data<'s>(
     buffers: &'s [gltf::buffer::Data],
@@ -1018,6 +1016,8 @@ fn unit_color(c: Vec4) -> Vec4 {
     }
 }
 
+/// The triangles of a triangle list, strip or fan (strips alternate their
+/// winding back to the first triangle's).
 fn triangle_indices(mode: gltf::mesh::Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     use gltf::mesh::Mode;
     match mode {

@@ -151,14 +151,14 @@ pub struct SceneDescription {
 
 /// The triangles worth tracing: degenerate and non-finite ones are dropped
 /// (counted, with a warning), unknown materials become material 0. In
-/// place: a second `Vec` of descriptions (~250 B a triangle) was the load's
-/// memory peak.
+/// place: a second `Vec` of descriptions (~250 B a triangle) would double
+/// them while both live.
 fn valid_triangles(
-    triangles: &mut Vec<TriangleDesc>,
+    mut triangles: Vec<TriangleDesc>,
     materials: usize,
     stats: &mut SceneStats,
     warnings: &mut Vec<String>,
-) {
+) -> Vec<TriangleDesc> {
     let before = triangles.len();
     triangles.retain_mut(|t| {
         let [a, b, c] = t.positions;
@@ -179,6 +179,7 @@ fn valid_triangles(
             stats.dropped_triangles
         ));
     }
+    triangles
 }
 
 /// Everything with a position in a scene being built, to move together.
@@ -490,7 +491,7 @@ impl Scene {
     pub fn build(desc: SceneDescription) -> Scene {
         let SceneDescription {
             name,
-            mut triangles,
+            triangles,
             mut materials,
             textures,
             lights: punctual,
@@ -505,8 +506,7 @@ impl Scene {
             materials.push(Material::default());
         }
         let mut stats = SceneStats::default();
-        valid_triangles(&mut triangles, materials.len(), &mut stats, &mut warnings);
-        let mut kept = triangles;
+        let mut kept = valid_triangles(triangles, materials.len(), &mut stats, &mut warnings);
         let mut bounds = bounds_of(&kept);
         let mut camera = camera;
         let mut punctual = punctual;

@@ -110,6 +110,11 @@ mod tests {
         }
     }
 
+    /// `n` points uniform in the unit cube.
+    fn uniform_points(rng: &mut Rng, n: usize) -> Vec<[f32; 3]> {
+        (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect()
+    }
+
     fn check_both(points: &[[f32; 3]], seed: u64) {
         check::<KdTree>(points, seed);
         check::<BucketKdTree>(points, seed);
@@ -118,9 +123,7 @@ mod tests {
     #[test]
     fn both_trees_match_brute_force_on_random_and_degenerate_sets() {
         let mut rng = Rng::for_key(3, 0, 0);
-        let random: Vec<[f32; 3]> = (0..3000)
-            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
-            .collect();
+        let random = uniform_points(&mut rng, 3000);
         check_both(&random, 1);
         let dup: Vec<[f32; 3]> = (0..500).map(|i| [0.5, 0.5, (i % 3) as f32 * 0.1]).collect();
         check_both(&dup, 2);
@@ -131,8 +134,7 @@ mod tests {
         let line: Vec<[f32; 3]> = (0..700).map(|_| [0.3, rng.uniform(), 0.3]).collect();
         check_both(&line, 4);
         for n in [0usize, 1, 2, 15, 16, 17, 33] {
-            let pts: Vec<[f32; 3]> = (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect();
-            check_both(&pts, 10 + n as u64);
+            check_both(&uniform_points(&mut rng, n), 10 + n as u64);
         }
     }
 
@@ -141,9 +143,7 @@ mod tests {
     #[test]
     fn nearest_where_is_the_nearest_accepted_point() {
         let mut rng = Rng::for_key(5, 0, 0);
-        let points: Vec<[f32; 3]> = (0..3000)
-            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
-            .collect();
+        let points = uniform_points(&mut rng, 3000);
         let (tree, order) = BucketKdTree::build(&points);
         for modulus in [1u32, 3, 50, 5000] {
             let accepted = |input: u32| input.is_multiple_of(modulus);
