@@ -521,3 +521,154 @@ fn quantized_attributes_load_as_their_float_equivalents() {
         }
     }
 }
+
+/// A bumpy 8×8 grid (128 triangles, normals, UVs, a 4×4 normal map whose
+/// tangents MikkTSpace makes) placed by three nodes: as authored, turned
+/// and squashed, and mirrored. Written into `dir`; returns the path.
+fn placed_grid_file(dir: &Path) -> PathBuf {
+    let n = 8usize;
+    let mut bin: Vec<u8> = Vec::new();
+    let (mut positions, mut normals, mut uvs) = (Vec::new(), Vec::new(), Vec::new());
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5);
+            let y = 0.1 * (6.0 * x).sin() * (5.0 * z).cos();
+            let (dx, dz) = (
+                0.6 * (6.0 * x).cos() * (5.0 * z).cos(),
+                -0.5 * (6.0 * x).sin() * (5.0 * z).sin(),
+            );
+            let len = (dx * dx + 1.0 + dz * dz).sqrt();
+            positions.extend([x, y, z]);
+            normals.extend([-dx / len, 1.0 / len, -dz / len]);
+            uvs.extend([i as f32 / n as f32, j as f32 / n as f32]);
+        }
+    }
+    let mut indices: Vec<u16> = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let v = (j * (n + 1) + i) as u16;
+            let w = v + (n + 1) as u16;
+            indices.extend([v, w, v + 1, v + 1, w, w + 1]);
+        }
+    }
+    let vertices = (n + 1) * (n + 1);
+    for v in positions.iter().chain(&normals).chain(&uvs) {
+        bin.extend(v.to_le_bytes());
+    }
+    indices.iter().for_each(|v| bin.extend(v.to_le_bytes()));
+    std::fs::write(dir.join("grid.bin"), &bin).unwrap();
+    let texels = image::RgbImage::from_fn(4, 4, |x, y| image::Rgb([90 + 40 * x as u8, 100 + 30 * y as u8, 230]));
+    texels.save(dir.join("bumps.png")).unwrap();
+    let (p, nrm, uv) = (0, 12 * vertices, 24 * vertices);
+    let idx = 32 * vertices;
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0},
+            {"mesh": 0, "translation": [1.5, 0.2, 0.0], "rotation": [0.0, 0.3428978, 0.0, 0.9393727], "scale": [1.3, 0.6, 0.9]},
+            {"mesh": 0, "translation": [-1.5, 0.0, 0.3], "scale": [-1.0, 1.0, 1.0]}
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"metallicFactor": 0.0}, "normalTexture": {"index": 0}}],
+        "textures": [{"source": 0}],
+        "images": [{"uri": "bumps.png"}],
+        "buffers": [{"uri": "grid.bin", "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": p, "byteLength": 12 * vertices},
+            {"buffer": 0, "byteOffset": nrm, "byteLength": 12 * vertices},
+            {"buffer": 0, "byteOffset": uv, "byteLength": 8 * vertices},
+            {"buffer": 0, "byteOffset": idx, "byteLength": 2 * indices.len()}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": vertices, "type": "VEC3",
+             "min": [-0.5, -0.1, -0.5], "max": [0.5, 0.1, 0.5]},
+            {"bufferView": 1, "componentType": 5126, "count": vertices, "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5126, "count": vertices, "type": "VEC2"},
+            {"bufferView": 3, "componentType": 5123, "count": indices.len(), "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("grid.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    path
+}
+
+/// Issue 14's instancing: a mesh placed by several nodes is stored once
+/// and placed by transforms, not copied per node.
+#[test]
+fn a_mesh_placed_by_many_nodes_is_stored_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
+    assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
+    assert!(
+        desc.triangles.is_empty(),
+        "no copies: {} triangles",
+        desc.triangles.len()
+    );
+    assert_eq!(desc.meshes.len(), 1);
+    assert_eq!(desc.meshes[0].len(), 128);
+    assert_eq!(desc.instances.len(), 3);
+    assert!(
+        desc.meshes[0].iter().all(|t| t.tangents.is_some()),
+        "tangents made once, in object space"
+    );
+    let scene = Scene::build(desc);
+    assert_eq!(scene.stats.triangles, 3 * 128, "placed triangles are counted");
+    assert_eq!((scene.stats.instances, scene.stats.instanced_triangles), (3, 3 * 128));
+    assert_eq!(scene.accel.len(), 128, "stored once");
+}
+
+/// The oracle for instancing: the scene with every placement written out
+/// as world-space triangles (what the loader made before instancing).
+/// Every ray finds the same surface in both — point, distance, normals
+/// (the normal map's tangent frame included), UVs — under a rotation with
+/// a non-uniform scale and under a mirror; shadow rays agree too.
+#[test]
+fn placed_meshes_shade_like_their_copies_written_out() {
+    use photonmap::geometry::Ray;
+    use photonmap::glam::Vec3;
+    let dir = tempfile::tempdir().unwrap();
+    let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
+    let mut flat = desc.clone();
+    flat.flatten_instances();
+    assert_eq!((flat.triangles.len(), flat.instances.len()), (3 * 128, 0));
+    let (placed, flat) = (Scene::build(desc), Scene::build(flat));
+    let mut rng = photonmap::rng::Rng::for_key(3, 0, 0);
+    let mut hits = 0;
+    for _ in 0..4000 {
+        let o = photonmap::sampling::uniform_sphere(rng.uniform2()) * 4.0;
+        let target = Vec3::new(
+            rng.uniform() * 4.0 - 2.0,
+            rng.uniform() * 0.6 - 0.3,
+            rng.uniform() * 2.0 - 1.0,
+        );
+        let ray = Ray::new(o, (target - o).normalize());
+        match (placed.intersect(&ray), flat.intersect(&ray)) {
+            (None, None) => {}
+            (Some(a), Some(b)) => {
+                hits += 1;
+                assert!(
+                    (a.t - b.t).abs() < 1e-4 && (a.p - b.p).length() < 1e-4,
+                    "{a:?} vs {b:?}"
+                );
+                assert!(a.n_geo.dot(b.n_geo) > 0.99999, "{} vs {}", a.n_geo, b.n_geo);
+                assert!(
+                    a.n_shading.dot(b.n_shading) > 0.9999,
+                    "{} vs {}",
+                    a.n_shading,
+                    b.n_shading
+                );
+                assert!((a.uv - b.uv).length() < 1e-4, "{} vs {}", a.uv, b.uv);
+                let back = a.p + a.n_geo * 1e-3;
+                let to_origin = o - back;
+                assert_eq!(
+                    placed.occluded(back, to_origin, 1.0),
+                    flat.occluded(back, to_origin, 1.0)
+                );
+            }
+            (a, b) => panic!("placed {a:?} vs written out {b:?}"),
+        }
+    }
+    assert!(hits > 1000, "{hits} hits");
+}

@@ -85,10 +85,19 @@ pub fn run(args: InfoArgs) -> Result<()> {
     let s = &scene.stats;
     outln!(o, "scene: {}", scene.name);
     outln!(o, "triangles: {}", s.triangles);
+    if s.instances > 0 {
+        outln!(
+            o,
+            "instancing: {} of them are {} placements of shared meshes, stored once ({} triangles stored in all)",
+            s.instanced_triangles,
+            s.instances,
+            scene.accel.len()
+        );
+    }
     let bvh = scene.accel.memory_bytes();
     outln!(
         o,
-        "BVH with triangles: {:.1} MB ({:.0} B per triangle)",
+        "BVH with triangles: {:.1} MB ({:.0} B per stored triangle)",
         bvh as f64 / 1e6,
         bvh as f64 / scene.accel.len().max(1) as f64
     );

@@ -1,23 +1,37 @@
-//! Ray-tracing acceleration: a BVH over all triangles (built by `obvhs`,
-//! flattened and traversed by [`super::wide_bvh`]), each leaf's triangles
-//! one [`TriPack`] tested four at a time. Triangle slots are the BVH's
-//! primitive order, so a leaf's triangles are one contiguous run of slots.
+//! Ray-tracing acceleration: a BVH over the scene's own triangles (built
+//! by `obvhs`, flattened and traversed by [`super::wide_bvh`]), each leaf's
+//! triangles one [`TriPack`] tested four at a time; and, for meshes that
+//! many nodes place (instancing), one BVH per mesh in its object space
+//! under a top-level BVH over the placed copies (a two-level BVH: the
+//! mesh's triangles are stored once however often it is placed).
+//!
+//! Triangle slots number every stored triangle: the world's first, then
+//! each shared mesh's. Within one BVH the slots are its primitive order,
+//! so a leaf's triangles are one contiguous run of slots.
 
 use glam::{Vec3, Vec3A};
-use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris};
+use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder::build_bvh2_from_tris};
 use std::time::Duration;
 
+use super::placement::Placement;
 use super::tri_pack::{LANES, TriPack, lanes};
 use super::wide_bvh::{BoxRay, LeafTest, MAX_LEAF, WideBvh};
 use crate::geometry::Ray;
 
-/// A closest hit: BVH slot and barycentrics of vertices 1 and 2.
+/// [`Hit::instance`] of a hit on the world's own triangles.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// A closest hit: triangle slot, barycentrics of vertices 1 and 2, and
+/// the placed copy it belongs to.
 #[derive(Clone, Copy, Debug)]
 pub struct Hit {
     pub prim: u32,
     pub t: f32,
     pub b1: f32,
     pub b2: f32,
+    /// Which placed copy of a shared mesh was hit ([`Accel::placement`]),
+    /// or [`NO_INSTANCE`].
+    pub instance: u32,
     /// The leaf whose pack holds the triangle: [`Accel::hit_triangle`]
     /// reads the pack just tested (in cache) instead of looking it up.
     leaf: u32,
@@ -50,14 +64,45 @@ impl Triangle {
     pub fn vertices(&self) -> [Vec3; 3] {
         [self.v0, (self.v0 + self.e1), (self.v0 + self.e2)]
     }
+
+    /// The triangle moved by `p` (vertex order kept).
+    fn placed(&self, p: &Placement) -> Triangle {
+        Triangle {
+            v0: p.point(self.v0),
+            e1: p.vector(self.e1),
+            e2: p.vector(self.e2),
+        }
+    }
 }
 
-/// Boxes and triangles are both in world space: the slab test and the
-/// triangle test are relative, so a scene 10⁻⁶ or 10⁶ in size traverses
-/// alike (tests/render_tests/tests/robustness.rs).
+/// A mesh stored once, in its object space: its BVH, whose leaf `i` is
+/// the accel's leaf `leaf_base + i`.
+struct SharedMesh {
+    bvh: WideBvh,
+    leaf_base: u32,
+}
+
+/// A placed copy of a shared mesh.
+#[derive(Clone, Copy, Debug)]
+struct Instance {
+    mesh: u32,
+    placement: Placement,
+}
+
+/// Boxes and triangles are both in their BVH's own space (the world, or a
+/// shared mesh's object space): the slab test and the triangle test are
+/// relative, so a scene 10⁻⁶ or 10⁶ in size traverses alike
+/// (tests/render_tests/tests/robustness.rs).
 pub struct Accel {
-    bvh: Option<WideBvh>,
-    /// One pack per BVH leaf, in the traversal's leaf numbering.
+    /// The BVH over the world's own triangles.
+    world: Option<WideBvh>,
+    meshes: Vec<SharedMesh>,
+    /// The BVH over the placed copies' world boxes, one copy per leaf:
+    /// leaf `i` is `instances[top_first[i]]`.
+    top: Option<WideBvh>,
+    instances: Vec<Instance>,
+    top_first: Vec<u32>,
+    /// One pack per BVH leaf, the world's leaves first, then each mesh's.
     packs: Vec<TriPack>,
     /// Leaf `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
     leaf_first: Vec<u32>,
@@ -68,29 +113,22 @@ pub struct Accel {
 // A leaf fills at most one pack.
 const _: () = assert!(MAX_LEAF as usize <= LANES);
 
-impl Accel {
-    /// Builds the BVH. Returns it with `order`, where `order[slot]` is the
-    /// input index of the triangle now at `slot`.
-    pub fn build(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> (Accel, Vec<u32>) {
-        // obvhs's own triangles are the only copy of the positions while
-        // the tree is built (the packs are filled from them): the build is
-        // the load's memory peak.
-        let obvhs_tris: Vec<obvhs::triangle::Triangle> = triangles
-            .into_iter()
-            .map(|t| obvhs::triangle::Triangle {
-                v0: t[0].into(),
-                v1: t[1].into(),
-                v2: t[2].into(),
-            })
-            .collect();
-        if obvhs_tris.is_empty() {
-            let empty = Accel {
-                bvh: None,
-                packs: Vec::new(),
-                leaf_first: Vec::new(),
-                slot_leaf: Vec::new(),
-            };
-            return (empty, Vec::new());
+/// The tables a triangle BVH appends to while the accel is built.
+#[derive(Default)]
+struct Leaves {
+    packs: Vec<TriPack>,
+    leaf_first: Vec<u32>,
+    slot_leaf: Vec<u32>,
+    /// `order[slot]`: the input index of the triangle at `slot`.
+    order: Vec<u32>,
+}
+
+impl Leaves {
+    /// Builds a BVH over `tris` (input indices from `input_base`), its
+    /// slots and leaves appended after those already here.
+    fn add(&mut self, tris: Vec<obvhs::triangle::Triangle>, input_base: u32) -> Option<(WideBvh, u32)> {
+        if tris.is_empty() {
+            return None;
         }
         // No pre-splits: `primitive_indices` is then a permutation and each
         // slot holds exactly one triangle.
@@ -100,26 +138,118 @@ impl Accel {
             max_prims_per_leaf: MAX_LEAF,
             ..BvhBuildParams::medium_build()
         };
-        let bvh2 = build_bvh2_from_tris(&obvhs_tris, params, &mut Duration::default());
+        let bvh2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
         let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
-        let order = bvh2.primitive_indices;
-        let mut slot_leaf = vec![0; order.len()];
-        let packs = leaves
-            .iter()
-            .enumerate()
-            .map(|(leaf, &(first, count))| {
-                let slots = first as usize..(first + count) as usize;
-                slot_leaf[slots.clone()].fill(leaf as u32);
-                TriPack::new(slots.map(|s| {
-                    let t = &obvhs_tris[order[s] as usize];
-                    [t.v0.into(), t.v1.into(), t.v2.into()]
-                }))
-            })
-            .collect();
-        drop(obvhs_tris);
-        let leaf_first = leaves.iter().map(|l| l.0).collect();
+        let (slot_base, leaf_base) = (self.order.len() as u32, self.packs.len() as u32);
+        let order = &bvh2.primitive_indices;
+        // Exact sizes: pushed one by one, the packs (the largest table)
+        // would hold up to twice their bytes.
+        self.packs.reserve_exact(leaves.len());
+        self.leaf_first.reserve_exact(leaves.len());
+        self.order.reserve_exact(order.len());
+        self.slot_leaf.reserve_exact(order.len());
+        self.slot_leaf.resize(self.slot_leaf.len() + order.len(), 0);
+        for (leaf, &(first, count)) in leaves.iter().enumerate() {
+            let slots = first as usize..(first + count) as usize;
+            let global = (slot_base as usize + slots.start)..(slot_base as usize + slots.end);
+            self.slot_leaf[global].fill(leaf_base + leaf as u32);
+            self.packs.push(TriPack::new(slots.map(|s| {
+                let t = &tris[order[s] as usize];
+                [t.v0.into(), t.v1.into(), t.v2.into()]
+            })));
+            self.leaf_first.push(slot_base + first);
+        }
+        self.order.extend(order.iter().map(|&i| input_base + i));
+        Some((bvh, leaf_base))
+    }
+}
+
+/// obvhs's triangles: the only copy of the positions while a tree is
+/// built (the packs are filled from them), the load's memory peak.
+fn obvhs_triangles(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> Vec<obvhs::triangle::Triangle> {
+    triangles
+        .into_iter()
+        .map(|t| obvhs::triangle::Triangle {
+            v0: t[0].into(),
+            v1: t[1].into(),
+            v2: t[2].into(),
+        })
+        .collect()
+}
+
+/// The world box of `mesh`'s object-space box placed by `p` (its eight
+/// corners: a box that holds the placed mesh).
+fn placed_box(mesh: &[obvhs::triangle::Triangle], p: &Placement) -> Aabb {
+    let (lo, hi) = mesh
+        .iter()
+        .flat_map(|t| [t.v0, t.v1, t.v2])
+        .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let mut b = Aabb::INVALID;
+    for k in 0..8 {
+        let c = Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        );
+        b.extend(p.point(c).into());
+    }
+    b
+}
+
+impl Accel {
+    /// Builds the BVH over world-space triangles. Returns it with
+    /// `order`, where `order[slot]` is the input index of the triangle now
+    /// at `slot`.
+    pub fn build(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> (Accel, Vec<u32>) {
+        Accel::build_instanced(triangles, Vec::new(), &[])
+    }
+
+    /// [`Accel::build`] with shared meshes: `meshes[k]` in its object
+    /// space, placed once per `(k, placement)` in `instances`. `order`
+    /// indexes the world's triangles, then each mesh's, as one list.
+    pub fn build_instanced(
+        world: impl IntoIterator<Item = [Vec3; 3]>,
+        meshes: Vec<Vec<[Vec3; 3]>>,
+        instances: &[(u32, Placement)],
+    ) -> (Accel, Vec<u32>) {
+        let mut leaves = Leaves::default();
+        let world = obvhs_triangles(world);
+        let mut input_base = world.len() as u32;
+        let world = leaves.add(world, 0).map(|(bvh, _)| bvh);
+        let mut shared = Vec::with_capacity(meshes.len());
+        let mut boxes = Vec::new();
+        let mut placed = Vec::new();
+        for (k, mesh) in meshes.into_iter().enumerate() {
+            let tris = obvhs_triangles(mesh);
+            let n = tris.len() as u32;
+            let uses: Vec<Placement> = instances.iter().filter(|i| i.0 as usize == k).map(|i| i.1).collect();
+            // A mesh nothing places (or with no triangles) is not stored.
+            if !uses.is_empty() && !tris.is_empty() {
+                let mesh = shared.len() as u32;
+                for placement in uses {
+                    boxes.push(placed_box(&tris, &placement));
+                    placed.push(Instance { mesh, placement });
+                }
+                let (bvh, leaf_base) = leaves.add(tris, input_base).expect("a mesh with triangles has a tree");
+                shared.push(SharedMesh { bvh, leaf_base });
+            }
+            input_base += n;
+        }
+        let (top, instances, top_first) = top_level(&boxes, placed);
+        let Leaves {
+            packs,
+            leaf_first,
+            slot_leaf,
+            order,
+        } = leaves;
         let accel = Accel {
-            bvh: Some(bvh),
+            world,
+            meshes: shared,
+            top,
+            instances,
+            top_first,
             packs,
             leaf_first,
             slot_leaf,
@@ -127,15 +257,27 @@ impl Accel {
         (accel, order)
     }
 
+    /// Stored triangles (a shared mesh counts once).
     pub fn len(&self) -> usize {
         self.slot_leaf.len()
     }
 
-    /// Bytes held: nodes, triangle packs and the slot tables.
+    /// Placed copies of shared meshes.
+    pub fn instance_count(&self) -> usize {
+        self.instances.len()
+    }
+
+    /// Bytes held: nodes, triangle packs, the slot tables and instances.
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.as_ref().map_or(0, WideBvh::memory_bytes)
+        let trees = self
+            .world
+            .iter()
+            .chain(&self.top)
+            .chain(self.meshes.iter().map(|m| &m.bvh));
+        trees.map(WideBvh::memory_bytes).sum::<usize>()
             + self.packs.capacity() * std::mem::size_of::<TriPack>()
-            + (self.leaf_first.capacity() + self.slot_leaf.capacity()) * 4
+            + (self.leaf_first.capacity() + self.slot_leaf.capacity() + self.top_first.capacity()) * 4
+            + self.instances.capacity() * std::mem::size_of::<Instance>()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -151,7 +293,6 @@ impl Accel {
     /// behind them).
     #[inline(always)]
     pub fn intersect_where(&self, ray: &Ray, accept: impl Fn(u32, f32, f32) -> bool) -> Option<Hit> {
-        let bvh = self.bvh.as_ref()?;
         let origin = Vec3A::from(ray.origin);
         let dir = Vec3A::from(ray.dir);
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
@@ -159,13 +300,32 @@ impl Accel {
         }
         let mut closest = Closest {
             accel: self,
+            leaf_base: 0,
+            instance: NO_INSTANCE,
             origin,
             dir,
-            accept,
+            accept: &accept,
             best: None,
         };
-        bvh.traverse(&self.packs, &BoxRay::new(origin, dir), ray.t_max, false, &mut closest);
-        closest.best
+        let mut t_max = ray.t_max;
+        let box_ray = BoxRay::new(origin, dir);
+        if let Some(bvh) = &self.world
+            && let Some(t) = bvh.traverse(&self.packs, &box_ray, t_max, false, &mut closest)
+        {
+            t_max = t;
+        }
+        let Some(top) = &self.top else {
+            return closest.best;
+        };
+        let mut placed = PlacedClosest {
+            accel: self,
+            origin,
+            dir,
+            accept: &accept,
+            best: closest.best,
+        };
+        top.traverse(&self.top_first, &box_ray, t_max, false, &mut placed);
+        placed.best
     }
 
     /// Any hit in `(0, t_max)` along `dir` from `origin`.
@@ -176,9 +336,6 @@ impl Accel {
     /// Any hit in `(0, t_max)` that `accept(slot, b1, b2)` lets count.
     #[inline(always)]
     pub fn occluded_where(&self, origin: Vec3, dir: Vec3, t_max: f32, accept: impl Fn(u32, f32, f32) -> bool) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else {
-            return false;
-        };
         let origin = Vec3A::from(origin);
         let dir = Vec3A::from(dir);
         if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
@@ -186,22 +343,51 @@ impl Accel {
         }
         let any = AnyHit {
             accel: self,
+            leaf_base: 0,
             origin,
             dir,
-            accept,
+            accept: &accept,
         };
-        bvh.traverse(&self.packs, &BoxRay::new(origin, dir), t_max, true, any)
-            .is_some()
+        let ray = BoxRay::new(origin, dir);
+        if let Some(bvh) = &self.world
+            && bvh.traverse(&self.packs, &ray, t_max, true, any).is_some()
+        {
+            return true;
+        }
+        let Some(top) = &self.top else {
+            return false;
+        };
+        let placed = PlacedAnyHit {
+            accel: self,
+            origin,
+            dir,
+            accept: &accept,
+        };
+        top.traverse(&self.top_first, &ray, t_max, true, placed).is_some()
     }
 
-    /// Triangle `prim` (a slot).
+    /// Triangle `prim` (a slot), in its BVH's space: world space for the
+    /// world's own triangles (every light is one), object space for a
+    /// shared mesh's.
     pub fn triangle(&self, prim: u32) -> Triangle {
         self.in_leaf(self.slot_leaf[prim as usize], prim)
     }
 
-    /// The triangle `hit` hit, from the pack its test just read.
+    /// The triangle `hit` hit, in world space, from the pack its test just
+    /// read. Its vertex order is the stored one: under a mirroring
+    /// placement its winding normal points inward ([`Placement::mirrors`]).
     pub fn hit_triangle(&self, hit: &Hit) -> Triangle {
-        self.in_leaf(hit.leaf, hit.prim)
+        let tri = self.in_leaf(hit.leaf, hit.prim);
+        match self.placement(hit.instance) {
+            Some(p) => tri.placed(p),
+            None => tri,
+        }
+    }
+
+    /// Where placed copy `instance` of a shared mesh sits; `None` for
+    /// [`NO_INSTANCE`].
+    pub fn placement(&self, instance: u32) -> Option<&Placement> {
+        self.instances.get(instance as usize).map(|i| &i.placement)
     }
 
     fn in_leaf(&self, leaf: u32, prim: u32) -> Triangle {
@@ -229,19 +415,41 @@ impl Accel {
     }
 }
 
+/// The top level: a BVH over the placed copies' boxes, one per leaf, and
+/// the copies in its leaf order.
+fn top_level(boxes: &[Aabb], placed: Vec<Instance>) -> (Option<WideBvh>, Vec<Instance>, Vec<u32>) {
+    if placed.is_empty() {
+        return (None, Vec::new(), Vec::new());
+    }
+    let params = BvhBuildParams {
+        max_prims_per_leaf: 1,
+        ..BvhBuildParams::medium_build()
+    };
+    let bvh2 = build_bvh2(boxes, params, &mut Duration::default());
+    let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+    let order = &bvh2.primitive_indices;
+    let instances = order.iter().map(|&i| placed[i as usize]).collect();
+    let top_first = leaves.iter().map(|&(first, _)| first).collect();
+    (Some(bvh), instances, top_first)
+}
+
 /// The closest-hit leaf test: lanes nearest first, the first one
 /// `accept` lets count is the leaf's hit.
 struct Closest<'a, A> {
     accel: &'a Accel,
+    /// The traversed BVH's first leaf in `accel.packs`.
+    leaf_base: u32,
+    instance: u32,
     origin: Vec3A,
     dir: Vec3A,
-    accept: A,
+    accept: &'a A,
     best: Option<Hit>,
 }
 
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
     #[inline(always)]
     fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let leaf = self.leaf_base + leaf;
         let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
         let mut mask = hits.mask;
         while let Some(lane) = hits.nearest(mask) {
@@ -253,6 +461,7 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
                     t,
                     b1,
                     b2,
+                    instance: self.instance,
                     leaf,
                 });
                 return Some(t);
@@ -263,17 +472,59 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
     }
 }
 
-/// The occlusion leaf test: any lane `accept` lets count.
-struct AnyHit<'a, A> {
+/// The closest-hit test of a top-level leaf: the ray moved into the
+/// placed mesh's space (distances along it unchanged), its BVH traversed.
+struct PlacedClosest<'a, A> {
     accel: &'a Accel,
     origin: Vec3A,
     dir: Vec3A,
-    accept: A,
+    accept: &'a A,
+    best: Option<Hit>,
+}
+
+impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut PlacedClosest<'_, A> {
+    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let accel = self.accel;
+        let (mut t_max, mut found) = (t_max, None);
+        let first = accel.top_first[leaf as usize];
+        for instance in first..first + count {
+            let placed = &accel.instances[instance as usize];
+            let mesh = &accel.meshes[placed.mesh as usize];
+            let (origin, dir) = placed.placement.ray_to_object(self.origin, self.dir);
+            let mut closest = Closest {
+                accel,
+                leaf_base: mesh.leaf_base,
+                instance,
+                origin,
+                dir,
+                accept: self.accept,
+                best: None,
+            };
+            let packs = &accel.packs[mesh.leaf_base as usize..];
+            if let Some(t) = mesh
+                .bvh
+                .traverse(packs, &BoxRay::new(origin, dir), t_max, false, &mut closest)
+            {
+                (t_max, found, self.best) = (t, Some(t), closest.best);
+            }
+        }
+        found
+    }
+}
+
+/// The occlusion leaf test: any lane `accept` lets count.
+struct AnyHit<'a, A> {
+    accel: &'a Accel,
+    leaf_base: u32,
+    origin: Vec3A,
+    dir: Vec3A,
+    accept: &'a A,
 }
 
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for AnyHit<'_, A> {
     #[inline(always)]
     fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let leaf = self.leaf_base + leaf;
         let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
         let mut mask = hits.mask;
         while mask != 0 {
@@ -285,6 +536,35 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for AnyHit<'_, A> {
             }
         }
         None
+    }
+}
+
+/// The occlusion test of a top-level leaf (see [`PlacedClosest`]).
+struct PlacedAnyHit<'a, A> {
+    accel: &'a Accel,
+    origin: Vec3A,
+    dir: Vec3A,
+    accept: &'a A,
+}
+
+impl<A: Fn(u32, f32, f32) -> bool> LeafTest for PlacedAnyHit<'_, A> {
+    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
+        let accel = self.accel;
+        let first = accel.top_first[leaf as usize];
+        (first..first + count).find_map(|instance| {
+            let placed = &accel.instances[instance as usize];
+            let mesh = &accel.meshes[placed.mesh as usize];
+            let (origin, dir) = placed.placement.ray_to_object(self.origin, self.dir);
+            let any = AnyHit {
+                accel,
+                leaf_base: mesh.leaf_base,
+                origin,
+                dir,
+                accept: self.accept,
+            };
+            let packs = &accel.packs[mesh.leaf_base as usize..];
+            mesh.bvh.traverse(packs, &BoxRay::new(origin, dir), t_max, true, any)
+        })
     }
 }
 
@@ -341,6 +621,81 @@ mod tests {
                 (g, w) => panic!("bvh {g:?} vs brute {w:?}"),
             }
         }
+    }
+
+    /// `n` small random triangles around `c`.
+    fn blob(rng: &mut Rng, n: usize, c: Vec3, size: f32) -> Vec<[Vec3; 3]> {
+        let v = |rng: &mut Rng| c + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * size;
+        (0..n)
+            .map(|_| {
+                let a = v(rng);
+                let jitter = |rng: &mut Rng| a + (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5);
+                [a, jitter(rng), jitter(rng)]
+            })
+            .collect()
+    }
+
+    /// Two levels against one: every hit and occlusion of the instanced
+    /// BVH is the brute-force answer over the placed copies written out,
+    /// under translations, rotations, non-uniform scales and a mirror.
+    #[test]
+    fn placed_meshes_hit_as_their_copies_written_out() {
+        use glam::{Mat4, Quat};
+        let mut rng = Rng::for_key(7, 0, 0);
+        let world = blob(&mut rng, 150, Vec3::splat(4.0), 6.0);
+        let meshes = vec![
+            blob(&mut rng, 80, Vec3::ZERO, 2.0),
+            blob(&mut rng, 40, Vec3::ONE, 1.0),
+            blob(&mut rng, 10, Vec3::ZERO, 1.0), // placed by nothing
+        ];
+        let at = |s: Vec3, angle: f32, t: Vec3| {
+            let m = Mat4::from_scale_rotation_translation(s, Quat::from_rotation_y(angle), t);
+            Placement::new(m).unwrap()
+        };
+        let instances = [
+            (0u32, at(Vec3::ONE, 0.0, Vec3::new(1.0, 1.0, 1.0))),
+            (0, at(Vec3::new(-1.5, 0.7, 2.0), 0.9, Vec3::new(6.0, 2.0, 3.0))),
+            (1, at(Vec3::splat(3.0), -0.4, Vec3::new(2.0, 7.0, 6.0))),
+            (0, at(Vec3::splat(0.25), 2.0, Vec3::new(8.0, 8.0, 8.0))),
+        ];
+        let mut flat = world.clone();
+        for (k, p) in &instances {
+            flat.extend(meshes[*k as usize].iter().map(|t| t.map(|v| p.point(v))));
+        }
+        let (accel, order) = Accel::build_instanced(world, meshes, &instances[..]);
+        assert_eq!(accel.len(), 150 + 80 + 40, "the unplaced mesh is not stored");
+        assert_eq!(order.len(), accel.len());
+        assert_eq!(accel.instance_count(), 4);
+        let mut placed_hits = 0;
+        for _ in 0..3000 {
+            let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 1.0;
+            let d = crate::sampling::uniform_sphere(rng.uniform2());
+            let got = accel.intersect(&Ray::new(o, d));
+            match (got, brute(&flat, o, d)) {
+                (None, None) => {}
+                (Some(h), Some((_, t))) => {
+                    assert!((h.t - t).abs() <= 1e-4 * t.max(1.0), "{} vs {t}", h.t);
+                    let p = accel.hit_triangle(&h).point(h.b1, h.b2);
+                    assert!((p - (o + t * d)).length() < 1e-3, "{p} vs {}", o + t * d);
+                    placed_hits += usize::from(h.instance != NO_INSTANCE);
+                    assert!(accel.occluded(o, d, t * 1.001));
+                    assert!(!accel.occluded(o, d, t * 0.999));
+                }
+                (g, w) => panic!("bvh {g:?} vs brute {w:?}"),
+            }
+        }
+        assert!(placed_hits > 50, "{placed_hits} hits on placed copies");
+    }
+
+    #[test]
+    fn one_placed_mesh_alone_is_hit() {
+        let tri = vec![[Vec3::ZERO, Vec3::X, Vec3::Y]];
+        let p = Placement::new(glam::Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0))).unwrap();
+        let (accel, _) = Accel::build_instanced(Vec::new(), vec![tri], &[(0, p)]);
+        let hit = accel.intersect(&Ray::new(Vec3::new(0.2, 0.2, 0.0), -Vec3::Z)).unwrap();
+        assert!((hit.t - 2.0).abs() < 1e-6 && hit.instance == 0);
+        assert!(accel.occluded(Vec3::new(0.2, 0.2, 0.0), -Vec3::Z, 3.0));
+        assert!(!accel.occluded(Vec3::new(0.2, 0.2, 0.0), -Vec3::Z, 1.9));
     }
 
     #[test]

@@ -14,7 +14,7 @@
 //! perpendicular to a sampled direction that covers the scene
 //! (`photon::tracer`), Jensen's and pbrt-v4's construction.
 
-use super::SceneDescription;
+use super::{SceneDescription, TriangleDesc};
 use crate::Rgb;
 use crate::color::luminance;
 use crate::sampling::AliasTable;
@@ -123,11 +123,8 @@ pub fn light_scene(desc: &mut SceneDescription, choice: &EnvironmentChoice) -> R
 /// True when the file has a light of its own: a punctual light or an
 /// emissive material on some triangle.
 fn has_lights(desc: &SceneDescription) -> bool {
-    !desc.lights.is_empty()
-        || desc
-            .triangles
-            .iter()
-            .any(|t| desc.materials.get(t.material as usize).is_some_and(|m| m.is_emissive()))
+    let emissive = |t: &TriangleDesc| desc.materials.get(t.material as usize).is_some_and(|m| m.is_emissive());
+    !desc.lights.is_empty() || desc.triangles.iter().any(emissive) || desc.meshes.iter().flatten().any(emissive)
 }
 
 /// Reads an equirectangular map (Radiance `.hdr` or OpenEXR, linear

@@ -4,11 +4,13 @@
 //! (`tests/scenes/README.md`).
 
 use super::attributes;
-use super::{Camera, Filter, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
+use super::{
+    Camera, Filter, MeshInstance, Placement, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode,
+};
 use crate::Rgb;
 use crate::error::LoadError;
 use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
-use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -31,6 +33,12 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
 
 /// Deepest node hierarchy followed (guards against cyclic `children`).
 const MAX_NODE_DEPTH: usize = 256;
+
+/// A primitive placed by several nodes is stored once and instanced
+/// (`SceneDescription::meshes`) from this many triangles up; smaller ones
+/// are copied per node: a copy then costs less than a placement (about 170
+/// bytes of transform and tree) and traces faster than a second level.
+pub const MIN_INSTANCED_TRIANGLES: usize = 64;
 
 /// Loads a glTF or GLB file.
 pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
@@ -329,6 +337,8 @@ fn load_document(
         texture_map: HashMap::new(),
         base,
         decoded: HashMap::new(),
+        uses: HashMap::new(),
+        shared: HashMap::new(),
     };
     for m in document.materials() {
         let mat = loader.material(&m)?;
@@ -339,6 +349,9 @@ fn load_document(
         .or_else(|| document.scenes().next())
         .ok_or_else(|| invalid("the file has no scene".into()))?;
     loader.desc.image_size = image_size_from_extras(scene.extras());
+    for node in scene.nodes() {
+        count_mesh_uses(&node, 0, &mut loader.uses);
+    }
     let mut camera = None;
     for node in scene.nodes() {
         loader.node(&node, Mat4::IDENTITY, 0, &mut camera)?;
@@ -416,6 +429,41 @@ struct Loader<'a> {
     /// read, checked and given tangents (MikkTSpace) once, then moved to
     /// world space per node.
     decoded: HashMap<(usize, usize), Rc<DecodedPrimitive>>,
+    /// How many nodes of the scene place each mesh.
+    uses: HashMap<usize, usize>,
+    /// (mesh, primitive) → its index in `desc.meshes`, once instanced.
+    shared: HashMap<(usize, usize), u32>,
+}
+
+/// Counts, per mesh, the nodes under `node` that place it (to the depth
+/// the loader walks; deeper hierarchies are refused there).
+fn count_mesh_uses(node: &gltf::Node, depth: usize, uses: &mut HashMap<usize, usize>) {
+    if depth > MAX_NODE_DEPTH {
+        return;
+    }
+    if let Some(mesh) = node.mesh() {
+        *uses.entry(mesh.index()).or_insert(0) += 1;
+    }
+    for child in node.children() {
+        count_mesh_uses(&child, depth + 1, uses);
+    }
+}
+
+/// Triangle `k` of a decoded primitive, in object space, as part of
+/// object `instance`.
+fn object_triangle(d: &DecodedPrimitive, k: usize, instance: u32) -> TriangleDesc {
+    let v = &d.vertices;
+    let idx = d.triangles[k].map(|i| i as usize);
+    TriangleDesc {
+        positions: idx.map(|i| v.positions[i]),
+        normals: v.normals.as_ref().map(|n| idx.map(|i| n[i])),
+        uvs: v.uvs.as_ref().map(|u| idx.map(|i| u[i])),
+        tangents: d.tangents.as_ref().map(|ts| ts[k]),
+        uvs1: v.uvs1.as_ref().map(|u| idx.map(|i| u[i])),
+        colors: v.colors.as_ref().map(|c| idx.map(|i| c[i])),
+        material: d.material,
+        instance,
+    }
 }
 
 /// A primitive as decoded, in object space.
@@ -693,7 +741,13 @@ impl Loader<'_> {
             return Ok(());
         }
         if let Some(mesh) = node.mesh() {
-            self.mesh(&mesh, world)?;
+            match Placement::new(world) {
+                Some(placement) => self.mesh(&mesh, placement)?,
+                None => self.desc.warnings.push(format!(
+                    "node {}: singular transform (scaled to zero), its mesh is skipped",
+                    node.index()
+                )),
+            }
         }
         if let Some(cam) = node.camera() {
             match cam.projection() {
@@ -768,7 +822,7 @@ impl Loader<'_> {
         self.desc.lights.push(p);
     }
 
-    fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), LoadError> {
+    fn mesh(&mut self, mesh: &gltf::Mesh, world: Placement) -> Result<(), LoadError> {
         for prim in mesh.primitives() {
             let label = format!(
                 "mesh {} ({}) primitive {}",
@@ -781,12 +835,15 @@ impl Loader<'_> {
         Ok(())
     }
 
-    /// One primitive's triangles, in world space.
+    /// One primitive placed by `world`: its triangles copied into world
+    /// space, or a placement of the primitive stored once when several
+    /// nodes place it (see [`MIN_INSTANCED_TRIANGLES`]; emissive ones are
+    /// always copied: lights are sampled on world-space triangles).
     fn primitive(
         &mut self,
         prim: &gltf::Primitive,
         (mesh, label): (usize, &str),
-        world: Mat4,
+        world: Placement,
     ) -> Result<(), LoadError> {
         let key = (mesh, prim.index());
         let decoded = match self.decoded.get(&key) {
@@ -801,7 +858,27 @@ impl Loader<'_> {
             }
         };
         self.instances += 1;
-        self.push_triangles(&decoded, world);
+        let placed_often = self.uses.get(&mesh).is_some_and(|&n| n >= 2);
+        let emissive = self.desc.materials[decoded.material as usize].is_emissive();
+        if placed_often && !emissive && decoded.triangles.len() >= MIN_INSTANCED_TRIANGLES {
+            let mesh = match self.shared.get(&key) {
+                Some(&m) => m,
+                None => {
+                    let tris = (0..decoded.triangles.len()).map(|k| object_triangle(&decoded, k, 0));
+                    self.desc.meshes.push(tris.collect());
+                    let m = (self.desc.meshes.len() - 1) as u32;
+                    self.shared.insert(key, m);
+                    m
+                }
+            };
+            self.desc.instances.push(MeshInstance {
+                mesh,
+                placement: world,
+                id: self.instances,
+            });
+        } else {
+            self.push_triangles(&decoded, world);
+        }
         Ok(())
     }
 
@@ -905,44 +982,11 @@ impl Loader<'_> {
 
     /// Appends a decoded primitive's triangles to the scene, moved to
     /// world space by `world`.
-    fn push_triangles(&mut self, d: &DecodedPrimitive, world: Mat4) {
-        let (v, tangents, material) = (&d.vertices, &d.tangents, d.material);
-        let linear = Mat3::from_mat4(world);
-        let normal_matrix = linear.inverse().transpose();
-        let flip = linear.determinant() < 0.0;
-        let world_pos: Vec<Vec3> = v.positions.iter().map(|&p| world.transform_point3(p)).collect();
-        let world_n: Option<Vec<Vec3>> = v
-            .normals
-            .as_ref()
-            .map(|ns| ns.iter().map(|&n| (normal_matrix * n).normalize_or_zero()).collect());
-        // Tangents are directions on the surface (transformed as vectors);
-        // a mirroring transform flips the bitangent's handedness.
-        let world_tangent = |t: Vec4| {
-            (linear * t.truncate())
-                .normalize_or_zero()
-                .extend(if flip { -t.w } else { t.w })
-        };
+    fn push_triangles(&mut self, d: &DecodedPrimitive, world: Placement) {
         self.desc.triangles.reserve(d.triangles.len());
-        for (k, &t) in d.triangles.iter().enumerate() {
-            let mut t = t;
-            let mut tangent = tangents.as_ref().map(|ts| ts[k].map(world_tangent));
-            if flip {
-                t.swap(1, 2);
-                if let Some(c) = &mut tangent {
-                    c.swap(1, 2);
-                }
-            }
-            let idx = t.map(|i| i as usize);
-            self.desc.triangles.push(TriangleDesc {
-                positions: idx.map(|i| world_pos[i]),
-                normals: world_n.as_ref().map(|n| idx.map(|i| n[i])),
-                uvs: v.uvs.as_ref().map(|u| idx.map(|i| u[i])),
-                tangents: tangent,
-                uvs1: v.uvs1.as_ref().map(|u| idx.map(|i| u[i])),
-                colors: v.colors.as_ref().map(|c| idx.map(|i| c[i])),
-                material,
-                instance: self.instances,
-            });
+        for k in 0..d.triangles.len() {
+            let t = world.place_triangle(&object_triangle(d, k, self.instances));
+            self.desc.triangles.push(t);
         }
     }
 

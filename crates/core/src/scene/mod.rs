@@ -8,13 +8,14 @@ pub mod default_scene;
 mod environment;
 mod gltf_loader;
 mod light;
+mod placement;
 mod shading;
 mod tangents;
 mod texture;
 mod tri_pack;
 mod wide_bvh;
 
-pub use accel::{Accel, Hit, Triangle};
+pub use accel::{Accel, Hit, NO_INSTANCE, Triangle};
 pub use camera::Camera;
 pub use environment::{
     DEFAULT_ENVIRONMENT, Environment, EnvironmentChoice, EnvironmentError, environment_bytes, light_scene,
@@ -22,6 +23,7 @@ pub use environment::{
 };
 pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
+pub use placement::Placement;
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
 pub use tangents::perturbed_normal;
 pub use texture::{Filter, Texture, WrapMode};
@@ -125,11 +127,27 @@ impl PunctualLight {
     }
 }
 
+/// One placement of a shared mesh ([`SceneDescription::meshes`]).
+#[derive(Clone, Copy, Debug)]
+pub struct MeshInstance {
+    pub mesh: u32,
+    pub placement: Placement,
+    /// The object this copy is ([`TriangleDesc::instance`]; ids are shared
+    /// with the world's triangles).
+    pub id: u32,
+}
+
 /// A scene as plain data: what the loader (or a test) describes.
 #[derive(Clone, Debug, Default)]
 pub struct SceneDescription {
     pub name: String,
+    /// Triangles in world space, each stored as it is.
     pub triangles: Vec<TriangleDesc>,
+    /// Meshes that several nodes place, each stored once in its object
+    /// space (its triangles' `instance` is unused: each placement names
+    /// its object) and placed by `instances`.
+    pub meshes: Vec<Vec<TriangleDesc>>,
+    pub instances: Vec<MeshInstance>,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<PunctualLight>,
@@ -149,16 +167,36 @@ pub struct SceneDescription {
     pub default_environment: bool,
 }
 
+impl SceneDescription {
+    /// Every placed copy of the meshes `pick` chooses copied into
+    /// `triangles` (world space), those meshes emptied.
+    pub fn flatten_meshes(&mut self, pick: impl Fn(&[TriangleDesc]) -> bool) {
+        let picked: Vec<bool> = self.meshes.iter().map(|m| pick(m)).collect();
+        for i in self.instances.iter().filter(|i| picked[i.mesh as usize]) {
+            let mesh = &self.meshes[i.mesh as usize];
+            self.triangles.extend(mesh.iter().map(|t| TriangleDesc {
+                instance: i.id,
+                ..i.placement.place_triangle(t)
+            }));
+        }
+        self.instances.retain(|i| !picked[i.mesh as usize]);
+        for (mesh, _) in self.meshes.iter_mut().zip(&picked).filter(|(_, p)| **p) {
+            *mesh = Vec::new();
+        }
+    }
+
+    /// Every mesh placement copied into `triangles`: the one-level scene
+    /// the instanced one must render like (the tests' oracle).
+    pub fn flatten_instances(&mut self) {
+        self.flatten_meshes(|_| true);
+    }
+}
+
 /// The triangles worth tracing: degenerate and non-finite ones are dropped
-/// (counted, with a warning), unknown materials become material 0. In
+/// (counted in `stats`), unknown materials become material 0. In
 /// place: a second `Vec` of descriptions (~250 B a triangle) would double
 /// them while both live.
-fn valid_triangles(
-    mut triangles: Vec<TriangleDesc>,
-    materials: usize,
-    stats: &mut SceneStats,
-    warnings: &mut Vec<String>,
-) -> Vec<TriangleDesc> {
+fn valid_triangles(mut triangles: Vec<TriangleDesc>, materials: usize, stats: &mut SceneStats) -> Vec<TriangleDesc> {
     let before = triangles.len();
     triangles.retain_mut(|t| {
         let [a, b, c] = t.positions;
@@ -173,12 +211,6 @@ fn valid_triangles(
         true
     });
     stats.dropped_triangles += before - triangles.len();
-    if stats.dropped_triangles > 0 {
-        warnings.push(format!(
-            "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
-            stats.dropped_triangles
-        ));
-    }
     triangles
 }
 
@@ -191,6 +223,7 @@ fn valid_triangles(
 /// lights, hits) is in the moved frame.
 struct Recentred<'a> {
     triangles: &'a mut Vec<TriangleDesc>,
+    instances: &'a mut Vec<MeshInstance>,
     bounds: &'a mut Bounds,
     camera: &'a mut Option<Camera>,
     cameras: &'a mut Vec<(String, Camera)>,
@@ -201,6 +234,9 @@ impl Recentred<'_> {
     fn shift(&mut self, shift: Vec3) {
         for t in self.triangles.iter_mut() {
             t.positions = t.positions.map(|p| p - shift);
+        }
+        for i in self.instances.iter_mut() {
+            i.placement = i.placement.translated(-shift);
         }
         *self.bounds = Bounds {
             min: self.bounds.min - shift,
@@ -234,25 +270,29 @@ struct LoadOrderAttributes {
 }
 
 impl LoadOrderAttributes {
-    fn of(kept: &[TriangleDesc]) -> LoadOrderAttributes {
+    /// The tables of `parts` (the world's triangles, then each shared
+    /// mesh's) as one list, the order [`Accel::build_instanced`] numbers.
+    fn of(parts: &[&[TriangleDesc]]) -> LoadOrderAttributes {
+        let all = || parts.iter().flat_map(|p| p.iter());
         LoadOrderAttributes {
-            normals: kept.iter().map(|t| t.normals).collect(),
-            uvs: kept.iter().map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3])).collect(),
-            materials: kept.iter().map(|t| t.material).collect(),
-            tangents: table(kept, |t| t.tangents, [Vec4::ZERO; 3]),
-            uvs1: table(kept, |t| t.uvs1, [Vec2::ZERO; 3]),
-            colors: table(kept, |t| t.colors, [Vec4::ONE; 3]),
+            normals: all().map(|t| t.normals).collect(),
+            uvs: all().map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3])).collect(),
+            materials: all().map(|t| t.material).collect(),
+            tangents: table(parts, |t| t.tangents, [Vec4::ZERO; 3]),
+            uvs1: table(parts, |t| t.uvs1, [Vec2::ZERO; 3]),
+            colors: table(parts, |t| t.colors, [Vec4::ONE; 3]),
         }
     }
 }
 
 /// Each triangle's `attr`, or nothing when no triangle has it (a scene
 /// pays only for the vertex attributes it uses).
-fn table<T: Copy>(kept: &[TriangleDesc], attr: impl Fn(&TriangleDesc) -> Option<T>, none: T) -> Vec<T> {
-    if kept.iter().all(|t| attr(t).is_none()) {
+fn table<T: Copy>(parts: &[&[TriangleDesc]], attr: impl Fn(&TriangleDesc) -> Option<T>, none: T) -> Vec<T> {
+    let all = || parts.iter().flat_map(|p| p.iter());
+    if all().all(|t| attr(t).is_none()) {
         return Vec::new();
     }
-    kept.iter().map(|t| attr(t).unwrap_or(none)).collect()
+    all().map(|t| attr(t).unwrap_or(none)).collect()
 }
 
 /// A load-order table in BVH slot order (empty stays empty).
@@ -318,11 +358,22 @@ fn named_cameras(cameras: Vec<(String, Camera)>, camera: Camera) -> Vec<(String,
     }
 }
 
-/// The box around `triangles`.
-fn bounds_of(triangles: &[TriangleDesc]) -> Bounds {
-    let mut bounds = Bounds::EMPTY;
-    for p in triangles.iter().flat_map(|t| t.positions) {
-        bounds.grow(p);
+/// The box around `triangles` and the placed meshes (each placement's
+/// box holds its mesh's object-space box).
+fn bounds_of(triangles: &[TriangleDesc], meshes: &[Vec<TriangleDesc>], instances: &[MeshInstance]) -> Bounds {
+    let box_of = |tris: &[TriangleDesc]| {
+        let mut b = Bounds::EMPTY;
+        tris.iter().flat_map(|t| t.positions).for_each(|p| b.grow(p));
+        b
+    };
+    let mut bounds = box_of(triangles);
+    let mesh_boxes: Vec<Bounds> = meshes.iter().map(|m| box_of(m)).collect();
+    for i in instances {
+        let b = mesh_boxes[i.mesh as usize];
+        for k in 0..8 {
+            let corner = Vec3::select(glam::BVec3::new(k & 1 != 0, k & 2 != 0, k & 4 != 0), b.max, b.min);
+            bounds.grow(i.placement.point(corner));
+        }
     }
     bounds
 }
@@ -367,24 +418,39 @@ fn recentring_shift(bounds: &Bounds) -> Vec3 {
     }
 }
 
-/// Bounding spheres of the specular objects: triangles grouped by instance.
-fn specular_object_bounds(tris: &[TriangleDesc], materials: &[Material]) -> Vec<Sphere> {
+/// Bounding spheres of the specular objects: triangles grouped by object
+/// (the world's by [`TriangleDesc::instance`], each mesh placement by its
+/// id).
+fn specular_object_bounds(
+    tris: &[TriangleDesc],
+    meshes: &[Vec<TriangleDesc>],
+    instances: &[MeshInstance],
+    materials: &[Material],
+) -> Vec<Sphere> {
     use std::collections::BTreeMap;
+    let is_specular = |t: &&TriangleDesc| materials[t.material as usize].is_ideal_specular();
+    // (object, world-space corners) of every specular triangle.
     let specular = || {
-        tris.iter()
-            .filter(|t| materials[t.material as usize].is_ideal_specular())
+        let own = tris.iter().filter(is_specular).map(|t| (t.instance, t.positions));
+        let placed = instances.iter().flat_map(|i| {
+            meshes[i.mesh as usize]
+                .iter()
+                .filter(is_specular)
+                .map(move |t| (i.id, t.positions.map(|p| i.placement.point(p))))
+        });
+        own.chain(placed)
     };
     let mut boxes: BTreeMap<u32, Bounds> = BTreeMap::new();
-    for t in specular() {
-        let b = boxes.entry(t.instance).or_insert(Bounds::EMPTY);
-        t.positions.iter().for_each(|&p| b.grow(p));
+    for (id, corners) in specular() {
+        let b = boxes.entry(id).or_insert(Bounds::EMPTY);
+        corners.iter().for_each(|&p| b.grow(p));
     }
     // Centre of the box, radius to the farthest vertex (tight for spheres).
     let mut radii: BTreeMap<u32, f32> = BTreeMap::new();
-    for t in specular() {
-        let c = boxes[&t.instance].center();
-        let r = radii.entry(t.instance).or_insert(0.0);
-        for p in t.positions {
+    for (id, corners) in specular() {
+        let c = boxes[&id].center();
+        let r = radii.entry(id).or_insert(0.0);
+        for p in corners {
             *r = r.max((p - c).length());
         }
     }
@@ -414,7 +480,12 @@ struct TriangleShading {
 /// Summary counts for `photonmap info`.
 #[derive(Clone, Debug, Default)]
 pub struct SceneStats {
+    /// Triangles as placed: each copy of a shared mesh counts.
     pub triangles: usize,
+    /// Placements of shared meshes, and the triangles they place (stored
+    /// once per mesh: `Accel::len` counts what is stored).
+    pub instances: usize,
+    pub instanced_triangles: usize,
     pub dropped_triangles: usize,
     pub emissive_triangles: usize,
     pub specular_triangles: usize,
@@ -472,6 +543,9 @@ pub struct SurfaceHit {
     pub bary: Vec2,
     pub material: u32,
     pub prim: u32,
+    /// The placed copy of a shared mesh the hit is on ([`Accel::placement`]),
+    /// or [`NO_INSTANCE`].
+    pub instance: u32,
     /// Light index when the triangle is emissive.
     pub light: Option<u32>,
     /// Largest vertex coordinate magnitude of the triangle: the scale of
@@ -488,11 +562,24 @@ impl Scene {
 
     /// Builds the BVH and the light sampler. Degenerate triangles (zero area,
     /// non-finite vertices) are dropped and counted in `stats`.
-    pub fn build(desc: SceneDescription) -> Scene {
+    pub fn build(mut desc: SceneDescription) -> Scene {
+        if desc.materials.is_empty() {
+            desc.materials.push(Material::default());
+        }
+        // Lights are sampled on world-space triangles: emissive meshes are
+        // copied per placement.
+        let materials = std::mem::take(&mut desc.materials);
+        desc.flatten_meshes(|m| {
+            m.iter()
+                .any(|t| materials.get(t.material as usize).is_some_and(|m| m.is_emissive()))
+        });
+        desc.materials = materials;
         let SceneDescription {
             name,
             triangles,
-            mut materials,
+            meshes,
+            mut instances,
+            materials,
             textures,
             lights: punctual,
             camera,
@@ -502,18 +589,27 @@ impl Scene {
             environment,
             default_environment,
         } = desc;
-        if materials.is_empty() {
-            materials.push(Material::default());
-        }
         let mut stats = SceneStats::default();
-        let mut kept = valid_triangles(triangles, materials.len(), &mut stats, &mut warnings);
-        let mut bounds = bounds_of(&kept);
+        let mut kept = valid_triangles(triangles, materials.len(), &mut stats);
+        let meshes: Vec<Vec<TriangleDesc>> = meshes
+            .into_iter()
+            .map(|m| valid_triangles(m, materials.len(), &mut stats))
+            .collect();
+        if stats.dropped_triangles > 0 {
+            warnings.push(format!(
+                "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
+                stats.dropped_triangles
+            ));
+        }
+        instances.retain(|i| meshes.get(i.mesh as usize).is_some_and(|m| !m.is_empty()));
+        let mut bounds = bounds_of(&kept, &meshes, &instances);
         let mut camera = camera;
         let mut punctual = punctual;
         let shift = recentring_shift(&bounds);
         if shift != Vec3::ZERO {
             let mut world = Recentred {
                 triangles: &mut kept,
+                instances: &mut instances,
                 bounds: &mut bounds,
                 camera: &mut camera,
                 cameras: &mut cameras,
@@ -524,11 +620,20 @@ impl Scene {
                 "the scene lies far from the origin (centre {shift}); it is rendered moved to the origin"
             ));
         }
-        let specular_bounds = specular_object_bounds(&kept, &materials);
-        let attrs = LoadOrderAttributes::of(&kept);
+        let specular_bounds = specular_object_bounds(&kept, &meshes, &instances, &materials);
+        let parts: Vec<&[TriangleDesc]> = std::iter::once(&kept[..])
+            .chain(meshes.iter().map(|m| &m[..]))
+            .collect();
+        let attrs = LoadOrderAttributes::of(&parts);
         let positions: Vec<[Vec3; 3]> = kept.iter().map(|t| t.positions).collect();
-        drop(kept);
-        let (accel, order) = Accel::build(positions);
+        let mesh_positions: Vec<Vec<[Vec3; 3]>> =
+            meshes.iter().map(|m| m.iter().map(|t| t.positions).collect()).collect();
+        stats.instances = instances.len();
+        stats.instanced_triangles = instances.iter().map(|i| meshes[i.mesh as usize].len()).sum();
+        stats.triangles = kept.len() + stats.instanced_triangles;
+        drop((kept, meshes));
+        let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
+        let (accel, order) = Accel::build_instanced(positions, mesh_positions, &placements);
         let (shading, mut lights) = triangle_shading(&accel, &order, &attrs, &materials, &mut stats);
         let LoadOrderAttributes {
             tangents, uvs1, colors, ..
@@ -537,7 +642,6 @@ impl Scene {
         let uvs1 = in_slot_order(&order, uvs1);
         let colors = in_slot_order(&order, colors);
         add_punctual_lights(&mut lights, punctual, &mut stats);
-        stats.triangles = shading.len();
         let camera = camera.unwrap_or_else(|| Camera::framing(&bounds));
         let environment = environment.filter(|e| !e.is_black());
         if environment.is_some() {
@@ -650,24 +754,35 @@ impl Scene {
     fn surface(&self, _ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
         SurfaceHit {
             t: hit.t,
-            ..self.surface_on(&self.accel.hit_triangle(&hit), hit.prim, hit.b1, hit.b2)
+            ..self.surface_on(&self.accel.hit_triangle(&hit), hit.instance, hit.prim, hit.b1, hit.b2)
         }
     }
 
-    /// Shading data at barycentrics `(b1, b2)` on triangle `prim` (a ray's
-    /// hit, or a point sampled on a light).
+    /// Shading data at barycentrics `(b1, b2)` on triangle `prim` of the
+    /// world's own triangles (a point sampled on a light).
     pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
-        self.surface_on(&self.accel.triangle(prim), prim, b1, b2)
+        self.surface_on(&self.accel.triangle(prim), NO_INSTANCE, prim, b1, b2)
     }
 
-    /// [`Self::surface_at`] on `tri`, triangle `prim`.
-    fn surface_on(&self, tri: &Triangle, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
+    /// [`Self::surface_at`] on `tri` (world space), triangle `prim` of
+    /// placed copy `instance`: the slot's stored normals are in its
+    /// mesh's space, placed here.
+    fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
-        let n_geo = tri.normal();
-        let n_interp = (b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2])
-            .try_normalize()
-            .unwrap_or(n_geo);
+        let mut n_geo = tri.normal();
+        let mut n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
+        if let Some(p) = self.accel.placement(instance) {
+            // The stored winding is the mesh's: a mirror turns it inward.
+            if p.mirrors() {
+                n_geo = -n_geo;
+            }
+            n_interp = p.normal(n_interp);
+            if n_interp.dot(n_geo) < 0.0 {
+                n_interp = -n_interp;
+            }
+        }
+        let n_interp = n_interp.try_normalize().unwrap_or(n_geo);
         let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
         let mut hit = SurfaceHit {
             p: tri.point(b1, b2),
@@ -678,6 +793,7 @@ impl Scene {
             bary: Vec2::new(b1, b2),
             material: s.material,
             prim,
+            instance,
             light: (s.light != u32::MAX).then_some(s.light),
             offset_scale: offset_scale(tri),
         };
@@ -694,7 +810,10 @@ impl Scene {
         let Some(texel) = self.lookup(Some(map), hit, false) else {
             return hit.n_shading;
         };
-        let tangent = interpolate(t, hit.bary);
+        let mut tangent = interpolate(t, hit.bary);
+        if let Some(p) = self.accel.placement(hit.instance) {
+            tangent = p.tangent(tangent);
+        }
         let mapped = perturbed_normal(hit.n_shading, tangent, texel.truncate(), m.normal_scale);
         // A map tilting past the geometric horizon would shade the back of
         // the surface: keep the interpolated normal there.
