@@ -85,6 +85,18 @@ impl Film {
         self.samples_per_pixel += spp;
     }
 
+    /// Row `y` alone, as a film one row high with the same samples.
+    pub fn row(&self, y: u32) -> Film {
+        let w = self.width as usize;
+        let start = y as usize * w;
+        Film {
+            width: self.width,
+            height: 1,
+            sums: self.sums[start..start + w].to_vec(),
+            samples_per_pixel: self.samples_per_pixel,
+        }
+    }
+
     /// The mean image (black before any sample).
     pub fn image(&self) -> Image {
         let n = self.samples_per_pixel.max(1) as f64;
@@ -109,6 +121,9 @@ mod tests {
         assert_eq!(img.pixels[0], Rgb::splat(1.5));
         assert_eq!(img.pixels[1], Rgb::splat(0.75));
         assert_eq!(f.samples_per_pixel(), 4);
+        let row = f.row(0);
+        assert_eq!((row.width, row.height, row.samples_per_pixel()), (2, 1, 4));
+        assert_eq!(row.image(), img);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use crate::command::Command;
 use crate::panels;
 use crate::state::{LoadedScene, Reference, RunStats, ViewerState};
-use crate::view::compose;
+use crate::view::{DisplayImage, compose_shown};
 use crate::worker::{Job, PassUpdate, Worker};
 use eframe::egui::{self, Vec2 as EVec2};
 use photonmap::glam::Vec2;
@@ -35,6 +35,9 @@ pub struct ViewerApp {
     texture: Option<egui::TextureHandle>,
     /// What the texture was composed from; a different key recomposes it.
     composed: Option<TextureKey>,
+    /// When it was composed (new rows of a pass redraw it at most every
+    /// [`ROW_REDRAW`]).
+    composed_at: Instant,
     loading: Option<(PathBuf, Receiver<Result<Scene, LoadError>>)>,
     frame_times: VecDeque<f32>,
     /// Time spent inside `ui` per frame (the UI thread's own work).
@@ -56,6 +59,7 @@ impl ViewerApp {
             worker,
             texture: None,
             composed: None,
+            composed_at: Instant::now(),
             loading: None,
             frame_times: VecDeque::new(),
             ui_times: VecDeque::new(),
@@ -117,11 +121,12 @@ impl ViewerApp {
         self.finish_load(path, result);
     }
 
-    /// The pixels on screen now (also what "Save PNG" writes).
-    pub fn display_pixels(&self) -> Option<Vec<[u8; 4]>> {
+    /// The pixels on screen now and their image size (also what "Save
+    /// PNG" writes).
+    pub fn display_pixels(&self) -> Option<DisplayImage> {
         let r = &self.state.render;
         let radii = r.latest.as_ref().and_then(|p| p.radius_map.as_deref());
-        compose(self.state.view, r.shown(), radii, &self.state.display)
+        compose_shown(self.state.view, r.shown(), &r.acc, &r.rows, radii, &self.state.display)
     }
 
     /// The command line that renders the current view (File → Copy command line).
@@ -281,12 +286,13 @@ impl ViewerApp {
     }
 
     fn save_image(&mut self, path: &Path) {
-        let shown = self.state.render.shown();
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let result = match ext.as_deref() {
             Some("png") => match self.display_pixels() {
-                Some(px) => photonmap::image_io::write_display_png(path, shown.size.0, shown.size.1, &px)
-                    .map_err(|e| e.to_string()),
+                Some(img) => {
+                    let (w, h) = img.size;
+                    photonmap::image_io::write_display_png(path, w, h, &img.pixels).map_err(|e| e.to_string())
+                }
                 None => Err("nothing rendered yet for this view".into()),
             },
             Some("exr") => {
@@ -345,17 +351,27 @@ impl ViewerApp {
         if self.composed.as_ref() == Some(&key) {
             return;
         }
+        let since = self.composed_at.elapsed();
+        if self.composed.as_ref().is_some_and(|k| k.same_but_rows(&key)) && since < ROW_REDRAW {
+            // More rows of the pass in flight: drawn soon, not every frame.
+            ctx.request_repaint_after(ROW_REDRAW - since);
+            return;
+        }
         self.composed = Some(key);
-        let shown = self.state.render.shown();
-        if shown.passes == 0 {
+        self.composed_at = Instant::now();
+        let r = &self.state.render;
+        if r.shown().passes == 0 && r.rows.is_empty() {
             // Keep showing the last image until the new render has one.
             return;
         }
-        let Some(px) = self.display_pixels() else {
+        let Some(DisplayImage {
+            size: (w, h),
+            pixels: px,
+        }) = self.display_pixels()
+        else {
             self.texture = None;
             return;
         };
-        let (w, h) = shown.size;
         let bytes: Vec<u8> = px.iter().flatten().copied().collect();
         let image = egui::ColorImage::from_rgba_unmultiplied([w as usize, h as usize], &bytes);
         let options = egui::TextureOptions::LINEAR;
@@ -425,6 +441,9 @@ impl ViewerApp {
         for u in updates {
             self.receive(u);
         }
+        if let Some(w) = &self.worker {
+            self.state.render.add_rows(w.poll_rows());
+        }
         let mut commands = Vec::new();
         let loading = self.loading.is_some();
         egui::Panel::top("menu").show(ui, |ui| commands.extend(panels::menu::show(ui, &self.state, loading)));
@@ -477,7 +496,13 @@ struct TextureKey {
     passes: u32,
     /// The preview's size: a sharper preview replaces a smaller one.
     preview: Option<(u32, u32)>,
+    /// Rows of the pass in flight drawn.
+    rows: usize,
 }
+
+/// How often new rows of a pass in flight redraw the image at most (a
+/// 1080p image takes tens of milliseconds to compose).
+const ROW_REDRAW: Duration = Duration::from_millis(200);
 
 impl TextureKey {
     fn of(s: &ViewerState) -> TextureKey {
@@ -487,6 +512,18 @@ impl TextureKey {
             generation: s.render.generation,
             passes: s.render.acc.passes,
             preview: s.render.preview.as_ref().map(|p| p.size),
+            rows: s.render.rows.len(),
+        }
+    }
+
+    /// Equal but for the rows drawn.
+    fn same_but_rows(&self, other: &TextureKey) -> bool {
+        TextureKey {
+            rows: 0,
+            ..self.clone()
+        } == TextureKey {
+            rows: 0,
+            ..other.clone()
         }
     }
 }

@@ -6,9 +6,9 @@
 use crate::camera_control::OrbitCamera;
 use crate::settings::{DisplayConfig, RenderConfig};
 use crate::view::View;
-use crate::worker::{PassUpdate, PhotonSample};
+use crate::worker::{PassUpdate, PhotonSample, RowUpdate};
 use photonmap::glam::Vec2;
-use photonmap::integrator::{Accumulation, PhotonCache, PhotonPass, Probe};
+use photonmap::integrator::{Accumulation, PassRow, PhotonCache, PhotonPass, Probe};
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, EnvironmentChoice, default_scene};
 use photonmap::{Image, Method, RenderSettings, Scene};
@@ -111,6 +111,9 @@ pub struct RenderState {
     pub acc: Accumulation,
     /// The low-resolution preview shown until the first pass is in.
     pub preview: Option<Accumulation>,
+    /// Finished rows of the full pass in flight (pass `acc.passes`), drawn
+    /// over the image until the pass arrives whole.
+    pub rows: Vec<PassRow>,
     pub latest: Option<PhotonView>,
     pub stats: RunStats,
     /// (seconds, relMSE) against the reference.
@@ -125,6 +128,7 @@ impl RenderState {
             started: Instant::now(),
             acc: Accumulation::new((1, 1)),
             preview: None,
+            rows: Vec::new(),
             latest: None,
             stats: RunStats::default(),
             convergence: Vec::new(),
@@ -173,6 +177,9 @@ impl RenderState {
             if !self.acc.add(&u.pass.sums, u.pass.spp) {
                 return false;
             }
+            // The pass's rows are in the accumulation now.
+            let next = self.acc.passes;
+            self.rows.retain(|r| r.pass == next);
             let s = &mut self.stats;
             s.passes = self.acc.passes;
             s.last_pass = u.pass.time;
@@ -188,6 +195,21 @@ impl RenderState {
             self.stats.first_image = Some(self.started.elapsed());
         }
         true
+    }
+
+    /// Keeps the rows that belong to the pass in flight of this
+    /// generation; true when some were new.
+    pub fn add_rows(&mut self, rows: Vec<RowUpdate>) -> bool {
+        let before = self.rows.len();
+        let (generation, pass) = (self.generation, self.acc.passes);
+        let size = self.acc.size;
+        self.rows.extend(
+            rows.into_iter()
+                .filter(|r| r.generation == generation && r.row.pass == pass)
+                .filter(|r| r.row.y < size.1 && r.row.sums.len() == size.0 as usize)
+                .map(|r| r.row),
+        );
+        self.rows.len() != before
     }
 
     /// Records the error against `reference` after a pass.
@@ -306,6 +328,55 @@ impl ViewerState {
 mod tests {
     use super::*;
     use photonmap::integrator::ProgressiveRender;
+
+    /// Rows are kept only for the pass in flight of the current render:
+    /// not another generation's, not a pass already in, not a wrong size;
+    /// the pass arriving whole replaces them.
+    #[test]
+    fn rows_belong_to_the_pass_in_flight() {
+        use photonmap::glam::DVec3;
+        use photonmap::integrator::{Pass, PassRow, PassSums};
+        let mut r = RenderState::new();
+        r.restart(7, (3, 2), None);
+        let row = |generation, pass, y, width| RowUpdate {
+            generation,
+            row: PassRow {
+                pass,
+                y,
+                spp: 1,
+                sums: PassSums::Radiance(vec![DVec3::ONE; width]),
+            },
+        };
+        assert!(r.add_rows(vec![
+            row(7, 0, 0, 3),
+            row(6, 0, 1, 3),
+            row(7, 1, 1, 3),
+            row(7, 0, 5, 3),
+            row(7, 0, 1, 2)
+        ]));
+        assert_eq!(r.rows.iter().map(|r| r.y).collect::<Vec<_>>(), vec![0]);
+        assert!(!r.add_rows(vec![row(6, 0, 1, 3)]));
+        let pass = |index| PassUpdate {
+            generation: 7,
+            preview: false,
+            pass: Pass {
+                index,
+                spp: 1,
+                size: (3, 2),
+                sums: PassSums::Radiance(vec![DVec3::ONE; 6]),
+                time: Duration::ZERO,
+                photons: None,
+            },
+            photons: None,
+            radius_map: None,
+            photon_cache: None,
+        };
+        assert!(r.add_rows(vec![row(7, 0, 1, 3)]));
+        assert!(r.apply(pass(0), false));
+        assert!(r.rows.is_empty(), "pass 0's rows are in the accumulation");
+        assert!(!r.add_rows(vec![row(7, 0, 1, 3)]), "late rows of pass 0");
+        assert!(r.add_rows(vec![row(7, 1, 1, 3)]));
+    }
 
     /// Under ptc (the default) the global map exists only while a view
     /// draws it, and then it is traced as pm would trace it.

@@ -4,7 +4,7 @@
 use crate::palette;
 use crate::settings::{DisplayConfig, ToneMap};
 use photonmap::color::linear_to_srgb;
-use photonmap::integrator::{Accumulation, Component};
+use photonmap::integrator::{Accumulation, Component, PassRow};
 use photonmap::{Image, Rgb, luminance};
 
 /// The views a user can pick.
@@ -153,6 +153,66 @@ pub fn radius_range(radii: &[f32]) -> Option<(f32, f32)> {
     Some(it.fold((first, first), |(lo, hi), r| (lo.min(r), hi.max(r))))
 }
 
+/// Display pixels with their image's size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DisplayImage {
+    pub size: (u32, u32),
+    pub pixels: Vec<[u8; 4]>,
+}
+
+/// What is on screen, composed: `shown` (the accumulation `acc`, or the
+/// preview before the first pass) with the finished `rows` of the pass in
+/// flight drawn over it at full size — each row as `acc`'s row with the
+/// row's samples added, exactly what the whole pass will show there.
+/// `None` as [`compose`]. The radius
+/// heat map, which no pass row changes, is drawn as it is.
+pub fn compose_shown(
+    view: View,
+    shown: &Accumulation,
+    acc: &Accumulation,
+    rows: &[PassRow],
+    radii: Option<&[f32]>,
+    d: &DisplayConfig,
+) -> Option<DisplayImage> {
+    let base = compose(view, shown, radii, d);
+    if rows.is_empty() || view == View::RadiusHeat {
+        return base.map(|pixels| DisplayImage {
+            size: shown.size,
+            pixels,
+        });
+    }
+    let (w, h) = acc.size;
+    let mut px = match base {
+        Some(px) => resized(&px, shown.size, acc.size),
+        None => vec![[0, 0, 0, 255]; w as usize * h as usize],
+    };
+    for row in rows {
+        let mut line = acc.row(row.y);
+        if !line.add(&row.sums, row.spp) {
+            continue;
+        }
+        let drawn = compose(view, &line, None, d)?;
+        let start = row.y as usize * w as usize;
+        px[start..start + w as usize].copy_from_slice(&drawn);
+    }
+    Some(DisplayImage {
+        size: acc.size,
+        pixels: px,
+    })
+}
+
+/// `px` (of size `from`) at size `to`, nearest pixel.
+fn resized(px: &[[u8; 4]], from: (u32, u32), to: (u32, u32)) -> Vec<[u8; 4]> {
+    if from == to {
+        return px.to_vec();
+    }
+    let pick = |i: u32, n: u32, m: u32| ((i as u64 * m as u64) / n.max(1) as u64).min(m.max(1) as u64 - 1) as usize;
+    (0..to.1)
+        .flat_map(|y| (0..to.0).map(move |x| (x, y)))
+        .map(|(x, y)| px[pick(y, to.1, from.1) * from.0 as usize + pick(x, to.0, from.0)])
+        .collect()
+}
+
 /// Display pixels (RGBA8, row-major) for `view`. `radii` is the heat map's
 /// input (one value per pixel, 0 = nothing there). `None` when the view's
 /// data is not there yet (the path tracer has no components; no heat map
@@ -247,6 +307,81 @@ mod tests {
         };
         a.add(&PassSums::Components(vec![c; 4]), 1);
         a
+    }
+
+    /// A pass of `w × h` components whose pixel `i` has value `v + i`.
+    fn ramp(w: u32, h: u32, v: f32) -> Vec<Components> {
+        (0..w * h)
+            .map(|i| Components {
+                direct: Rgb::splat(0.01 * (v + i as f32)),
+                caustic: Rgb::splat(0.02 * v),
+                ..Components::default()
+            })
+            .collect()
+    }
+
+    /// A finished row of the pass in flight looks exactly as it will once
+    /// the whole pass is in; the other rows are as before.
+    #[test]
+    fn finished_rows_show_what_the_whole_pass_will() {
+        let d = DisplayConfig::default();
+        let (w, h) = (6, 4);
+        let mut acc = Accumulation::new((w, h));
+        assert!(acc.add(&PassSums::Components(ramp(w, h, 1.0)), 2));
+        let next = ramp(w, h, 7.0);
+        let row = |y: u32| PassRow {
+            pass: 1,
+            y,
+            spp: 2,
+            sums: PassSums::Components(next[(y * w) as usize..((y + 1) * w) as usize].to_vec()),
+        };
+        let mut whole = acc.clone();
+        assert!(whole.add(&PassSums::Components(next.clone()), 2));
+        for view in [View::Beauty, View::Caustic, View::Split, View::FalseColour] {
+            let before = compose(view, &acc, None, &d).unwrap();
+            let after = compose(view, &whole, None, &d).unwrap();
+            let DisplayImage { size, pixels: px } =
+                compose_shown(view, &acc, &acc, &[row(2), row(0)], None, &d).unwrap();
+            assert_eq!(size, (w, h));
+            for y in 0..h as usize {
+                let line = y * w as usize..(y + 1) * w as usize;
+                let want = if y == 0 || y == 2 {
+                    &after[line.clone()]
+                } else {
+                    &before[line.clone()]
+                };
+                assert_eq!(&px[line], want, "{view:?} row {y}");
+            }
+        }
+    }
+
+    /// Before the first pass the preview (smaller) is shown: with rows it
+    /// is drawn at the image's size and the rows over it at theirs.
+    #[test]
+    fn rows_over_a_preview_draw_at_the_image_size() {
+        let d = DisplayConfig::default();
+        let mut preview = Accumulation::new((2, 2));
+        assert!(preview.add(&PassSums::Components(ramp(2, 2, 40.0)), 1));
+        let acc = Accumulation::new((4, 4));
+        let sums = ramp(4, 1, 3.0);
+        let row = PassRow {
+            pass: 0,
+            y: 3,
+            spp: 1,
+            sums: PassSums::Components(sums.clone()),
+        };
+        let DisplayImage { size, pixels: px } = compose_shown(View::Beauty, &preview, &acc, &[row], None, &d).unwrap();
+        assert_eq!(size, (4, 4));
+        let small = compose(View::Beauty, &preview, None, &d).unwrap();
+        assert_eq!(px[0], small[0]);
+        assert_eq!(px[4 + 3], small[1], "nearest preview pixel");
+        assert_eq!(px[2 * 4], small[2]);
+        let mut line = Accumulation::new((4, 1));
+        assert!(line.add(&PassSums::Components(sums), 1));
+        assert_eq!(&px[12..16], &compose(View::Beauty, &line, None, &d).unwrap()[..]);
+        // No rows: the preview as it is.
+        let DisplayImage { size, pixels: px } = compose_shown(View::Beauty, &preview, &acc, &[], None, &d).unwrap();
+        assert_eq!((size, px), ((2, 2), small));
     }
 
     #[test]

@@ -1,6 +1,10 @@
 //! The render worker: a named thread that owns the render and streams its
 //! passes to the UI.
 //!
+//! On big images the finished rows of a full pass also go to the UI as
+//! they are done ([`RowUpdate`], through a shared buffer the UI drains),
+//! so a pass of seconds is drawn row by row instead of all at once.
+//!
 //! The UI sends a [`Job`] for every change (camera, settings, scene, view
 //! mode) tagged with a new generation number; the worker checks the shared
 //! generation once per image row, so a pass in flight stops within a row's
@@ -14,14 +18,14 @@
 //! view changes: moving the camera costs one camera pass before an image is
 //! back, not a photon pass.
 
-use photonmap::integrator::{Pass, PassMaps, PhotonCache, ProgressiveRender, knn_radius_image};
+use photonmap::integrator::{Pass, PassMaps, PassRow, PhotonCache, ProgressiveRender, RowSink, knn_radius_image};
 use photonmap::scene::Camera;
 use photonmap::{RenderSettings, Scene};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// A render to do.
 #[derive(Clone)]
@@ -56,6 +60,26 @@ pub struct PassUpdate {
     /// The render's pass-0 photons (for the command line's radii).
     pub photon_cache: Option<PhotonCache>,
 }
+
+/// A finished row of the full pass in flight.
+pub struct RowUpdate {
+    pub generation: u64,
+    pub row: PassRow,
+}
+
+/// Images from this many pixels up send their passes' rows as they finish:
+/// a photon-mapped pass of 640×480 takes about a second on two cores.
+pub const ROW_STREAM_PIXELS: u64 = 300_000;
+
+/// The UI is woken for new rows at most this often (it redraws the image
+/// each time).
+const ROW_WAKE: Duration = Duration::from_millis(150);
+
+/// Rows waiting for the UI: all of one (generation, pass) — rows of a
+/// finished pass are dropped when the next pass's first row comes (the
+/// pass itself arrives whole through the channel), so a UI that stops
+/// polling holds at most one pass of rows.
+type RowBuffer = Arc<Mutex<Vec<RowUpdate>>>;
 
 enum Command {
     Start(Box<Job>, u64),
@@ -92,6 +116,7 @@ pub struct Worker {
     /// Set while the worker is inside a pass (for tests and the status line).
     busy: Arc<AtomicBool>,
     progress: Arc<PassProgress>,
+    rows: RowBuffer,
     hold: Arc<Hold>,
     handle: Option<JoinHandle<()>>,
 }
@@ -130,12 +155,13 @@ const CHANNEL_DEPTH: usize = 2;
 impl Worker {
     /// Starts the worker thread. `wake` is called after each pass is sent
     /// (the UI passes `ctx.request_repaint`).
-    pub fn spawn(wake: impl Fn() + Send + 'static) -> Worker {
+    pub fn spawn(wake: impl Fn() + Send + Sync + 'static) -> Worker {
         let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
         let (up_tx, up_rx) = std::sync::mpsc::sync_channel(CHANNEL_DEPTH);
         let generation = Arc::new(AtomicU64::new(0));
         let busy = Arc::new(AtomicBool::new(false));
         let progress = Arc::new(PassProgress::default());
+        let rows = RowBuffer::default();
         let hold = Arc::new(Hold::default());
         let state = WorkerState {
             commands: cmd_rx,
@@ -143,8 +169,9 @@ impl Worker {
             generation: generation.clone(),
             busy: busy.clone(),
             progress: progress.clone(),
+            rows: rows.clone(),
             hold: hold.clone(),
-            wake: Box::new(wake),
+            wake: Arc::new(wake),
             photons: None,
             paused: false,
         };
@@ -158,6 +185,7 @@ impl Worker {
             generation,
             busy,
             progress,
+            rows,
             hold,
             handle: Some(handle),
         }
@@ -181,6 +209,11 @@ impl Worker {
             out.push(u);
         }
         out
+    }
+
+    /// Finished rows of the passes in flight, without waiting.
+    pub fn poll_rows(&self) -> Vec<RowUpdate> {
+        std::mem::take(&mut *self.rows.lock().unwrap_or_else(|e| e.into_inner()))
     }
 
     pub fn is_busy(&self) -> bool {
@@ -217,8 +250,9 @@ struct WorkerState {
     generation: Arc<AtomicU64>,
     busy: Arc<AtomicBool>,
     progress: Arc<PassProgress>,
+    rows: RowBuffer,
     hold: Arc<Hold>,
-    wake: Box<dyn Fn() + Send>,
+    wake: Arc<dyn Fn() + Send + Sync>,
     /// Pass 0's photons of the last photon-mapped job.
     photons: Option<PhotonCache>,
     paused: bool,
@@ -311,6 +345,10 @@ impl WorkerState {
             .with_camera(job.camera)
             .retain_first_pass(true)
             .reuse_photons(self.photons.clone());
+        let (w, h) = job.size();
+        if w as u64 * h as u64 >= ROW_STREAM_PIXELS {
+            render = render.on_rows(self.row_sink(g));
+        }
         loop {
             match self.between_passes(!render.budget_left()) {
                 Next::Continue => {}
@@ -349,6 +387,30 @@ impl WorkerState {
                 self.send(update(g, false, p, radius_map, &render));
             }
         }
+    }
+
+    /// Where a pass of generation `g` puts its finished rows (see
+    /// [`RowBuffer`]), waking the UI at most every [`ROW_WAKE`].
+    fn row_sink(&self, g: u64) -> RowSink {
+        let (rows, wake) = (self.rows.clone(), self.wake.clone());
+        let last_wake = Mutex::new(Instant::now());
+        Arc::new(move |row: PassRow| {
+            let mut buffer = rows.lock().unwrap_or_else(|e| e.into_inner());
+            if buffer
+                .first()
+                .is_some_and(|r| (r.generation, r.row.pass) != (g, row.pass))
+            {
+                buffer.clear();
+            }
+            buffer.push(RowUpdate { generation: g, row });
+            drop(buffer);
+            let mut last = last_wake.lock().unwrap_or_else(|e| e.into_inner());
+            if last.elapsed() >= ROW_WAKE {
+                *last = Instant::now();
+                drop(last);
+                wake();
+            }
+        })
     }
 
     /// The pass's stop check, called once per row: it also counts the rows.
@@ -520,6 +582,32 @@ mod tests {
         let g3 = worker.start(j);
         let third = wait_for(&worker, g3, 1);
         assert!(third[0].pass.photons.is_none());
+    }
+
+    /// A big image's full passes send their rows as they finish, all of
+    /// one render and pass at a time; a small image's do not.
+    #[test]
+    fn big_images_stream_their_rows() {
+        let scene = Arc::new(Scene::build(default_scene::description()));
+        let worker = Worker::spawn(|| {});
+        let mut j = job(&scene, (640, 480));
+        j.settings.method = photonmap::Method::PathTracer;
+        j.radius_map = false;
+        let g = worker.start(j);
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let mut rows = Vec::new();
+        while rows.is_empty() {
+            assert!(Instant::now() < deadline, "no rows from the worker");
+            rows = worker.poll_rows();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let (generation, pass) = (rows[0].generation, rows[0].row.pass);
+        assert_eq!(generation, g);
+        assert!(rows.iter().all(|r| (r.generation, r.row.pass) == (g, pass)));
+        assert!(rows.iter().all(|r| r.row.y < 480 && r.row.sums.len() == 640));
+        let small = worker.start(job(&scene, (32, 24)));
+        wait_for(&worker, small, 2);
+        assert!(worker.poll_rows().iter().all(|r| r.generation != small));
     }
 
     #[test]

@@ -178,6 +178,20 @@ impl Accumulation {
         true
     }
 
+    /// Row `y` alone: an accumulation one row high with the same passes
+    /// (a viewer adds a finished row of the pass in flight to it).
+    pub fn row(&self, y: u32) -> Accumulation {
+        Accumulation {
+            size: (self.size.0, 1),
+            beauty: self.beauty.row(y),
+            components: self
+                .components
+                .as_ref()
+                .map(|f| ComponentFilms(std::array::from_fn(|i| f.0[i].row(y)))),
+            passes: self.passes,
+        }
+    }
+
     /// The mean image of a component so far (`None`: the beauty image);
     /// `None` when this render has no such component.
     pub fn image(&self, c: Option<Component>) -> Option<Image> {

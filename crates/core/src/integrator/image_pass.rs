@@ -10,16 +10,23 @@ use rayon::prelude::*;
 use std::ops::{AddAssign, Range};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// A pass's observer of finished rows: `(y, row sums)`, called from the
+/// worker threads as each row is done (in no set order).
+pub(crate) type RowsDone<'a, T> = Option<&'a (dyn Fn(u32, &[T]) + Sync)>;
+
 /// Per-pixel sums of `samples` seen by `camera` at `size`: for each sample,
 /// `radiance(scratch, ray, rng)` with the ray through a jittered point of
 /// the pixel. `None` if `stop()` turned true midway (checked once per row,
-/// so a viewer's restart is felt within a row's time).
+/// so a viewer's restart is felt within a row's time). `rows` sees each
+/// row as it is done (a viewer draws a long pass's rows as they come).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn render_image<T, S>(
     camera: &Camera,
     size: (u32, u32),
     seed: u64,
     samples: Range<u64>,
     stop: &(dyn Fn() -> bool + Sync),
+    rows: RowsDone<T>,
     scratch: impl Fn() -> S + Sync + Send,
     radiance: impl Fn(&mut S, crate::geometry::Ray, &mut Rng) -> T + Sync + Send,
 ) -> Option<Vec<T>>
@@ -44,6 +51,9 @@ where
                     let ray = camera.generate_ray(film, size);
                     *sum += radiance(scratch, ray, &mut rng);
                 }
+            }
+            if let Some(done) = rows {
+                done(y as u32, row);
             }
         });
     (!stopped.load(Ordering::Relaxed)).then_some(sums)

@@ -28,8 +28,8 @@ pub use photon_mapper::{PhotonMapperSettings, render_pm_pass};
 pub use probe::{MapProbe, Probe, ProbedPhoton, knn_radius_image, probe_pixel};
 pub use progressive::radius2_scale;
 pub use progressive_render::{
-    Pass, PassStats, PassSums, PhotonCache, PhotonMapperStats, PhotonPass, ProgressiveRender, RenderControl,
-    RenderOutput, render,
+    Pass, PassRow, PassStats, PassSums, PhotonCache, PhotonMapperStats, PhotonPass, ProgressiveRender, RenderControl,
+    RenderOutput, RowSink, render,
 };
 pub use settings::{
     ALPHA_RANGE, Budget, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, Method, Preset, RenderSettings, SettingsError, time_budget,

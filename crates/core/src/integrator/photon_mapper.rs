@@ -22,7 +22,7 @@
 
 use super::components::Components;
 use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
-use super::image_pass::render_image;
+use super::image_pass::{RowsDone, render_image};
 use super::pass_maps::PassMaps;
 use super::specular_chain::{self, ChainEnd};
 use crate::Rgb;
@@ -315,6 +315,7 @@ pub fn render_pm_pass(
     seed: u64,
     pass: u32,
     stop: &(dyn Fn() -> bool + Sync),
+    rows: RowsDone<Components>,
 ) -> Option<Vec<Components>> {
     let spp = s.spp_per_pass as u64;
     let samples = pass as u64 * spp..(pass as u64 + 1) * spp;
@@ -324,6 +325,7 @@ pub fn render_pm_pass(
         seed ^ 0x0970_0000,
         samples,
         stop,
+        rows,
         Scratch::new,
         |scratch, ray, rng| camera_sample(scene, maps, s, ray, rng, scratch),
     )

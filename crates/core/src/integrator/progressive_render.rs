@@ -10,7 +10,7 @@
 
 use super::components::{Accumulation, ComponentFilms, Components};
 use super::hybrid;
-use super::image_pass::render_image;
+use super::image_pass::{RowsDone, render_image};
 use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
 use super::path_tracer::radiance as path_radiance;
 use super::photon_mapper::{PhotonMapperSettings, Scratch, render_pm_pass};
@@ -25,6 +25,40 @@ use std::time::{Duration, Instant};
 /// Most samples per pixel in one pass of a timed path-traced render: keeps
 /// the pass short enough to stop close to the deadline.
 const MAX_TIMED_PASS_SPP: u64 = 16;
+
+/// A finished row of a full pass still in flight: what a viewer draws
+/// while a long pass runs (a 1080p photon-mapped pass takes seconds).
+#[derive(Clone, Debug)]
+pub struct PassRow {
+    /// The render's pass this row belongs to: the number of full passes
+    /// done before it ([`ProgressiveRender::passes`]).
+    pub pass: u32,
+    pub y: u32,
+    pub spp: u64,
+    /// The row's sums, `width` pixels.
+    pub sums: PassSums,
+}
+
+/// Where [`ProgressiveRender::on_rows`] sends finished rows.
+pub type RowSink = Arc<dyn Fn(PassRow) + Send + Sync>;
+
+/// The row observer of a pass that sends each row to `sink` as pass
+/// `pass` of `spp` samples, its sums made by `wrap`.
+fn row_reporter<T>(
+    sink: RowSink,
+    pass: u32,
+    spp: u64,
+    wrap: impl Fn(&[T]) -> PassSums + Sync,
+) -> impl Fn(u32, &[T]) + Sync {
+    move |y, row| {
+        sink(PassRow {
+            pass,
+            y,
+            spp,
+            sums: wrap(row),
+        })
+    }
+}
 
 /// One pass's per-pixel sums.
 #[derive(Clone, Debug)]
@@ -150,6 +184,7 @@ pub struct ProgressiveRender<'s> {
     samples: u64,
     start: Instant,
     last_pass: Option<(Duration, u64)>,
+    rows: Option<RowSink>,
 }
 
 impl<'s> ProgressiveRender<'s> {
@@ -179,7 +214,15 @@ impl<'s> ProgressiveRender<'s> {
             samples: 0,
             start: Instant::now(),
             last_pass: None,
+            rows: None,
         })
+    }
+
+    /// Sends each finished row of every full pass to `sink` as it is done
+    /// (previews send none).
+    pub fn on_rows(mut self, sink: RowSink) -> Self {
+        self.rows = Some(sink);
+        self
     }
 
     /// Renders through `camera` instead of the scene's (photons and the
@@ -272,7 +315,7 @@ impl<'s> ProgressiveRender<'s> {
         let t = Instant::now();
         let spp = self.next_spp();
         let size = (self.settings.width, self.settings.height);
-        let pass = self.render_pass(self.passes, spp, size, stop)?;
+        let pass = self.render_pass(self.passes, spp, size, stop, true)?;
         self.passes += 1;
         self.samples += spp;
         self.last_pass = Some((t.elapsed(), spp));
@@ -282,22 +325,49 @@ impl<'s> ProgressiveRender<'s> {
     /// The first pass again at another `size` (a quick look before the
     /// first full pass), not counted in the render.
     pub fn preview_pass(&mut self, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
-        self.render_pass(0, 1, size, stop)
+        self.render_pass(0, 1, size, stop, false)
     }
 
     /// Pass `n` of this render (0-based) at `size`: the method's one
     /// entry point.
-    fn render_pass(&mut self, n: u32, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+    /// `report_rows`: finished rows go to the [`Self::on_rows`] sink.
+    fn render_pass(
+        &mut self,
+        n: u32,
+        spp: u64,
+        size: (u32, u32),
+        stop: &(dyn Fn() -> bool + Sync),
+        report_rows: bool,
+    ) -> Option<Pass> {
         let t = Instant::now();
+        let sink = self.rows.clone().filter(|_| report_rows);
         let mut pass = match self.settings.method {
-            Method::PathTracer => self.path_traced_pass(spp, size, stop)?,
-            Method::PhotonMapper | Method::Hybrid => self.photon_mapped_pass(n, size, stop)?,
+            Method::PathTracer => {
+                let rows =
+                    sink.map(|sink| row_reporter(sink, self.passes, spp, |r: &[DVec3]| PassSums::Radiance(r.to_vec())));
+                self.path_traced_pass(spp, size, stop, rows.as_ref().map(|r| r as _))?
+            }
+            Method::PhotonMapper | Method::Hybrid => {
+                let spp = self.settings.photon_mapper.spp_per_pass as u64;
+                let rows = sink.map(|sink| {
+                    row_reporter(sink, self.passes, spp, |r: &[Components]| {
+                        PassSums::Components(r.to_vec())
+                    })
+                });
+                self.photon_mapped_pass(n, size, stop, rows.as_ref().map(|r| r as _))?
+            }
         };
         pass.time = t.elapsed();
         Some(pass)
     }
 
-    fn path_traced_pass(&self, spp: u64, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+    fn path_traced_pass(
+        &self,
+        spp: u64,
+        size: (u32, u32),
+        stop: &(dyn Fn() -> bool + Sync),
+        rows: RowsDone<DVec3>,
+    ) -> Option<Pass> {
         let (scene, pt) = (self.scene, &self.settings.path_tracer);
         let first = self.samples + self.settings.first_pass as u64;
         let samples = first..first + spp;
@@ -307,6 +377,7 @@ impl<'s> ProgressiveRender<'s> {
             self.settings.seed,
             samples,
             stop,
+            rows,
             || (),
             |_, ray, rng| path_radiance(scene, ray, pt, rng).as_dvec3(),
         )?;
@@ -320,7 +391,13 @@ impl<'s> ProgressiveRender<'s> {
         })
     }
 
-    fn photon_mapped_pass(&mut self, n: u32, size: (u32, u32), stop: &(dyn Fn() -> bool + Sync)) -> Option<Pass> {
+    fn photon_mapped_pass(
+        &mut self,
+        n: u32,
+        size: (u32, u32),
+        stop: &(dyn Fn() -> bool + Sync),
+        rows: RowsDone<Components>,
+    ) -> Option<Pass> {
         let t = Instant::now();
         let index = self.settings.first_pass + n;
         let maps = self.pass_maps(index);
@@ -346,11 +423,12 @@ impl<'s> ProgressiveRender<'s> {
                     seed,
                     s.pass_samples(index),
                     stop,
+                    rows,
                     Scratch::new,
                     |scratch, ray, rng| hybrid::radiance(scene, &maps, pt, ray, rng, scratch),
                 )?
             }
-            _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop)?,
+            _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop, rows)?,
         };
         let stats = PassStats {
             photons_global: maps.traced_global,
@@ -604,6 +682,48 @@ mod tests {
             .iter()
             .map(|p| p.to_array().map(f32::to_bits))
             .collect()
+    }
+
+    /// Rows sent while a pass runs are the pass's own rows, each once,
+    /// labelled with the pass; previews send none. Their accumulation row
+    /// by row is the accumulation of the whole pass.
+    #[test]
+    fn finished_rows_are_the_pass_row_by_row() {
+        use std::sync::Mutex;
+        let scene = Scene::build(default_scene::description());
+        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+            let got = Arc::new(Mutex::new(Vec::<PassRow>::new()));
+            let sink = got.clone();
+            let sink: RowSink = Arc::new(move |r| sink.lock().unwrap().push(r));
+            let mut r = ProgressiveRender::new(&scene, small(&scene, method))
+                .unwrap()
+                .on_rows(sink);
+            r.preview_pass((12, 9), &|| false).unwrap();
+            assert!(got.lock().unwrap().is_empty(), "{method:?}: a preview sends no rows");
+            let mut acc = Accumulation::new((24, 18));
+            for pass in 0..2 {
+                let before = acc.clone();
+                let p = r.next_pass(&|| false).unwrap();
+                assert!(acc.add(&p.sums, p.spp));
+                let mut rows = std::mem::take(&mut *got.lock().unwrap());
+                rows.sort_by_key(|r| r.y);
+                assert_eq!(
+                    rows.iter().map(|r| r.y).collect::<Vec<_>>(),
+                    (0..18).collect::<Vec<_>>()
+                );
+                for row in rows {
+                    assert_eq!((row.pass, row.spp), (pass, p.spp), "{method:?}");
+                    let mut one = before.row(row.y);
+                    assert!(one.add(&row.sums, row.spp));
+                    assert_eq!(
+                        bits(&one.beauty),
+                        bits(&acc.row(row.y).beauty),
+                        "{method:?} row {}",
+                        row.y
+                    );
+                }
+            }
+        }
     }
 
     #[test]
