@@ -9,6 +9,29 @@ pub struct Ray {
     pub origin: Vec3,
     pub dir: Vec3,
     pub t_max: f32,
+    /// The pixel footprint the ray carries (camera rays and their mirror
+    /// and glass continuations); none for every other ray.
+    pub cone: Cone,
+}
+
+/// A ray's footprint as a cone, `width + spread·t` wide at distance `t`
+/// (ray cones: Akenine-Möller et al., "Texture Level of Detail Strategies
+/// for Real-Time Ray Tracing", Ray Tracing Gems, 2019, ch. 20). It picks
+/// the mipmap level of a texture lookup. A camera ray's spread is the
+/// angle of a pixel; a mirror or a pane of glass passes the cone on
+/// (curvature ignored); a diffuse or glossy bounce drops it, since the
+/// path's integral, not the lookup, then averages what the lobe sees.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Cone {
+    pub width: f32,
+    pub spread: f32,
+}
+
+impl Cone {
+    /// The width at distance `t`.
+    pub fn width_at(&self, t: f32) -> f32 {
+        self.width + self.spread * t
+    }
 }
 
 impl Ray {
@@ -17,6 +40,7 @@ impl Ray {
             origin,
             dir,
             t_max: f32::INFINITY,
+            cone: Cone::default(),
         }
     }
 

@@ -83,7 +83,12 @@ pub(super) fn continue_path(
         }
         t.beta /= q;
     }
-    Some((at.spawn(wi), (!s.is_delta).then_some((at.hit.p, s.pdf))))
+    let ray = if s.is_delta {
+        at.spawn_specular(wi)
+    } else {
+        at.spawn(wi)
+    };
+    Some((ray, (!s.is_delta).then_some((at.hit.p, s.pdf))))
 }
 
 /// Radiance arriving along `ray`.

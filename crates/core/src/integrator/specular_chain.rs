@@ -68,7 +68,12 @@ pub(crate) fn follow_to_sky(
         }
         let s = at.bsdf.sample(at.wo_l, rng.uniform(), rng.uniform2())?;
         beta *= s.weight / (s.eta * s.eta);
-        ray = at.spawn(at.sp.frame.to_world(s.wi));
+        let wi = at.sp.frame.to_world(s.wi);
+        ray = if s.is_delta {
+            at.spawn_specular(wi)
+        } else {
+            at.spawn(wi)
+        };
     }
     None
 }

@@ -149,6 +149,12 @@ impl UvTransform {
         let [a, b] = self.rows;
         Vec2::new(a[0] * uv.x + a[1] * uv.y + a[2], b[0] * uv.x + b[1] * uv.y + b[2])
     }
+
+    /// How the transform scales areas in UV space (|det| of its linear part).
+    pub fn area_scale(&self) -> f32 {
+        let [a, b] = self.rows;
+        (a[0] * b[1] - a[1] * b[0]).abs()
+    }
 }
 
 /// Material parameters after texture lookup at one point.

@@ -2,7 +2,7 @@
 //! +X to the image right; pixel (0, 0) is the top-left one.
 
 use super::Bounds;
-use crate::geometry::Ray;
+use crate::geometry::{Cone, Ray};
 use glam::{Mat3, Vec2, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,7 +75,15 @@ impl Camera {
         let x = (2.0 * film.x / w - 1.0) * tan_half * aspect;
         let y = (1.0 - 2.0 * film.y / h) * tan_half;
         let dir = (self.world_from_camera * Vec3::new(x, y, -1.0)).normalize();
-        Ray::new(self.position, dir)
+        // A pixel's angle at the image centre.
+        let cone = Cone {
+            width: 0.0,
+            spread: 2.0 * tan_half / h,
+        };
+        Ray {
+            cone,
+            ..Ray::new(self.position, dir)
+        }
     }
 }
 

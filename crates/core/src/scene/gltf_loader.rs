@@ -5,7 +5,7 @@
 
 use super::attributes;
 use super::{
-    Camera, Filter, MeshInstance, Placement, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode,
+    Camera, Filter, MeshInstance, Mipmaps, Placement, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode,
 };
 use crate::Rgb;
 use crate::error::LoadError;
@@ -699,17 +699,20 @@ impl Loader<'_> {
             gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
         };
         let sampler = tex.sampler();
-        Ok(Texture {
-            width: data.width,
-            height: data.height,
-            texels,
-            wrap_s: wrap(sampler.wrap_s()),
-            wrap_t: wrap(sampler.wrap_t()),
-            filter: match sampler.mag_filter() {
-                Some(gltf::texture::MagFilter::Nearest) => Filter::Nearest,
-                _ => Filter::Linear,
-            },
-        })
+        use gltf::texture::MinFilter;
+        let mut texture = Texture::new(data.width, data.height, texels);
+        texture.wrap_s = wrap(sampler.wrap_s());
+        texture.wrap_t = wrap(sampler.wrap_t());
+        texture.filter = match sampler.mag_filter() {
+            Some(gltf::texture::MagFilter::Nearest) => Filter::Nearest,
+            _ => Filter::Linear,
+        };
+        texture.mipmaps = match sampler.min_filter() {
+            Some(MinFilter::Nearest | MinFilter::Linear) => Mipmaps::Off,
+            Some(MinFilter::NearestMipmapNearest | MinFilter::LinearMipmapNearest) => Mipmaps::Nearest,
+            Some(MinFilter::NearestMipmapLinear | MinFilter::LinearMipmapLinear) | None => Mipmaps::Linear,
+        };
+        Ok(texture)
     }
 
     fn default_material(&mut self) -> u32 {

@@ -26,9 +26,10 @@ pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub use placement::Placement;
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
 pub use tangents::perturbed_normal;
-pub use texture::{Filter, Texture, WrapMode};
+pub use texture::{Filter, Mipmaps, Texture, WrapMode};
 
 use crate::Rgb;
+use crate::geometry::Cone;
 use crate::material::{AlphaMode, Bsdf, Material, ShadingParams, TextureRef};
 use glam::{Vec2, Vec3, Vec4};
 
@@ -551,6 +552,12 @@ pub struct SurfaceHit {
     /// Largest vertex coordinate magnitude of the triangle: the scale of
     /// the hit's rounding error, for ray offsets.
     pub offset_scale: f32,
+    /// The arriving ray's cone here (its width at the hit), passed on by
+    /// mirrors and glass; zero for rays without one.
+    pub cone: Cone,
+    /// `(footprint / |cos θ|)² / (2 · triangle area)`: with the texture's
+    /// texel area of the triangle, the lookup's mipmap level (0: none).
+    pub lod_scale: f32,
 }
 
 impl Scene {
@@ -736,8 +743,10 @@ impl Scene {
             return true;
         }
         let bary = Vec2::new(b1, b2);
+        // Coverage at full resolution: a mipmapped mask's averaged alpha
+        // would erode (or grow) the cut-out at a distance.
         let texture_alpha = self
-            .lookup_at(m.base_color_texture, slot, bary, true)
+            .lookup_at(m.base_color_texture, slot, bary, true, 0.0)
             .map_or(1.0, |c| c.w);
         let alpha = m.alpha * texture_alpha * self.vertex_color(slot, bary).w;
         match m.alpha_mode {
@@ -751,10 +760,24 @@ impl Scene {
         }
     }
 
-    fn surface(&self, _ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
+    fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
+        let tri = self.accel.hit_triangle(&hit);
+        let s = self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2);
+        if ray.cone == Cone::default() {
+            return SurfaceHit { t: hit.t, ..s };
+        }
+        let width = ray.cone.width_at(hit.t);
+        let cos = (s.n_geo.dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
+        let footprint = width / cos;
+        let lod_scale = footprint * footprint / (2.0 * tri.area());
         SurfaceHit {
             t: hit.t,
-            ..self.surface_on(&self.accel.hit_triangle(&hit), hit.instance, hit.prim, hit.b1, hit.b2)
+            cone: Cone {
+                width,
+                spread: ray.cone.spread,
+            },
+            lod_scale: if lod_scale.is_finite() { lod_scale } else { 0.0 },
+            ..s
         }
     }
 
@@ -796,6 +819,8 @@ impl Scene {
             instance,
             light: (s.light != u32::MAX).then_some(s.light),
             offset_scale: offset_scale(tri),
+            cone: Cone::default(),
+            lod_scale: 0.0,
         };
         hit.n_shading = self.mapped_normal(&hit);
         hit
@@ -828,21 +853,39 @@ impl Scene {
         &self.materials[hit.material as usize]
     }
 
-    /// Texture `tex` at the hit, in its UV set, after its transform.
+    /// Texture `tex` at the hit, in its UV set, after its transform, at
+    /// the mipmap level of the hit's footprint.
     fn lookup(&self, tex: Option<TextureRef>, hit: &SurfaceHit, srgb: bool) -> Option<glam::Vec4> {
-        self.lookup_at(tex, hit.prim, hit.bary, srgb)
+        self.lookup_at(tex, hit.prim, hit.bary, srgb, hit.lod_scale)
     }
 
-    /// [`Self::lookup`] at barycentrics `bary` of triangle `prim`.
-    fn lookup_at(&self, tex: Option<TextureRef>, prim: u32, bary: Vec2, srgb: bool) -> Option<glam::Vec4> {
+    /// [`Self::lookup`] at barycentrics `bary` of triangle `prim`, with
+    /// [`SurfaceHit::lod_scale`] `lod_scale` (0: full resolution).
+    fn lookup_at(
+        &self,
+        tex: Option<TextureRef>,
+        prim: u32,
+        bary: Vec2,
+        srgb: bool,
+        lod_scale: f32,
+    ) -> Option<glam::Vec4> {
         let t = tex?;
-        let uv = match (t.tex_coord, self.uvs1.get(prim as usize)) {
-            (1, Some(uv1)) => interpolate(uv1, bary),
-            _ => interpolate(&self.shading[prim as usize].uvs, bary),
+        let corners = match (t.tex_coord, self.uvs1.get(prim as usize)) {
+            (1, Some(uv1)) => uv1,
+            _ => &self.shading[prim as usize].uvs,
         };
-        self.textures
-            .get(t.texture)
-            .map(|tx| tx.sample(t.transform.apply(uv), srgb))
+        let uv = t.transform.apply(interpolate(corners, bary));
+        let tx = self.textures.get(t.texture)?;
+        if lod_scale == 0.0 {
+            return Some(tx.sample(uv, srgb));
+        }
+        // The level whose texels are the footprint's size: log2 of the
+        // footprint in texels, √(footprint² · texel area / world area).
+        let [a, b, c] = *corners;
+        let uv_area2 = (b - a).perp_dot(c - a).abs() * t.transform.area_scale();
+        let texels2 = uv_area2 * tx.width as f32 * tx.height as f32;
+        let lod = 0.5 * (lod_scale * texels2).log2();
+        Some(tx.sample_lod(uv, lod, srgb))
     }
 
     /// `COLOR_0` at the hit (white without vertex colours).

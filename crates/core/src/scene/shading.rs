@@ -105,6 +105,15 @@ impl ShadedHit {
         spawn_ray(&self.hit, self.sp.n_geo, dir)
     }
 
+    /// [`Self::spawn`] for a mirror or glass bounce: the ray carries the
+    /// arriving ray's cone on ([`crate::geometry::Cone`]).
+    pub fn spawn_specular(&self, dir: Vec3) -> crate::geometry::Ray {
+        crate::geometry::Ray {
+            cone: self.hit.cone,
+            ..self.spawn(dir)
+        }
+    }
+
     /// `f(wo, wi)` for a world direction `wi`.
     pub fn eval(&self, wi: Vec3) -> crate::Rgb {
         self.bsdf.eval(self.wo_l, self.sp.frame.to_local(wi))

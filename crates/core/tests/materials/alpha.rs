@@ -6,7 +6,7 @@ use photonmap::geometry::Ray;
 use photonmap::glam::{Vec2, Vec3};
 use photonmap::material::{AlphaMode, Material, TextureRef};
 use photonmap::rng::Rng;
-use photonmap::scene::{Filter, SceneDescription, Texture, TriangleDesc, WrapMode};
+use photonmap::scene::{SceneDescription, Texture, TriangleDesc};
 use photonmap::{Rgb, Scene};
 
 /// A unit quad in the plane z = 0 (uv = xy), in front of a large opaque
@@ -50,22 +50,17 @@ fn quad_scene(material: Material, texture: Option<Texture>) -> Scene {
 
 /// A `cells`×`cells` checkerboard whose dark cells have alpha 0.
 fn checker(cells: u32) -> Texture {
-    Texture {
-        width: cells,
-        height: cells,
-        texels: (0..cells * cells)
-            .map(|i| {
-                if (i % cells + i / cells).is_multiple_of(2) {
-                    [200, 200, 200, 255]
-                } else {
-                    [0, 0, 0, 0]
-                }
-            })
-            .collect(),
-        wrap_s: WrapMode::Repeat,
-        wrap_t: WrapMode::Repeat,
-        filter: Filter::Linear,
-    }
+    let texels = (0..cells * cells)
+        .map(|i| {
+            if (i % cells + i / cells).is_multiple_of(2) {
+                [200, 200, 200, 255]
+            } else {
+                [0, 0, 0, 0]
+            }
+        })
+        .collect();
+    // REPEAT, bilinear (`Texture::new`'s defaults).
+    Texture::new(cells, cells, texels)
 }
 
 /// Fractions of rays through random points of the quad (from +z, along −z)

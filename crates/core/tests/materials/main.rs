@@ -4,5 +4,6 @@
 
 mod absorption;
 mod alpha;
+mod mipmaps;
 mod normal_map;
 mod vertex_attributes;

@@ -4,7 +4,7 @@
 use photonmap::geometry::Ray;
 use photonmap::glam::{Vec2, Vec3, Vec4};
 use photonmap::material::{Bsdf, Material, TextureRef, UvTransform};
-use photonmap::scene::{Filter, SceneDescription, Texture, TriangleDesc, WrapMode};
+use photonmap::scene::{SceneDescription, Texture, TriangleDesc, WrapMode};
 use photonmap::{Rgb, Scene};
 
 /// The diffuse albedo at the centre of a unit quad at z = 0 built by `tri`.
@@ -64,14 +64,8 @@ fn vertex_colours_multiply_the_base_colour() {
 fn a_texture_on_the_second_uv_set_reads_it() {
     // Texel 0 black, texel 1 white (linear 1 in sRGB too); UV set 0 points
     // at texel 0 everywhere, set 1 at texel 1.
-    let texture = Texture {
-        width: 2,
-        height: 1,
-        texels: vec![[0, 0, 0, 255], [255, 255, 255, 255]],
-        wrap_s: WrapMode::ClampToEdge,
-        wrap_t: WrapMode::ClampToEdge,
-        filter: Filter::Linear,
-    };
+    let mut texture = Texture::new(2, 1, vec![[0, 0, 0, 255], [255, 255, 255, 255]]);
+    (texture.wrap_s, texture.wrap_t) = (WrapMode::ClampToEdge, WrapMode::ClampToEdge);
     let slot = |tex_coord| TextureRef {
         texture: 0,
         tex_coord,
