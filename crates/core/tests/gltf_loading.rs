@@ -1,7 +1,7 @@
 //! Loader tests: every kit scene loads as its README says; malformed files
 //! give errors that name the file and the problem, never a panic.
 
-use photonmap::scene::{Filter, Light, WrapMode, load_gltf};
+use photonmap::scene::{Filter, Light, Mipmaps, WrapMode, load_gltf};
 use photonmap::{LoadError, Scene};
 use std::path::{Path, PathBuf};
 
@@ -305,7 +305,7 @@ fn samplers_set_each_textures_filter_and_wrap_modes() {
         // MIRRORED_REPEAT = 33648.
         j["samplers"] = serde_json::json!([
             { "magFilter": 9728, "minFilter": 9728, "wrapS": 33071, "wrapT": 33648 },
-            { "magFilter": 9729 },
+            { "magFilter": 9729, "minFilter": 9985 },
             {}
         ]);
         j["textures"] = serde_json::json!([
@@ -330,6 +330,10 @@ fn samplers_set_each_textures_filter_and_wrap_modes() {
             linear_repeat
         ]
     );
+    // minFilter: NEAREST → no mipmaps, LINEAR_MIPMAP_NEAREST → the
+    // nearest level, absent → trilinear.
+    let mips: Vec<_> = desc.textures.iter().map(|t| t.mipmaps).collect();
+    assert_eq!(mips, [Mipmaps::Off, Mipmaps::Nearest, Mipmaps::Linear, Mipmaps::Linear]);
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use crate::command::Command;
 use crate::panels;
 use crate::state::{LoadedScene, Reference, RunStats, ViewerState};
-use crate::view::{DisplayImage, compose_shown};
+use crate::view::{DisplayImage, View, compose_shown, draw_rows};
 use crate::worker::{Job, PassUpdate, Worker};
 use eframe::egui::{self, Vec2 as EVec2};
 use photonmap::glam::Vec2;
@@ -38,6 +38,9 @@ pub struct ViewerApp {
     /// When it was composed (new rows of a pass redraw it at most every
     /// [`ROW_REDRAW`]).
     composed_at: Instant,
+    /// The pixels last uploaded: new rows of a pass are drawn into them
+    /// (a 1080p image is not composed again for each batch of rows).
+    shown_image: Option<DisplayImage>,
     loading: Option<(PathBuf, Receiver<Result<Scene, LoadError>>)>,
     frame_times: VecDeque<f32>,
     /// Time spent inside `ui` per frame (the UI thread's own work).
@@ -60,6 +63,7 @@ impl ViewerApp {
             texture: None,
             composed: None,
             composed_at: Instant::now(),
+            shown_image: None,
             loading: None,
             frame_times: VecDeque::new(),
             ui_times: VecDeque::new(),
@@ -357,28 +361,36 @@ impl ViewerApp {
             ctx.request_repaint_after(ROW_REDRAW - since);
             return;
         }
-        self.composed = Some(key);
+        let previous = self.composed.replace(key.clone());
         self.composed_at = Instant::now();
         let r = &self.state.render;
         if r.shown().passes == 0 && r.rows.is_empty() {
             // Keep showing the last image until the new render has one.
             return;
         }
-        let Some(DisplayImage {
-            size: (w, h),
-            pixels: px,
-        }) = self.display_pixels()
-        else {
+        // Only rows came since the last redraw: draw those alone.
+        let more_rows = previous.filter(|p| p.same_but_rows(&key) && p.rows < key.rows);
+        let last = self.shown_image.take();
+        let image = match (more_rows, last) {
+            (Some(p), Some(mut img)) if key.view != View::RadiusHeat => {
+                let (view, d) = (self.state.view, &self.state.display);
+                draw_rows(view, &r.acc, &r.rows[p.rows..], d, &mut img).map(|()| img)
+            }
+            _ => None,
+        };
+        let Some(image) = image.or_else(|| self.display_pixels()) else {
             self.texture = None;
             return;
         };
-        let bytes: Vec<u8> = px.iter().flatten().copied().collect();
-        let image = egui::ColorImage::from_rgba_unmultiplied([w as usize, h as usize], &bytes);
+        let (w, h) = image.size;
+        let bytes: Vec<u8> = image.pixels.iter().flatten().copied().collect();
+        let color = egui::ColorImage::from_rgba_unmultiplied([w as usize, h as usize], &bytes);
         let options = egui::TextureOptions::LINEAR;
         match &mut self.texture {
-            Some(t) => t.set(image, options),
-            None => self.texture = Some(ctx.load_texture("render", image, options)),
+            Some(t) => t.set(color, options),
+            None => self.texture = Some(ctx.load_texture("render", color, options)),
         }
+        self.shown_image = Some(image);
     }
 
     fn record_frame_time(&mut self) {

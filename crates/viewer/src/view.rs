@@ -182,23 +182,43 @@ pub fn compose_shown(
         });
     }
     let (w, h) = acc.size;
-    let mut px = match base {
-        Some(px) => resized(&px, shown.size, acc.size),
-        None => vec![[0, 0, 0, 255]; w as usize * h as usize],
+    let mut img = DisplayImage {
+        size: acc.size,
+        pixels: match base {
+            Some(px) => resized(&px, shown.size, acc.size),
+            None => vec![[0, 0, 0, 255]; w as usize * h as usize],
+        },
     };
+    draw_rows(view, acc, rows, d, &mut img)?;
+    Some(img)
+}
+
+/// Draws finished `rows` of the pass in flight into `img` (composed at
+/// `acc`'s size), each as `acc`'s row with the row's samples added: what
+/// [`compose_shown`] does after its base image, and what a viewer does
+/// alone for the rows that came since its last redraw. `None` when the
+/// view cannot show them (a component the method does not have).
+pub fn draw_rows(
+    view: View,
+    acc: &Accumulation,
+    rows: &[PassRow],
+    d: &DisplayConfig,
+    img: &mut DisplayImage,
+) -> Option<()> {
+    let w = acc.size.0 as usize;
+    if img.size != acc.size {
+        return None;
+    }
     for row in rows {
         let mut line = acc.row(row.y);
         if !line.add(&row.sums, row.spp) {
             continue;
         }
         let drawn = compose(view, &line, None, d)?;
-        let start = row.y as usize * w as usize;
-        px[start..start + w as usize].copy_from_slice(&drawn);
+        let start = row.y as usize * w;
+        img.pixels[start..start + w].copy_from_slice(&drawn);
     }
-    Some(DisplayImage {
-        size: acc.size,
-        pixels: px,
-    })
+    Some(())
 }
 
 /// `px` (of size `from`) at size `to`, nearest pixel.
@@ -352,6 +372,10 @@ mod tests {
                 };
                 assert_eq!(&px[line], want, "{view:?} row {y}");
             }
+            // The viewer's redraw: the rows since last time drawn alone.
+            let mut img = compose_shown(view, &acc, &acc, &[row(2)], None, &d).unwrap();
+            draw_rows(view, &acc, &[row(0)], &d, &mut img).unwrap();
+            assert_eq!(img.pixels, px, "{view:?}: two batches");
         }
     }
 

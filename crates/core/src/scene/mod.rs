@@ -762,23 +762,20 @@ impl Scene {
 
     fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
         let tri = self.accel.hit_triangle(&hit);
-        let s = self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2);
-        if ray.cone == Cone::default() {
-            return SurfaceHit { t: hit.t, ..s };
-        }
-        let width = ray.cone.width_at(hit.t);
-        let cos = (s.n_geo.dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
-        let footprint = width / cos;
-        let lod_scale = footprint * footprint / (2.0 * tri.area());
-        SurfaceHit {
-            t: hit.t,
-            cone: Cone {
+        let mut s = self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2);
+        s.t = hit.t;
+        if ray.cone != Cone::default() {
+            let width = ray.cone.width_at(hit.t);
+            let cos = (s.n_geo.dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
+            let footprint = width / cos;
+            let lod_scale = footprint * footprint / (2.0 * tri.area());
+            s.cone = Cone {
                 width,
                 spread: ray.cone.spread,
-            },
-            lod_scale: if lod_scale.is_finite() { lod_scale } else { 0.0 },
-            ..s
+            };
+            s.lod_scale = if lod_scale.is_finite() { lod_scale } else { 0.0 };
         }
+        s
     }
 
     /// Shading data at barycentrics `(b1, b2)` on triangle `prim` of the
@@ -853,10 +850,17 @@ impl Scene {
         &self.materials[hit.material as usize]
     }
 
-    /// Texture `tex` at the hit, in its UV set, after its transform, at
-    /// the mipmap level of the hit's footprint.
+    /// Texture `tex` at the hit, in its UV set, after its transform.
+    /// Colour (`srgb`: base colour, emission) is read at the mipmap level
+    /// of the hit's footprint: it enters the pixel linearly, so its
+    /// average over the footprint is what the pixel's samples would
+    /// average to. Data (normal, metallic-roughness maps) is read at full
+    /// resolution: shading is not linear in it — an averaged normal map
+    /// shades flat and bright (4 % too bright on the scale scene against
+    /// the supersampled image; Toksvig or LEAN mapping would be needed).
     fn lookup(&self, tex: Option<TextureRef>, hit: &SurfaceHit, srgb: bool) -> Option<glam::Vec4> {
-        self.lookup_at(tex, hit.prim, hit.bary, srgb, hit.lod_scale)
+        let lod_scale = if srgb { hit.lod_scale } else { 0.0 };
+        self.lookup_at(tex, hit.prim, hit.bary, srgb, lod_scale)
     }
 
     /// [`Self::lookup`] at barycentrics `bary` of triangle `prim`, with
