@@ -13,6 +13,7 @@ use glam::{Vec3, Vec3A};
 use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder::build_bvh2_from_tris};
 use std::time::Duration;
 
+use super::Bounds;
 use super::placement::Placement;
 use super::tri_pack::{LANES, TriPack, lanes};
 use super::wide_bvh::{BoxRay, LeafTest, MAX_LEAF, WideBvh};
@@ -177,25 +178,14 @@ fn obvhs_triangles(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> Vec<obvhs:
         .collect()
 }
 
-/// The world box of `mesh`'s object-space box placed by `p` (its eight
-/// corners: a box that holds the placed mesh).
+/// The world box of `mesh`'s object-space box placed by `p`.
 fn placed_box(mesh: &[obvhs::triangle::Triangle], p: &Placement) -> Aabb {
-    let (lo, hi) = mesh
-        .iter()
+    let mut b = Bounds::EMPTY;
+    mesh.iter()
         .flat_map(|t| [t.v0, t.v1, t.v2])
-        .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    let mut b = Aabb::INVALID;
-    for k in 0..8 {
-        let c = Vec3::new(
-            if k & 1 == 0 { lo.x } else { hi.x },
-            if k & 2 == 0 { lo.y } else { hi.y },
-            if k & 4 == 0 { lo.z } else { hi.z },
-        );
-        b.extend(p.point(c).into());
-    }
-    b
+        .for_each(|v| b.grow(v.into()));
+    let placed = b.placed(p);
+    Aabb::new(placed.min.into(), placed.max.into())
 }
 
 impl Accel {

@@ -38,6 +38,7 @@ const MAX_NODE_DEPTH: usize = 256;
 /// (`SceneDescription::meshes`) from this many triangles up; smaller ones
 /// are copied per node: a copy then costs less than a placement (about 170
 /// bytes of transform and tree) and traces faster than a second level.
+/// (`Scene::build` copies emissive ones per placement.)
 pub const MIN_INSTANCED_TRIANGLES: usize = 64;
 
 /// Loads a glTF or GLB file.
@@ -840,8 +841,7 @@ impl Loader<'_> {
 
     /// One primitive placed by `world`: its triangles copied into world
     /// space, or a placement of the primitive stored once when several
-    /// nodes place it (see [`MIN_INSTANCED_TRIANGLES`]; emissive ones are
-    /// always copied: lights are sampled on world-space triangles).
+    /// nodes place it (see [`MIN_INSTANCED_TRIANGLES`]).
     fn primitive(
         &mut self,
         prim: &gltf::Primitive,
@@ -862,8 +862,7 @@ impl Loader<'_> {
         };
         self.instances += 1;
         let placed_often = self.uses.get(&mesh).is_some_and(|&n| n >= 2);
-        let emissive = self.desc.materials[decoded.material as usize].is_emissive();
-        if placed_often && !emissive && decoded.triangles.len() >= MIN_INSTANCED_TRIANGLES {
+        if placed_often && decoded.triangles.len() >= MIN_INSTANCED_TRIANGLES {
             let mesh = match self.shared.get(&key) {
                 Some(&m) => m,
                 None => {

@@ -67,6 +67,16 @@ impl Bounds {
         }
     }
 
+    /// A box that holds this one placed by `p`: its eight corners placed.
+    pub fn placed(&self, p: &Placement) -> Bounds {
+        let mut out = Bounds::EMPTY;
+        for k in 0..8 {
+            let corner = Vec3::select(glam::BVec3::new(k & 1 != 0, k & 2 != 0, k & 4 != 0), self.max, self.min);
+            out.grow(p.point(corner));
+        }
+        out
+    }
+
     /// Radius of the bounding sphere about `center()`.
     pub fn radius(&self) -> f32 {
         0.5 * self.diagonal().length()
@@ -370,11 +380,9 @@ fn bounds_of(triangles: &[TriangleDesc], meshes: &[Vec<TriangleDesc>], instances
     let mut bounds = box_of(triangles);
     let mesh_boxes: Vec<Bounds> = meshes.iter().map(|m| box_of(m)).collect();
     for i in instances {
-        let b = mesh_boxes[i.mesh as usize];
-        for k in 0..8 {
-            let corner = Vec3::select(glam::BVec3::new(k & 1 != 0, k & 2 != 0, k & 4 != 0), b.max, b.min);
-            bounds.grow(i.placement.point(corner));
-        }
+        let b = mesh_boxes[i.mesh as usize].placed(&i.placement);
+        bounds.grow(b.min);
+        bounds.grow(b.max);
     }
     bounds
 }
@@ -574,13 +582,9 @@ impl Scene {
             desc.materials.push(Material::default());
         }
         // Lights are sampled on world-space triangles: emissive meshes are
-        // copied per placement.
-        let materials = std::mem::take(&mut desc.materials);
-        desc.flatten_meshes(|m| {
-            m.iter()
-                .any(|t| materials.get(t.material as usize).is_some_and(|m| m.is_emissive()))
-        });
-        desc.materials = materials;
+        // copied per placement (the one place this rule lives).
+        let emissive: Vec<bool> = desc.materials.iter().map(Material::is_emissive).collect();
+        desc.flatten_meshes(|m| m.iter().any(|t| emissive.get(t.material as usize) == Some(&true)));
         let SceneDescription {
             name,
             triangles,
@@ -764,7 +768,8 @@ impl Scene {
         let tri = self.accel.hit_triangle(&hit);
         let mut s = self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2);
         s.t = hit.t;
-        if ray.cone != Cone::default() {
+        // Only texture lookups read the footprint.
+        if ray.cone != Cone::default() && !self.textures.is_empty() {
             let width = ray.cone.width_at(hit.t);
             let cos = (s.n_geo.dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
             let footprint = width / cos;

@@ -180,11 +180,6 @@ impl Texture {
         if k == 0 { &self.base } else { &self.mips(srgb)[k - 1] }
     }
 
-    /// The number of levels, the image included.
-    fn level_count(&self) -> usize {
-        1 + (32 - self.width.max(self.height).max(1).leading_zeros() - 1) as usize
-    }
-
     fn texel(&self, level: &Level, x: i64, y: i64, srgb: bool) -> Vec4 {
         let x = wrap(x, level.width, self.wrap_s);
         let y = wrap(y, level.height, self.wrap_t);
@@ -210,10 +205,12 @@ impl Texture {
             return Vec4::ONE;
         }
         let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
-        let top = (self.level_count() - 1) as f32;
-        let lod = if lod > 0.0 { lod.min(top) } else { 0.0 };
+        if lod.is_nan() || lod <= 0.0 || self.mipmaps == Mipmaps::Off {
+            return self.sample_level(0, uv, srgb);
+        }
+        // The last level is 1×1.
+        let lod = lod.min(self.mips(srgb).len() as f32);
         match self.mipmaps {
-            _ if lod == 0.0 => self.sample_level(0, uv, srgb),
             Mipmaps::Off => self.sample_level(0, uv, srgb),
             Mipmaps::Nearest => self.sample_level(lod.round() as usize, uv, srgb),
             Mipmaps::Linear => {
@@ -325,7 +322,7 @@ mod tests {
             filter: Filter::Nearest,
             ..Texture::new(4, 4, texels)
         };
-        let sizes: Vec<_> = (0..t.level_count())
+        let sizes: Vec<_> = (0..=t.mips(false).len())
             .map(|k| t.level(k, false))
             .map(|l| (l.width, l.height))
             .collect();
@@ -358,6 +355,6 @@ mod tests {
         // Odd sizes: 3×1 → 1×1, the mean of all three.
         let odd = Texture::new(3, 1, vec![[0, 0, 0, 0], [30, 0, 0, 0], [60, 0, 0, 0]]);
         assert_eq!(odd.level(1, false).texels, vec![[30, 0, 0, 0]]);
-        assert_eq!(odd.level_count(), 2);
+        assert_eq!(1 + odd.mips(false).len(), 2);
     }
 }
