@@ -89,8 +89,10 @@ pub fn encode_rgbe(c: Rgb) -> [u8; 4] {
     if !(v.is_finite() && v > 1e-32) {
         return [0; 4];
     }
-    let e = v.log2().floor() as i32 + 1; // v < 2^e
-    let scale = 256.0 * (-e as f32).exp2();
+    // v < 2^e, from the exponent bits (`log2` and `exp2` made this the
+    // costliest part of storing a photon).
+    let e = ((v.to_bits() >> 23) & 0xff) as i32 - 126;
+    let scale = pow2i(8 - e);
     let m = |x: f32| (x * scale).min(255.0) as u8;
     [m(c.x), m(c.y), m(c.z), (e + 128).clamp(0, 255) as u8]
 }
@@ -99,7 +101,7 @@ pub fn decode_rgbe(v: [u8; 4]) -> Rgb {
     if v[3] == 0 {
         return Rgb::ZERO;
     }
-    let f = ((v[3] as i32 - 128 - 8) as f32).exp2();
+    let f = pow2i(v[3] as i32 - 128 - 8);
     Rgb::new(
         (v[0] as f32 + 0.5) * f,
         (v[1] as f32 + 0.5) * f,
@@ -131,14 +133,74 @@ pub fn decode_density(v: [u8; 2]) -> f32 {
     }
 }
 
-/// Quantises a unit direction to (θ, φ) bytes.
+/// `2^k` exactly, from the bits (`f32::exp2` of an integer goes through
+/// `ldexpf`: 9 % of a photon estimate's instructions decoding fluxes).
+#[inline]
+fn pow2i(k: i32) -> f32 {
+    if k > 127 {
+        f32::INFINITY
+    } else if k >= -126 {
+        f32::from_bits(((k + 127) as u32) << 23)
+    } else if k >= -149 {
+        f32::from_bits(1 << (k + 149))
+    } else {
+        0.0
+    }
+}
+
+/// Quantises a unit direction to (θ, φ) bytes: byte `t` is θ's 256th of
+/// [0, π], byte `p` is φ's 256th of [−π, π) (from −π). The bins are found
+/// by binary search against their edges' cosines and edge directions
+/// rather than through `acos` and `atan2`, which made encoding half the
+/// cost of storing a photon; `encode_direction_trig` (a test) is the definition
+/// (the two differ only within float rounding of a bin edge; tested).
 pub fn encode_direction(d: Vec3) -> [u8; 2] {
+    let d = d.try_normalize().unwrap_or(Vec3::Z);
+    let edges = encode_lut();
+    // θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
+    let t = edges.cos_theta.partition_point(|&c| d.z <= c);
+    // φ + π by half-turns: the upper half (y ≥ 0) is bins 128..=255, the
+    // lower half, turned by π onto the upper, is bins 0..=127. Within a
+    // half, φ ≥ kπ/128 ⟺ the edge direction k is clockwise of (x, y).
+    if d.y == 0.0 {
+        // On the x axis `atan2` gives ±0 (bin 128) or ±π (bin 0: −π, or
+        // +π wrapped around).
+        return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
+    }
+    let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
+    let q = edges.phi.partition_point(|&(c, s)| c * y - s * x >= 0.0);
+    [t as u8, (base + q) as u8]
+}
+
+/// The definition [`encode_direction`] computes: θ and φ through `acos`
+/// and `atan2` (the test oracle).
+#[cfg(test)]
+fn encode_direction_trig(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
     let theta = d.z.clamp(-1.0, 1.0).acos();
     let phi = d.y.atan2(d.x) + PI;
     let t = ((theta / PI) * 256.0).min(255.0) as u8;
     let p = ((phi / (2.0 * PI)) * 256.0) as u32 % 256;
     [t, p as u8]
+}
+
+/// Bin edges for [`encode_direction`].
+struct EncodeLut {
+    /// `cos(kπ/256)` for k = 1..=255 (decreasing).
+    cos_theta: [f32; 255],
+    /// `(cos, sin)` of `kπ/128` for k = 1..=127.
+    phi: [(f32, f32); 127],
+}
+
+fn encode_lut() -> &'static EncodeLut {
+    static LUT: OnceLock<EncodeLut> = OnceLock::new();
+    LUT.get_or_init(|| EncodeLut {
+        cos_theta: std::array::from_fn(|i| ((i + 1) as f32 / 256.0 * PI).cos()),
+        phi: std::array::from_fn(|i| {
+            let a = (i + 1) as f32 / 128.0 * PI;
+            (a.cos(), a.sin())
+        }),
+    })
 }
 
 struct DirectionLut {
@@ -211,6 +273,44 @@ mod tests {
         }
         assert_eq!(decode_rgbe(encode_rgbe(Rgb::ZERO)), Rgb::ZERO);
         assert_eq!(decode_rgbe(encode_rgbe(Rgb::splat(f32::NAN))), Rgb::ZERO);
+    }
+
+    /// The search finds the bins `acos`/`atan2` define, but for
+    /// directions within float rounding of a bin edge (one bin off).
+    #[test]
+    fn direction_bins_are_the_trigonometric_definitions() {
+        let mut rng = Rng::for_key(9, 0, 0);
+        let mut differ = 0;
+        let n = 200_000;
+        for i in 0..n {
+            let d = match i {
+                0 => Vec3::X,
+                1 => -Vec3::X,
+                2 => Vec3::Y,
+                3 => -Vec3::Y,
+                4 => Vec3::Z,
+                5 => -Vec3::Z,
+                _ => crate::sampling::uniform_sphere(rng.uniform2()),
+            };
+            let (a, b) = (encode_direction(d), encode_direction_trig(d));
+            if a != b {
+                differ += 1;
+                let off = |x: u8, y: u8| {
+                    (x as i32 - y as i32)
+                        .rem_euclid(256)
+                        .min((y as i32 - x as i32).rem_euclid(256))
+                };
+                assert!(off(a[0], b[0]) <= 1 && off(a[1], b[1]) <= 1, "{d}: {a:?} vs {b:?}");
+            }
+        }
+        assert!(differ * 1000 < n, "{differ} of {n} differ");
+    }
+
+    #[test]
+    fn powers_of_two_are_exact() {
+        for k in -160..=130 {
+            assert_eq!(pow2i(k), (k as f32).exp2(), "2^{k}");
+        }
     }
 
     #[test]

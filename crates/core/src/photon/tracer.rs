@@ -233,7 +233,7 @@ impl EmitFrom<'_> {
         let b = uniform_triangle(rng.uniform2());
         let x = scene.accel.point(prim, b.x, b.y);
         let n = scene.accel.geometric_normal(prim);
-        let emitted = scene.emitted(&scene.surface_at(prim, b.x, b.y), n).max(Rgb::ZERO);
+        let emitted = scene.emitted_at(prim, b.x, b.y).max(Rgb::ZERO);
         let le = if emitted.max_element() > 0.0 { emitted } else { le };
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
         let (dir, pdf_dir) = match self.cones(x) {

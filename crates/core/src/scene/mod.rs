@@ -923,6 +923,22 @@ impl Scene {
         m.bsdf(params)
     }
 
+    /// Radiance emitted at barycentrics `(b1, b2)` of the world's triangle
+    /// `prim` from its front face (a point sampled on a light). Only an
+    /// emissive texture needs the point's surface attributes: without one
+    /// the material's emission is the answer, and photon emission (once
+    /// per photon path) skips building a [`SurfaceHit`].
+    pub fn emitted_at(&self, prim: u32, b1: f32, b2: f32) -> Rgb {
+        let m = &self.materials[self.shading[prim as usize].material as usize];
+        if m.emissive_texture.is_some() {
+            self.emitted(&self.surface_at(prim, b1, b2), self.accel.geometric_normal(prim))
+        } else if m.is_emissive() {
+            m.emission
+        } else {
+            Rgb::ZERO
+        }
+    }
+
     /// Radiance emitted from a hit towards `wo` (front face only).
     pub fn emitted(&self, hit: &SurfaceHit, wo: Vec3) -> Rgb {
         let m = self.material(hit);
