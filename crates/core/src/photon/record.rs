@@ -156,10 +156,10 @@ fn pow2i(k: i32) -> f32 {
 /// (the two differ only within float rounding of a bin edge; tested).
 pub fn encode_direction(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
-    let edges = encode_lut();
+    let l = lut();
     // θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
-    let t = edges.cos_theta.partition_point(|&c| d.z <= c);
-    // φ + π by half-turns: the upper half (y ≥ 0) is bins 128..=255, the
+    let t = l.theta_edges.partition_point(|&c| d.z <= c);
+    // φ + π by half-turns: the upper half (y > 0) is bins 128..=255, the
     // lower half, turned by π onto the upper, is bins 0..=127. Within a
     // half, φ ≥ kπ/128 ⟺ the edge direction k is clockwise of (x, y).
     if d.y == 0.0 {
@@ -168,7 +168,7 @@ pub fn encode_direction(d: Vec3) -> [u8; 2] {
         return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
     }
     let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
-    let q = edges.phi.partition_point(|&(c, s)| c * y - s * x >= 0.0);
+    let q = l.phi_edges.partition_point(|&(c, s)| c * y - s * x >= 0.0);
     [t as u8, (base + q) as u8]
 }
 
@@ -184,30 +184,17 @@ fn encode_direction_trig(d: Vec3) -> [u8; 2] {
     [t, p as u8]
 }
 
-/// Bin edges for [`encode_direction`].
-struct EncodeLut {
-    /// `cos(kπ/256)` for k = 1..=255 (decreasing).
-    cos_theta: [f32; 255],
-    /// `(cos, sin)` of `kπ/128` for k = 1..=127.
-    phi: [(f32, f32); 127],
-}
-
-fn encode_lut() -> &'static EncodeLut {
-    static LUT: OnceLock<EncodeLut> = OnceLock::new();
-    LUT.get_or_init(|| EncodeLut {
-        cos_theta: std::array::from_fn(|i| ((i + 1) as f32 / 256.0 * PI).cos()),
-        phi: std::array::from_fn(|i| {
-            let a = (i + 1) as f32 / 128.0 * PI;
-            (a.cos(), a.sin())
-        }),
-    })
-}
-
+/// The (θ, φ) bins' tables: their centres for [`decode_direction`], their
+/// edges for [`encode_direction`].
 struct DirectionLut {
     sin_theta: [f32; 256],
     cos_theta: [f32; 256],
     cos_phi: [f32; 256],
     sin_phi: [f32; 256],
+    /// `cos(kπ/256)` for k = 1..=255 (decreasing).
+    theta_edges: [f32; 255],
+    /// `(cos, sin)` of `kπ/128` for k = 1..=127.
+    phi_edges: [(f32, f32); 127],
 }
 
 fn lut() -> &'static DirectionLut {
@@ -220,6 +207,11 @@ fn lut() -> &'static DirectionLut {
             cos_theta: std::array::from_fn(|i| theta(i).cos()),
             cos_phi: std::array::from_fn(|i| phi(i).cos()),
             sin_phi: std::array::from_fn(|i| phi(i).sin()),
+            theta_edges: std::array::from_fn(|i| ((i + 1) as f32 / 256.0 * PI).cos()),
+            phi_edges: std::array::from_fn(|i| {
+                let a = (i + 1) as f32 / 128.0 * PI;
+                (a.cos(), a.sin())
+            }),
         }
     })
 }
@@ -295,12 +287,10 @@ mod tests {
             let (a, b) = (encode_direction(d), encode_direction_trig(d));
             if a != b {
                 differ += 1;
-                let off = |x: u8, y: u8| {
-                    (x as i32 - y as i32)
-                        .rem_euclid(256)
-                        .min((y as i32 - x as i32).rem_euclid(256))
-                };
-                assert!(off(a[0], b[0]) <= 1 && off(a[1], b[1]) <= 1, "{d}: {a:?} vs {b:?}");
+                // θ's bins end at the poles; φ's wrap around.
+                let theta_off = (a[0] as i32 - b[0] as i32).abs();
+                let phi_off = (a[1] as i32 - b[1] as i32).rem_euclid(256);
+                assert!(theta_off <= 1 && phi_off.min(256 - phi_off) <= 1, "{d}: {a:?} vs {b:?}");
             }
         }
         assert!(differ * 1000 < n, "{differ} of {n} differ");

@@ -205,15 +205,17 @@ impl Texture {
             return Vec4::ONE;
         }
         let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
-        if lod.is_nan() || lod <= 0.0 || self.mipmaps == Mipmaps::Off {
+        if lod.is_nan() || lod <= 0.0 {
             return self.sample_level(0, uv, srgb);
         }
-        // The last level is 1×1.
-        let lod = lod.min(self.mips(srgb).len() as f32);
+        // The last level is 1×1. Asked only where levels are read: they
+        // are built on first use.
+        let top = || self.mips(srgb).len() as f32;
         match self.mipmaps {
             Mipmaps::Off => self.sample_level(0, uv, srgb),
-            Mipmaps::Nearest => self.sample_level(lod.round() as usize, uv, srgb),
+            Mipmaps::Nearest => self.sample_level(lod.min(top()).round() as usize, uv, srgb),
             Mipmaps::Linear => {
+                let lod = lod.min(top());
                 let (lo, f) = (lod.floor(), lod.fract());
                 let a = self.sample_level(lo as usize, uv, srgb);
                 if f == 0.0 {
