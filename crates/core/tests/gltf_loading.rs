@@ -40,7 +40,7 @@ fn kit_conventions_are_followed() {
     assert!((c.forward() - photonmap::glam::Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
     assert!((c.yfov.to_degrees() - 38.0).abs() < 1e-4);
     // Light: emissiveFactor × strength = 17 × (1, 0.706, 0.235), facing down.
-    let Light::Triangle { prim, le, area } = scene.lights[0] else {
+    let Light::Triangle { prim, le, area, .. } = scene.lights[0] else {
         panic!("expected an area light")
     };
     assert!(

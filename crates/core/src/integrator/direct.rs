@@ -20,7 +20,7 @@ pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_sample
     } = at;
     let u_light = rng.uniform();
     let u = rng.uniform2();
-    let Some(ls) = scene.light_sampler.sample_li(&scene.lights, hit.p, u_light, u) else {
+    let Some(ls) = scene.sample_li(hit.p, u_light, u) else {
         return Rgb::ZERO;
     };
     let wi_l = sp.frame.to_local(ls.wi);

@@ -195,7 +195,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
         aim: kind == MapKind::Caustic,
     };
     match scene.lights[li] {
-        Light::Triangle { prim, le, area } => e.triangle(prim, le, area, rng),
+        Light::Triangle { prim, area, .. } => e.triangle(prim, area, rng),
         Light::Point { position, intensity } => e.point(position, intensity, rng),
         Light::Spot {
             position,
@@ -228,13 +228,17 @@ impl EmitFrom<'_> {
         }
     }
 
-    fn triangle(&self, prim: u32, le: Rgb, area: f32, rng: &mut Rng) -> Option<Emission> {
+    fn triangle(&self, prim: u32, area: f32, rng: &mut Rng) -> Option<Emission> {
         let scene = self.scene;
         let b = uniform_triangle(rng.uniform2());
         let x = scene.accel.point(prim, b.x, b.y);
         let n = scene.accel.geometric_normal(prim);
-        let emitted = scene.emitted_at(prim, b.x, b.y).max(Rgb::ZERO);
-        let le = if emitted.max_element() > 0.0 { emitted } else { le };
+        // The texel's emission where the light is textured (none from a
+        // black one), the material's otherwise.
+        let le = scene.emitted_at(prim, b.x, b.y).max(Rgb::ZERO);
+        if le.max_element() <= 0.0 {
+            return None;
+        }
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
         let (dir, pdf_dir) = match self.cones(x) {
             Some(c) => c.sample(u_pick, u)?,

@@ -10,11 +10,15 @@ use std::f32::consts::PI;
 #[derive(Clone, Copy, Debug)]
 pub enum Light {
     /// An emissive triangle: Lambertian emitter of radiance `le` from its
-    /// front face (`prim` is its BVH slot).
+    /// front face (`prim` is its BVH slot). With an emissive texture
+    /// (`textured`) `le` is the material's factor, which the texture scales
+    /// point by point ([`crate::Scene::emitted_at`]); the light's power
+    /// (its choice) uses the factor alone.
     Triangle {
         prim: u32,
         le: Rgb,
         area: f32,
+        textured: bool,
     },
     Point {
         position: Vec3,
@@ -112,8 +116,13 @@ pub struct LightSample {
     /// Geometric normal at `p_light` (zero for punctual lights).
     pub n_light: Vec3,
     /// Incident radiance (area lights) or `intensity/d²` / irradiance
-    /// (delta lights), *not* divided by the pdf.
+    /// (delta lights), *not* divided by the pdf. A textured triangle
+    /// light's is its factor: [`crate::Scene::sample_li`] applies the
+    /// texture at `bary`.
     pub li: Rgb,
+    /// Barycentrics `(b1, b2)` of `p_light` on a triangle light (zero for
+    /// the others).
+    pub bary: Vec2,
     /// Solid-angle pdf including the light choice; for delta lights the
     /// probability of choosing the light.
     pub pdf: f32,
@@ -224,6 +233,7 @@ impl LightSampler {
                     wi,
                     p_light: position,
                     n_light: Vec3::ZERO,
+                    bary: Vec2::ZERO,
                     li: intensity / d.length_squared(),
                     pdf: pmf,
                     is_delta: true,
@@ -247,6 +257,7 @@ impl LightSampler {
                     wi,
                     p_light: position,
                     n_light: Vec3::ZERO,
+                    bary: Vec2::ZERO,
                     li: intensity * fall / d.length_squared(),
                     pdf: pmf,
                     is_delta: true,
@@ -259,6 +270,7 @@ impl LightSampler {
                     wi,
                     p_light: self.far_point(p, wi),
                     n_light: Vec3::ZERO,
+                    bary: Vec2::ZERO,
                     li: irradiance,
                     pdf: pmf,
                     is_delta: true,
@@ -272,6 +284,7 @@ impl LightSampler {
                     wi,
                     p_light: self.far_point(p, wi),
                     n_light: Vec3::ZERO,
+                    bary: Vec2::ZERO,
                     li: env.radiance(wi),
                     pdf: pmf * pdf,
                     is_delta: false,
@@ -299,6 +312,7 @@ impl LightSampler {
             wi,
             p_light: q,
             n_light: n,
+            bary: b,
             li: le,
             pdf: pmf * dist2 / (cos_l * area),
             is_delta: false,
@@ -338,6 +352,7 @@ mod tests {
                 prim,
                 le: Rgb::splat(2.0),
                 area: accel.area(prim),
+                textured: false,
             })
             .collect();
         lights.push(Light::Point {

@@ -344,6 +344,7 @@ fn triangle_shading(
                 prim: slot as u32,
                 le: material.emission,
                 area: accel.area(slot as u32),
+                textured: material.emissive_texture.is_some(),
             });
             stats.emissive_triangles += 1;
         }
@@ -921,6 +922,24 @@ impl Scene {
             params.metallic *= mr.z;
         }
         m.bsdf(params)
+    }
+
+    /// Samples incident light at `p` (next-event estimation): the light
+    /// sampler's sample, with a textured emitter's radiance read at the
+    /// sampled point, as an emitter hit there reads it. `None` when
+    /// nothing arrives (a black texel included).
+    pub fn sample_li(&self, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+        let mut s = self.light_sampler.sample_li(&self.lights, p, u_light, u)?;
+        if let Light::Triangle {
+            prim, textured: true, ..
+        } = self.lights[s.light]
+        {
+            s.li = self.emitted_at(prim, s.bary.x, s.bary.y);
+            if s.li.max_element() <= 0.0 {
+                return None;
+            }
+        }
+        Some(s)
     }
 
     /// Radiance emitted at barycentrics `(b1, b2)` of the world's triangle
