@@ -72,13 +72,9 @@ fn furnace_scene(radiance: Rgb) -> Scene {
         .into_iter()
         .map(|positions| TriangleDesc {
             positions,
-            normals: None,
-            uvs: None,
-            tangents: None,
-            uvs1: None,
-            colors: None,
             material: 0,
             instance: 0,
+            ..Default::default()
         })
         .collect();
     Scene::build(SceneDescription {
@@ -179,13 +175,9 @@ fn photons_from_a_uniform_environment_carry_its_irradiance() {
             .into_iter()
             .map(|positions| TriangleDesc {
                 positions,
-                normals: None,
-                uvs: None,
-                tangents: None,
-                uvs1: None,
-                colors: None,
                 material: 0,
                 instance: 0,
+                ..Default::default()
             })
             .collect(),
         materials: vec![Material {

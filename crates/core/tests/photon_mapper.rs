@@ -110,13 +110,9 @@ fn no_final_gathering_without_indirect_light() {
     );
     let tri = |p: [Vec3; 3]| TriangleDesc {
         positions: p,
-        normals: None,
-        uvs: None,
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material: 0,
         instance: 0,
+        ..Default::default()
     };
     let scene = Scene::build(SceneDescription {
         triangles: vec![tri([a, b, c]), tri([a, c, d])],

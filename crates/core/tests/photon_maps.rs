@@ -26,13 +26,9 @@ fn diffuse(albedo: f32) -> Material {
 fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32, instance: u32) -> [TriangleDesc; 2] {
     let t = |p: [Vec3; 3]| TriangleDesc {
         positions: p,
-        normals: None,
-        uvs: None,
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material,
         instance,
+        ..Default::default()
     };
     [t([a, b, c]), t([a, c, d])]
 }

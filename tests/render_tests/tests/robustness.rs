@@ -182,13 +182,9 @@ fn inward_sphere(radius: f32, subdivisions: u32, material: u32, instance: u32) -
         .map(|&[a, b, c]| TriangleDesc {
             // Reversed winding: the geometric normal points to the centre.
             positions: [v[a] * radius, v[c] * radius, v[b] * radius],
-            normals: None,
-            uvs: None,
-            tangents: None,
-            uvs1: None,
-            colors: None,
             material,
             instance,
+            ..Default::default()
         })
         .collect()
 }
@@ -303,13 +299,9 @@ fn quad(y: f32, size: f32, material: u32, up: bool) -> Vec<TriangleDesc> {
     );
     let tri = |p: [Vec3; 3]| TriangleDesc {
         positions: if up { [p[0], p[2], p[1]] } else { p },
-        normals: None,
-        uvs: None,
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material,
         instance: material,
+        ..Default::default()
     };
     vec![tri([a, b, c]), tri([a, c, d])]
 }
@@ -500,11 +492,9 @@ fn random_scenes_render_finite() {
                     positions: [p(&mut r), p(&mut r), p(&mut r)],
                     normals: (r() < 0.3).then(|| [vec3(r(), r() - 0.5, r()), Vec3::ZERO, -Vec3::Y]),
                     uvs: (r() < 0.3).then_some([Vec2::ZERO, Vec2::X, Vec2::Y]),
-                    tangents: None,
-                    uvs1: None,
-                    colors: None,
                     material: (r() * n_mat as f32) as u32,
                     instance: i as u32 % 3,
+                    ..Default::default()
                 }
             })
             .collect();
@@ -542,13 +532,9 @@ fn ten_million_triangles() {
             let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
             let t = |p: [Vec3; 3]| TriangleDesc {
                 positions: p,
-                normals: None,
-                uvs: None,
-                tangents: None,
-                uvs1: None,
-                colors: None,
                 material: 0,
                 instance: 0,
+                ..Default::default()
             };
             triangles.push(t([a, c, b]));
             triangles.push(t([a, d, c]));
@@ -615,12 +601,9 @@ mod generated {
                     .map(|(i, (a, b, c, m, bad_normals))| TriangleDesc {
                         positions: [a * scale, b * scale, c * scale],
                         normals: bad_normals.then_some([Vec3::ZERO, Vec3::NAN, -a]),
-                        uvs: None,
-                        tangents: None,
-                        uvs1: None,
-                        colors: None,
                         material: m,
                         instance: i as u32 % 2,
+                        ..Default::default()
                     })
                     .collect(),
                 materials: mats,

@@ -83,8 +83,10 @@ impl Bounds {
     }
 }
 
-/// One triangle as the loader produced it (world space).
-#[derive(Clone, Copy, Debug)]
+/// One triangle as the loader produced it (world space). `Default` is a
+/// flat, untextured triangle of material 0 at the origin: programmatic
+/// scenes set the fields they use and `..Default::default()` the rest.
+#[derive(Clone, Copy, Debug, Default)]
 pub struct TriangleDesc {
     pub positions: [Vec3; 3],
     /// Vertex normals; `None` when the mesh has none (flat shading).

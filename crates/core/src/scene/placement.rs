@@ -128,10 +128,9 @@ mod tests {
             normals: Some([Vec3::Z; 3]),
             uvs: Some([Vec2::ZERO, Vec2::X, Vec2::Y]),
             tangents: Some([Vec4::new(1.0, 0.0, 0.0, 1.0); 3]),
-            uvs1: None,
-            colors: None,
             material: 0,
             instance: 0,
+            ..Default::default()
         }
     }
 

@@ -18,13 +18,9 @@ fn quad(p: [Vec3; 4], outward: Vec3, material: u32) -> Vec<TriangleDesc> {
     let flip = (b - a).cross(c - a).dot(outward) < 0.0;
     let tri = |t: [Vec3; 3]| TriangleDesc {
         positions: if flip { [t[0], t[2], t[1]] } else { t },
-        normals: None,
-        uvs: None,
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material,
         instance: material,
+        ..Default::default()
     };
     vec![tri([a, b, c]), tri([a, c, d])]
 }

@@ -14,13 +14,10 @@ use photonmap::{Rgb, Scene};
 fn quad_scene(material: Material, texture: Option<Texture>) -> Scene {
     let tri = |p: [Vec3; 3], material| TriangleDesc {
         positions: p,
-        normals: None,
         uvs: Some(p.map(|v| Vec2::new(v.x, v.y))),
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material,
         instance: material,
+        ..Default::default()
     };
     let corner = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let (a, b, c, d) = (

@@ -14,13 +14,9 @@ const EMISSION: f32 = 4.0;
 fn triangle(positions: [Vec3; 3], uv: Vec2, material: u32) -> TriangleDesc {
     TriangleDesc {
         positions,
-        normals: None,
         uvs: Some([uv; 3]),
-        tangents: None,
-        uvs1: None,
-        colors: None,
         material,
-        instance: 0,
+        ..Default::default()
     }
 }
 

@@ -22,13 +22,10 @@ fn checkered_floor(mipmaps: Mipmaps) -> Scene {
         .iter()
         .map(|t: &[usize; 3]| TriangleDesc {
             positions: t.map(|i| c[i].0),
-            normals: None,
             uvs: Some(t.map(|i| c[i].1)),
-            tangents: None,
-            uvs1: None,
-            colors: None,
             material: 0,
             instance: 0,
+            ..Default::default()
         })
         .collect();
     let black = [0, 0, 0, 255];

@@ -25,13 +25,12 @@ fn quad(uvs1: Option<[Vec2; 3]>, colors: Option<[Vec4; 3]>) -> Vec<TriangleDesc>
         .iter()
         .map(|t| TriangleDesc {
             positions: t.map(|i| p[i]),
-            normals: None,
             uvs: Some([Vec2::ZERO; 3]),
-            tangents: None,
             uvs1,
             colors,
             material: 0,
             instance: 0,
+            ..Default::default()
         })
         .collect()
 }
