@@ -55,7 +55,10 @@ pub fn write_convergence_plot(path: &Path, title: &str, series: &[Series], floor
             .margin(15)
             .x_label_area_size(50)
             .y_label_area_size(80)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(
+                (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                (y0..y1).log_scale(),
+            )
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_mesh()
@@ -121,9 +124,47 @@ fn axis_ranges(points: &[(f64, f64)], floor: Option<f64>) -> ((f64, f64), (f64, 
     ((x0 / 1.5, x1 * 1.5), (y0 / 2.0, y1 * 2.0))
 }
 
+/// Tick values for a log axis over `[lo, hi]`: 1, 2, 3 and 5 times the
+/// powers of ten inside it. plotters' own choice for a 20–900 s axis was
+/// 100, 200, …, 900 alone (the first budgets unlabelled, 800 and 900
+/// overprinted).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let mut ticks = Vec::new();
+    let mut decade = 10f64.powf(lo.log10().floor());
+    while decade <= hi {
+        for m in [1.0, 2.0, 3.0, 5.0] {
+            let v = m * decade;
+            if (lo..=hi).contains(&v) {
+                ticks.push(v);
+            }
+        }
+        decade *= 10.0;
+    }
+    ticks
+}
+
 /// `0.25`, `1`, `16`: axis labels without trailing zeros.
 fn trim_number(v: f64) -> String {
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     s.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_ticks_are_one_two_three_five_per_decade_inside_the_range() {
+        assert_eq!(
+            log_ticks(20.0, 900.0),
+            vec![20.0, 30.0, 50.0, 100.0, 200.0, 300.0, 500.0]
+        );
+        assert_eq!(log_ticks(0.6, 2.5), vec![1.0, 2.0]);
+        assert!(log_ticks(0.0, 10.0).is_empty());
+        assert!(log_ticks(5.0, 5.0).is_empty());
+    }
 }
