@@ -195,7 +195,12 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
         aim: kind == MapKind::Caustic,
     };
     match scene.lights[li] {
-        Light::Triangle { prim, area, .. } => e.triangle(prim, area, rng),
+        Light::Triangle {
+            prim,
+            le,
+            area,
+            textured,
+        } => e.triangle(prim, (le, textured), area, rng),
         Light::Point { position, intensity } => e.point(position, intensity, rng),
         Light::Spot {
             position,
@@ -228,14 +233,13 @@ impl EmitFrom<'_> {
         }
     }
 
-    fn triangle(&self, prim: u32, area: f32, rng: &mut Rng) -> Option<Emission> {
+    fn triangle(&self, prim: u32, (le, textured): (Rgb, bool), area: f32, rng: &mut Rng) -> Option<Emission> {
         let scene = self.scene;
         let b = uniform_triangle(rng.uniform2());
         let x = scene.accel.point(prim, b.x, b.y);
         let n = scene.accel.geometric_normal(prim);
-        // The texel's emission where the light is textured (none from a
-        // black one), the material's otherwise.
-        let le = scene.emitted_at(prim, b.x, b.y).max(Rgb::ZERO);
+        // None from a black texel of a textured light.
+        let le = scene.triangle_light_emission(prim, le, textured, b).max(Rgb::ZERO);
         if le.max_element() <= 0.0 {
             return None;
         }

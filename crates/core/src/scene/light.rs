@@ -12,7 +12,7 @@ pub enum Light {
     /// An emissive triangle: Lambertian emitter of radiance `le` from its
     /// front face (`prim` is its BVH slot). With an emissive texture
     /// (`textured`) `le` is the material's factor, which the texture scales
-    /// point by point ([`crate::Scene::emitted_at`]); the light's power
+    /// point by point (`Scene::triangle_light_emission`); the light's power
     /// (its choice) uses the factor alone.
     Triangle {
         prim: u32,
@@ -116,9 +116,8 @@ pub struct LightSample {
     /// Geometric normal at `p_light` (zero for punctual lights).
     pub n_light: Vec3,
     /// Incident radiance (area lights) or `intensity/d²` / irradiance
-    /// (delta lights), *not* divided by the pdf. A textured triangle
-    /// light's is its factor: [`crate::Scene::sample_li`] applies the
-    /// texture at `bary`.
+    /// (delta lights), *not* divided by the pdf; for a textured triangle
+    /// light, the texel's at `bary` ([`crate::Scene::sample_li`]).
     pub li: Rgb,
     /// Barycentrics `(b1, b2)` of `p_light` on a triangle light (zero for
     /// the others).
@@ -221,7 +220,9 @@ impl LightSampler {
     }
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
-    pub fn sample_li(&self, lights: &[Light], p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+    /// A textured triangle light's `li` is its factor: renderers call
+    /// [`crate::Scene::sample_li`], which reads the texel.
+    pub(crate) fn sample_li(&self, lights: &[Light], p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         let (i, pmf, rest) = self.choose(u_light)?;
         let s = match lights[i] {
             Light::Triangle { le, area, .. } => self.sample_triangle((i, pmf), (le, area), p, u)?,

@@ -932,11 +932,8 @@ impl Scene {
     /// nothing arrives (a black texel included).
     pub fn sample_li(&self, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
         let mut s = self.light_sampler.sample_li(&self.lights, p, u_light, u)?;
-        if let Light::Triangle {
-            prim, textured: true, ..
-        } = self.lights[s.light]
-        {
-            s.li = self.emitted_at(prim, s.bary.x, s.bary.y);
+        if let Light::Triangle { prim, le, textured, .. } = self.lights[s.light] {
+            s.li = self.triangle_light_emission(prim, le, textured, s.bary);
             if s.li.max_element() <= 0.0 {
                 return None;
             }
@@ -944,19 +941,17 @@ impl Scene {
         Some(s)
     }
 
-    /// Radiance emitted at barycentrics `(b1, b2)` of the world's triangle
-    /// `prim` from its front face (a point sampled on a light). Only an
-    /// emissive texture needs the point's surface attributes: without one
-    /// the material's emission is the answer, and photon emission (once
-    /// per photon path) skips building a [`SurfaceHit`].
-    pub fn emitted_at(&self, prim: u32, b1: f32, b2: f32) -> Rgb {
-        let m = &self.materials[self.shading[prim as usize].material as usize];
-        if m.emissive_texture.is_some() {
-            self.emitted(&self.surface_at(prim, b1, b2), self.accel.geometric_normal(prim))
-        } else if m.is_emissive() {
-            m.emission
+    /// Radiance a triangle light emits from its front face at barycentrics
+    /// `b` of its slot `prim`, given its [`Light::Triangle`] fields: the
+    /// factor `le`, times the texel where the light is `textured`. Only a
+    /// texture needs the point's surface attributes: light samples and
+    /// photon emission (once per photon path) skip building a
+    /// [`SurfaceHit`] otherwise.
+    pub(crate) fn triangle_light_emission(&self, prim: u32, le: Rgb, textured: bool, b: Vec2) -> Rgb {
+        if textured {
+            self.emitted(&self.surface_at(prim, b.x, b.y), self.accel.geometric_normal(prim))
         } else {
-            Rgb::ZERO
+            le
         }
     }
 
