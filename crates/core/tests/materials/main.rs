@@ -1,6 +1,6 @@
 //! Materials as glTF files author them: alpha masks and blending, normal
-//! maps, vertex colours and the second UV set, absorbing glass, emissive textures (one test binary: each
-//! binary links the whole library).
+//! maps, vertex colours and the second UV set, absorbing glass, emissive
+//! textures (one test binary: each binary links the whole library).
 
 mod absorption;
 mod alpha;
