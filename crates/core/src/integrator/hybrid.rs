@@ -32,9 +32,9 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
-use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
+use super::direct::bsdf_hit_weight;
 use super::pass_maps::PassMaps;
-use super::path_tracer::{PathTracerSettings, Throughput, continue_path};
+use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, trace_path};
 use super::photon_mapper::Scratch;
 use crate::Rgb;
 use crate::estimate::fixed_radius_estimate;
@@ -45,22 +45,14 @@ use crate::scene::{Scene, ShadedHit, SurfaceHit};
 use glam::Vec3;
 use std::f32::consts::PI;
 
-/// What a contribution is, for the component it goes to.
-#[derive(Clone, Copy, PartialEq)]
-enum Kind {
-    Emission,
-    LightSample,
-    Caustic,
-}
-
 /// The component of a contribution of `kind` made at path vertex `k` (the
 /// camera's first hit is 0), given whether that first hit was specular.
-fn component(first_specular: bool, k: u32, kind: Kind) -> Component {
+fn component(first_specular: bool, k: u32, kind: Contribution) -> Component {
     match (k, kind) {
-        (0, Kind::Emission) => Component::Emitted,
+        (0, Contribution::Emission) => Component::Emitted,
         _ if first_specular => Component::SpecularChain,
-        (1, Kind::Emission) | (0, Kind::LightSample) => Component::Direct,
-        (0, Kind::Caustic) => Component::Caustic,
+        (1, Contribution::Emission) | (0, Contribution::LightSample) => Component::Direct,
+        (0, Contribution::Caustic) => Component::Caustic,
         _ => Component::Indirect,
     }
 }
@@ -167,6 +159,53 @@ impl Split {
     }
 }
 
+/// ptc's estimator on the path tracer's loop: contributions sorted by
+/// component, caustic photons merged at non-specular vertices, emitters
+/// reached through a specular chain weighed against them.
+struct CausticMerging<'a> {
+    c: Components,
+    split: Split,
+    merging: Merging<'a>,
+    scratch: &'a mut Scratch,
+}
+
+impl PathEstimator for CausticMerging<'_> {
+    fn add(&mut self, bounce: u32, kind: Contribution, l: Rgb) {
+        *self.c.get_mut(component(self.split.first_specular, bounce, kind)) += l;
+    }
+
+    fn emitter_weight(&self, scene: &Scene, hit: &SurfaceHit, dir: Vec3, prev: Option<(Vec3, f32)>) -> f32 {
+        // Environment caustics are the path tracer's alone (their photons
+        // record no density, so they merge with weight 0): `trace_path`
+        // asks for emitters on surfaces only.
+        match self.split.caustic_from() {
+            Some(from) => self.merging.continue_weight(scene, hit, dir, from),
+            None => prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, hit, 1.0, pdf)),
+        }
+    }
+
+    fn at_vertex(&mut self, bounce: u32, at: &ShadedHit, beta: Rgb) {
+        let specular = at.bsdf.is_delta();
+        if bounce == 0 {
+            self.split.first_specular = specular;
+        }
+        if specular {
+            self.split.specular_since = true;
+        } else {
+            let l = self.merging.estimate(at, beta, self.scratch);
+            self.add(bounce, Contribution::Caustic, l);
+            self.split.specular_since = false;
+        }
+    }
+
+    fn continued(&mut self, at: &ShadedHit, next: &Ray, mis: Option<(Vec3, f32)>) {
+        if let Some((_, pdf)) = mis {
+            let cos = next.dir.dot(at.sp.n_geo).abs();
+            self.split.diffuse_behind = Some(DiffuseVertex { pdf, cos });
+        }
+    }
+}
+
 /// The radiance along `ray`, by component.
 pub(super) fn radiance(
     scene: &Scene,
@@ -176,62 +215,15 @@ pub(super) fn radiance(
     rng: &mut Rng,
     scratch: &mut Scratch,
 ) -> Components {
-    let mut c = Components::default();
-    let mut throughput = Throughput::new();
-    let mut ray = ray;
-    let mut prev: Option<(crate::glam::Vec3, f32)> = None;
-    let mut split = Split::default();
-    let merging = Merging::new(maps);
-    for bounce in 0..=pt.max_bounces {
-        let Some(hit) = scene.intersect(&ray) else {
-            // Environment caustics are the path tracer's alone (their
-            // photons record no density, so they merge with weight 0);
-            // after a specular bounce `prev` is None and the weight is 1.
-            let le = environment_radiance(scene, ray.dir, prev.map(|(_, pdf)| pdf), 1.0);
-            *c.get_mut(component(split.first_specular, bounce, Kind::Emission)) += throughput.beta * le;
-            break;
-        };
-        if let Some(t) = scene.volume_transmittance(&ray, &hit) {
-            throughput.beta *= t;
-        }
-        if hit.light.is_some() {
-            let le = scene.emitted(&hit, -ray.dir);
-            if le.max_element() > 0.0 {
-                let w = match split.caustic_from() {
-                    Some(from) => merging.continue_weight(scene, &hit, ray.dir, from),
-                    None => prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, &hit, 1.0, pdf)),
-                };
-                *c.get_mut(component(split.first_specular, bounce, Kind::Emission)) += throughput.beta * le * w;
-            }
-        }
-        if bounce == pt.max_bounces {
-            break;
-        }
-        let at = ShadedHit::new(scene, hit, -ray.dir);
-        let specular = at.bsdf.is_delta();
-        if bounce == 0 {
-            split.first_specular = specular;
-        }
-        if specular {
-            split.specular_since = true;
-        } else {
-            let slot = |kind| component(split.first_specular, bounce, kind);
-            *c.get_mut(slot(Kind::LightSample)) += sample_light(scene, &at, throughput.beta, 1.0, rng);
-            *c.get_mut(slot(Kind::Caustic)) += merging.estimate(&at, throughput.beta, scratch);
-            split.specular_since = false;
-        }
-        let Some((next, mis)) = continue_path(&at, &mut throughput, bounce, pt, rng) else {
-            break;
-        };
-        if let Some((_, pdf)) = mis {
-            let cos = next.dir.dot(at.sp.n_geo).abs();
-            split.diffuse_behind = Some(DiffuseVertex { pdf, cos });
-        }
-        prev = mis;
-        ray = next;
-    }
-    c.zero_nonfinite();
-    c
+    let mut est = CausticMerging {
+        c: Components::default(),
+        split: Split::default(),
+        merging: Merging::new(maps),
+        scratch,
+    };
+    trace_path(scene, ray, pt, rng, &mut est);
+    est.c.zero_nonfinite();
+    est.c
 }
 
 #[cfg(test)]
@@ -326,14 +318,14 @@ mod tests {
     #[test]
     fn contributions_land_in_the_component_the_photon_mapper_uses() {
         use Component::*;
-        assert_eq!(component(false, 0, Kind::Emission), Emitted);
-        assert_eq!(component(true, 0, Kind::Emission), Emitted);
-        assert_eq!(component(false, 0, Kind::LightSample), Direct);
-        assert_eq!(component(false, 1, Kind::Emission), Direct);
-        assert_eq!(component(false, 0, Kind::Caustic), Caustic);
-        assert_eq!(component(false, 1, Kind::LightSample), Indirect);
-        assert_eq!(component(false, 3, Kind::Caustic), Indirect);
-        assert_eq!(component(true, 1, Kind::LightSample), SpecularChain);
-        assert_eq!(component(true, 2, Kind::Emission), SpecularChain);
+        assert_eq!(component(false, 0, Contribution::Emission), Emitted);
+        assert_eq!(component(true, 0, Contribution::Emission), Emitted);
+        assert_eq!(component(false, 0, Contribution::LightSample), Direct);
+        assert_eq!(component(false, 1, Contribution::Emission), Direct);
+        assert_eq!(component(false, 0, Contribution::Caustic), Caustic);
+        assert_eq!(component(false, 1, Contribution::LightSample), Indirect);
+        assert_eq!(component(false, 3, Contribution::Caustic), Indirect);
+        assert_eq!(component(true, 1, Contribution::LightSample), SpecularChain);
+        assert_eq!(component(true, 2, Contribution::Emission), SpecularChain);
     }
 }

@@ -6,7 +6,8 @@ use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use crate::Rgb;
 use crate::geometry::Ray;
 use crate::rng::Rng;
-use crate::scene::{Scene, ShadedHit};
+use crate::scene::{Scene, ShadedHit, SurfaceHit};
+use glam::Vec3;
 
 /// Path-tracer settings. The defaults follow the references (Mitsuba
 /// `path`, `max_depth` 64 counting the camera segment).
@@ -57,7 +58,7 @@ pub(super) fn continue_path(
     bounce: u32,
     settings: &PathTracerSettings,
     rng: &mut Rng,
-) -> Option<(Ray, Option<(crate::glam::Vec3, f32)>)> {
+) -> Option<(Ray, Option<(Vec3, f32)>)> {
     let u_lobe = rng.uniform();
     let u = rng.uniform2();
     let s = at.bsdf.sample(at.wo_l, u_lobe, u)?;
@@ -91,16 +92,64 @@ pub(super) fn continue_path(
     Some((ray, (!s.is_delta).then_some((at.hit.p, s.pdf))))
 }
 
-/// Radiance arriving along `ray`.
-pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mut Rng) -> Rgb {
-    let mut l = Rgb::ZERO;
+/// What a contribution to a camera path's radiance is: the estimators that
+/// share [`trace_path`] sort contributions by it (`ptc`'s components).
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub(super) enum Contribution {
+    /// An emitter (or the environment) the path reached.
+    Emission,
+    /// A light sample's (next-event estimation's).
+    LightSample,
+    /// Caustic photons merged at a vertex.
+    Caustic,
+}
+
+/// The path tracer's loop, with what an estimator built on it adds: the
+/// path tracer only sums what [`trace_path`] hands it; `ptc`
+/// (`hybrid.rs`) also merges caustic photons at vertices and weighs
+/// emitters reached through specular chains against them. One loop, so
+/// the techniques sample the same paths with the same random numbers (ptc
+/// without photons is the path tracer, bit for bit: `tests/hybrid.rs`).
+pub(super) trait PathEstimator {
+    /// `l` (throughput included) reaches the camera from the path's vertex
+    /// `bounce` (0: the camera ray's hit; an emission at `bounce` was
+    /// reached from vertex `bounce − 1`).
+    fn add(&mut self, bounce: u32, kind: Contribution, l: Rgb);
+
+    /// The MIS weight of the emitter at `hit`, reached along `dir` by a
+    /// BSDF sample from `prev` (its point and density; `None` after a
+    /// delta lobe or from the camera).
+    fn emitter_weight(&self, scene: &Scene, hit: &SurfaceHit, _dir: Vec3, prev: Option<(Vec3, f32)>) -> f32 {
+        prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, hit, 1.0, pdf))
+    }
+
+    /// At vertex `bounce`, after its light sample (if any) and before the
+    /// path continues from it.
+    fn at_vertex(&mut self, _bounce: u32, _at: &ShadedHit, _beta: Rgb) {}
+
+    /// The path continued from `at` along `next`, with the sample's MIS
+    /// data as [`continue_path`] returned it.
+    fn continued(&mut self, _at: &ShadedHit, _next: &Ray, _mis: Option<(Vec3, f32)>) {}
+}
+
+/// Follows the camera path from `ray`: emitters it reaches, a light
+/// sample at each non-delta vertex, BSDF sampling with Russian roulette;
+/// every contribution goes to `est`.
+pub(super) fn trace_path<E: PathEstimator>(
+    scene: &Scene,
+    ray: Ray,
+    settings: &PathTracerSettings,
+    rng: &mut Rng,
+    est: &mut E,
+) {
     let mut throughput = Throughput::new();
     let mut ray = ray;
     // For MIS of emitters hit by BSDF sampling: the previous vertex.
-    let mut prev: Option<(crate::glam::Vec3, f32)> = None;
+    let mut prev: Option<(Vec3, f32)> = None;
     for bounce in 0..=settings.max_bounces {
         let Some(hit) = scene.intersect(&ray) else {
-            l += throughput.beta * environment_radiance(scene, ray.dir, prev.map(|(_, pdf)| pdf), 1.0);
+            let le = environment_radiance(scene, ray.dir, prev.map(|(_, pdf)| pdf), 1.0);
+            est.add(bounce, Contribution::Emission, throughput.beta * le);
             break;
         };
         if let Some(t) = scene.volume_transmittance(&ray, &hit) {
@@ -109,8 +158,8 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         if hit.light.is_some() {
             let le = scene.emitted(&hit, -ray.dir);
             if le.max_element() > 0.0 {
-                let w = prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, &hit, 1.0, pdf));
-                l += throughput.beta * le * w;
+                let w = est.emitter_weight(scene, &hit, ray.dir, prev);
+                est.add(bounce, Contribution::Emission, throughput.beta * le * w);
             }
         }
         if bounce == settings.max_bounces {
@@ -118,16 +167,35 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
         }
         let at = ShadedHit::new(scene, hit, -ray.dir);
         if !at.bsdf.is_delta() {
-            l += sample_light(scene, &at, throughput.beta, 1.0, rng);
+            let l = sample_light(scene, &at, throughput.beta, 1.0, rng);
+            est.add(bounce, Contribution::LightSample, l);
         }
+        est.at_vertex(bounce, &at, throughput.beta);
         let Some((next, mis)) = continue_path(&at, &mut throughput, bounce, settings, rng) else {
             break;
         };
+        est.continued(&at, &next, mis);
         prev = mis;
         ray = next;
     }
-    if l.is_finite() {
-        l
+}
+
+/// The path tracer's estimator: the sum of everything.
+struct RadianceSum(Rgb);
+
+impl PathEstimator for RadianceSum {
+    #[inline]
+    fn add(&mut self, _bounce: u32, _kind: Contribution, l: Rgb) {
+        self.0 += l;
+    }
+}
+
+/// Radiance arriving along `ray`.
+pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mut Rng) -> Rgb {
+    let mut sum = RadianceSum(Rgb::ZERO);
+    trace_path(scene, ray, settings, rng, &mut sum);
+    if sum.0.is_finite() {
+        sum.0
     } else {
         super::note_nonfinite();
         Rgb::ZERO
