@@ -571,6 +571,15 @@ pub struct SurfaceHit {
     pub lod_scale: f32,
 }
 
+/// How the ray that found a hit arrived: [`SurfaceHit`]'s `t`, `cone`
+/// and `lod_scale`, known before the hit is built so it is built once.
+#[derive(Clone, Copy, Default)]
+struct Arrival {
+    t: f32,
+    cone: Cone,
+    lod_scale: f32,
+}
+
 impl Scene {
     /// Identifies this built scene among all built in this process: two
     /// scenes never share an id, even when built from the same file.
@@ -769,33 +778,45 @@ impl Scene {
 
     fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
         let tri = self.accel.hit_triangle(&hit);
-        let mut s = self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2);
-        s.t = hit.t;
-        // Only texture lookups read the footprint.
-        if ray.cone != Cone::default() && !self.textures.is_empty() {
-            let width = ray.cone.width_at(hit.t);
-            let cos = (s.n_geo.dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
-            let footprint = width / cos;
-            let lod_scale = footprint * footprint / (2.0 * tri.area());
-            s.cone = Cone {
+        let arrival = Arrival {
+            t: hit.t,
+            ..self.footprint(ray, &tri, hit.t)
+        };
+        self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2, arrival)
+    }
+
+    /// The arriving ray's cone at distance `t` on `tri`, and the texture
+    /// footprint it gives there: only texture lookups read it.
+    fn footprint(&self, ray: &crate::geometry::Ray, tri: &Triangle, t: f32) -> Arrival {
+        if ray.cone == Cone::default() || self.textures.is_empty() {
+            return Arrival::default();
+        }
+        let width = ray.cone.width_at(t);
+        // |cos| to the geometric normal: its side (a mirroring placement
+        // turns it) does not matter.
+        let cos = (tri.normal().dot(ray.dir) / ray.dir.length()).abs().max(1e-2);
+        let footprint = width / cos;
+        let lod_scale = footprint * footprint / (2.0 * tri.area());
+        Arrival {
+            t,
+            cone: Cone {
                 width,
                 spread: ray.cone.spread,
-            };
-            s.lod_scale = if lod_scale.is_finite() { lod_scale } else { 0.0 };
+            },
+            lod_scale: if lod_scale.is_finite() { lod_scale } else { 0.0 },
         }
-        s
     }
 
     /// Shading data at barycentrics `(b1, b2)` on triangle `prim` of the
     /// world's own triangles (a point sampled on a light).
     pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
-        self.surface_on(&self.accel.triangle(prim), NO_INSTANCE, prim, b1, b2)
+        self.surface_on(&self.accel.triangle(prim), NO_INSTANCE, prim, b1, b2, Arrival::default())
     }
 
     /// [`Self::surface_at`] on `tri` (world space), triangle `prim` of
     /// placed copy `instance`: the slot's stored normals are in its
     /// mesh's space, placed here.
-    fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
+    fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32, arrival: Arrival) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
         let mut n_geo = tri.normal();
@@ -811,47 +832,48 @@ impl Scene {
             }
         }
         let n_interp = n_interp.try_normalize().unwrap_or(n_geo);
-        let uv = b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2];
-        let mut hit = SurfaceHit {
+        let bary = Vec2::new(b1, b2);
+        // Built once, in place: a hit assembled and then patched (its
+        // normal mapped through a reference to it) was copied out through
+        // the stack, and reading the copy back stalled on store forwarding
+        // (≈ 2 % of the path tracer's time on sds).
+        SurfaceHit {
             p: tri.point(b1, b2),
-            t: 0.0,
+            t: arrival.t,
             n_geo,
-            n_shading: n_interp,
-            uv,
-            bary: Vec2::new(b1, b2),
+            n_shading: self.mapped_normal(s.material, prim, instance, bary, n_interp, n_geo),
+            uv: b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2],
+            bary,
             material: s.material,
             prim,
             instance,
             light: (s.light != u32::MAX).then_some(s.light),
             offset_scale: offset_scale(tri),
-            cone: Cone::default(),
-            lod_scale: 0.0,
-        };
-        hit.n_shading = self.mapped_normal(&hit);
-        hit
+            cone: arrival.cone,
+            lod_scale: arrival.lod_scale,
+        }
     }
 
-    /// The shading normal after the material's normal map, if any.
-    fn mapped_normal(&self, hit: &SurfaceHit) -> Vec3 {
-        let m = self.material(hit);
-        let (Some(map), Some(t)) = (m.normal_texture, self.tangents.get(hit.prim as usize)) else {
-            return hit.n_shading;
+    /// The shading normal `n_interp` after material `material`'s normal
+    /// map, if any, at barycentrics `bary` of slot `prim` in placed copy
+    /// `instance`.
+    fn mapped_normal(&self, material: u32, prim: u32, instance: u32, bary: Vec2, n_interp: Vec3, n_geo: Vec3) -> Vec3 {
+        let m = &self.materials[material as usize];
+        let (Some(map), Some(t)) = (m.normal_texture, self.tangents.get(prim as usize)) else {
+            return n_interp;
         };
-        let Some(texel) = self.lookup(Some(map), hit, false) else {
-            return hit.n_shading;
+        // Data, not colour: read at full resolution (see `lookup`).
+        let Some(texel) = self.lookup_at(Some(map), prim, bary, false, 0.0) else {
+            return n_interp;
         };
-        let mut tangent = interpolate(t, hit.bary);
-        if let Some(p) = self.accel.placement(hit.instance) {
+        let mut tangent = interpolate(t, bary);
+        if let Some(p) = self.accel.placement(instance) {
             tangent = p.tangent(tangent);
         }
-        let mapped = perturbed_normal(hit.n_shading, tangent, texel.truncate(), m.normal_scale);
+        let mapped = perturbed_normal(n_interp, tangent, texel.truncate(), m.normal_scale);
         // A map tilting past the geometric horizon would shade the back of
         // the surface: keep the interpolated normal there.
-        if mapped.dot(hit.n_geo) > 0.0 {
-            mapped
-        } else {
-            hit.n_shading
-        }
+        if mapped.dot(n_geo) > 0.0 { mapped } else { n_interp }
     }
 
     pub fn material(&self, hit: &SurfaceHit) -> &Material {
