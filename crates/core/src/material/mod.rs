@@ -281,14 +281,15 @@ impl Bsdf {
     /// Importance-samples `wi` from `u_lobe` (lobe choice) and `u` (direction).
     /// `None` when the sample carries no energy.
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
-        let s = match self {
-            Bsdf::Lambertian(b) => b.sample(wo, u),
-            Bsdf::Mirror(b) => b.sample(wo),
-            Bsdf::Dielectric(b) => b.sample(wo, u_lobe),
-            Bsdf::MetallicRoughness(b) => b.sample(wo, u_lobe, u),
-        }?;
-        let ok = s.wi.is_finite() && s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
-        (ok && s.weight.max_element() > 0.0).then_some(s)
+        // Checked in each arm: checking the arms' merged result made LLVM
+        // keep it in memory and read it back wider than it was written (a
+        // store-forwarding stall, 15 % of this function's time on sds).
+        match self {
+            Bsdf::Lambertian(b) => b.sample(wo, u).filter(carries_energy),
+            Bsdf::Mirror(b) => b.sample(wo).filter(carries_energy),
+            Bsdf::Dielectric(b) => b.sample(wo, u_lobe).filter(carries_energy),
+            Bsdf::MetallicRoughness(b) => b.sample(wo, u_lobe, u).filter(carries_energy),
+        }
     }
 
     /// True when every lobe is ideal specular (no light sampling possible).
@@ -312,6 +313,13 @@ impl Bsdf {
     pub fn is_transmissive(&self) -> bool {
         matches!(self, Bsdf::Dielectric(_))
     }
+}
+
+/// A finite sample of positive density and some weight.
+#[inline(always)]
+fn carries_energy(s: &BsdfSample) -> bool {
+    let ok = s.wi.is_finite() && s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
+    ok && s.weight.max_element() > 0.0
 }
 
 #[inline]
