@@ -220,16 +220,35 @@ impl LightSampler {
     }
 
     /// Samples incident light at `p` (NEE). `None` when nothing can arrive.
-    /// A textured triangle light's `li` is its factor: renderers call
-    /// [`crate::Scene::sample_li`], which reads the texel.
-    pub(crate) fn sample_li(&self, lights: &[Light], p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
+    /// A triangle light's radiance at the sampled point is
+    /// `triangle_li(prim, le, textured, bary)` of its [`Light::Triangle`]
+    /// fields: the scene reads a texture there
+    /// ([`crate::Scene::sample_li`]); known before the sample is built, so
+    /// it is built once.
+    pub(crate) fn sample_li(
+        &self,
+        lights: &[Light],
+        p: Vec3,
+        (u_light, u): (f32, Vec2),
+        triangle_li: impl Fn(u32, Rgb, bool, Vec2) -> Rgb,
+    ) -> Option<LightSample> {
         let (i, pmf, rest) = self.choose(u_light)?;
-        let s = match lights[i] {
-            Light::Triangle { le, area, .. } => self.sample_triangle((i, pmf), (le, area), p, u)?,
+        // Checked in each arm (`usable`), as `Bsdf::sample` is: a check of
+        // the arms' merged sample read it back through memory.
+        match lights[i] {
+            Light::Triangle {
+                prim,
+                le,
+                area,
+                textured,
+            } => {
+                let li = |b| triangle_li(prim, le, textured, b);
+                self.sample_triangle((i, pmf), (li, area), p, u).filter(usable)
+            }
             Light::Point { position, intensity } => {
                 let d = position - p;
                 let wi = d.try_normalize()?;
-                LightSample {
+                Some(LightSample {
                     light: i,
                     wi,
                     p_light: position,
@@ -238,7 +257,8 @@ impl LightSampler {
                     li: intensity / d.length_squared(),
                     pdf: pmf,
                     is_delta: true,
-                }
+                })
+                .filter(usable)
             }
             Light::Spot {
                 position,
@@ -253,7 +273,7 @@ impl LightSampler {
                 if fall <= 0.0 {
                     return None;
                 }
-                LightSample {
+                Some(LightSample {
                     light: i,
                     wi,
                     p_light: position,
@@ -262,11 +282,12 @@ impl LightSampler {
                     li: intensity * fall / d.length_squared(),
                     pdf: pmf,
                     is_delta: true,
-                }
+                })
+                .filter(usable)
             }
             Light::Directional { direction, irradiance } => {
                 let wi = -direction;
-                LightSample {
+                Some(LightSample {
                     light: i,
                     wi,
                     p_light: self.far_point(p, wi),
@@ -275,12 +296,13 @@ impl LightSampler {
                     li: irradiance,
                     pdf: pmf,
                     is_delta: true,
-                }
+                })
+                .filter(usable)
             }
             Light::Environment => {
                 let env = &self.environment.as_ref()?.1;
                 let (wi, pdf) = env.sample(rest, u)?;
-                LightSample {
+                Some(LightSample {
                     light: i,
                     wi,
                     p_light: self.far_point(p, wi),
@@ -289,15 +311,21 @@ impl LightSampler {
                     li: env.radiance(wi),
                     pdf: pmf * pdf,
                     is_delta: false,
-                }
+                })
+                .filter(usable)
             }
-        };
-        (s.pdf > 0.0 && s.pdf.is_finite() && s.li.max_element() > 0.0).then_some(s)
+        }
     }
 
     /// A uniform point on emissive triangle light `i` (chosen with
     /// probability `pmf`) seen from `p`.
-    fn sample_triangle(&self, (i, pmf): (usize, f32), (le, area): (Rgb, f32), p: Vec3, u: Vec2) -> Option<LightSample> {
+    fn sample_triangle(
+        &self,
+        (i, pmf): (usize, f32),
+        (li, area): (impl Fn(Vec2) -> Rgb, f32),
+        p: Vec3,
+        u: Vec2,
+    ) -> Option<LightSample> {
         let b = uniform_triangle(u);
         let (tri, n) = &self.shapes[i];
         let (q, n) = (tri.point(b.x, b.y), *n);
@@ -314,7 +342,7 @@ impl LightSampler {
             p_light: q,
             n_light: n,
             bary: b,
-            li: le,
+            li: li(b),
             pdf: pmf * dist2 / (cos_l * area),
             is_delta: false,
         })
@@ -334,6 +362,12 @@ impl LightSampler {
         }
         self.pmf(light) * dist2 / (cos_l * area)
     }
+}
+
+/// A sample with a finite positive density that carries light.
+#[inline(always)]
+fn usable(s: &LightSample) -> bool {
+    s.pdf > 0.0 && s.pdf.is_finite() && s.li.max_element() > 0.0
 }
 
 #[cfg(test)]
@@ -389,7 +423,7 @@ mod tests {
         let n = 200_000;
         let mut e_light = 0.0f64;
         for _ in 0..n {
-            if let Some(s) = sampler.sample_li(&lights, p, rng.uniform(), rng.uniform2()) {
+            if let Some(s) = sampler.sample_li(&lights, p, (rng.uniform(), rng.uniform2()), |_, le, _, _| le) {
                 // The returned pdf agrees with pdf_triangle for the same point.
                 let Light::Triangle { area, .. } = lights[s.light] else {
                     panic!("not a triangle light")

@@ -953,14 +953,8 @@ impl Scene {
     /// sampled point, as an emitter hit there reads it. `None` when
     /// nothing arrives (a black texel included).
     pub fn sample_li(&self, p: Vec3, u_light: f32, u: Vec2) -> Option<LightSample> {
-        let mut s = self.light_sampler.sample_li(&self.lights, p, u_light, u)?;
-        if let Light::Triangle { prim, le, textured, .. } = self.lights[s.light] {
-            s.li = self.triangle_light_emission(prim, le, textured, s.bary);
-            if s.li.max_element() <= 0.0 {
-                return None;
-            }
-        }
-        Some(s)
+        let emission = |prim, le, textured, b| self.triangle_light_emission(prim, le, textured, b);
+        self.light_sampler.sample_li(&self.lights, p, (u_light, u), emission)
     }
 
     /// Radiance a triangle light emits from its front face at barycentrics
