@@ -336,7 +336,7 @@ impl ViewerApp {
         };
         let s = &mut self.state;
         let want = s.wanted_job((self.image_area.x, self.image_area.y));
-        if s.render.job.as_ref() == Some(&want) || s.config.validate().is_err() {
+        if s.render.job.as_ref() == Some(&want) || s.settings_problem().is_err() {
             return;
         }
         let generation = worker.start(Job {
@@ -456,6 +456,7 @@ impl ViewerApp {
         if let Some(w) = &self.worker {
             self.state.render.add_rows(w.poll_rows());
         }
+        self.state.refresh_memory();
         let mut commands = Vec::new();
         let loading = self.loading.is_some();
         egui::Panel::top("menu").show(ui, |ui| commands.extend(panels::menu::show(ui, &self.state, loading)));

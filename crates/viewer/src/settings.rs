@@ -92,9 +92,10 @@ impl RenderConfig {
         s
     }
 
-    /// The problem with these settings, if any (the CLI's own check).
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        self.render.validate()
+    /// The problem with these settings, if any (the CLI's own check),
+    /// given `available` bytes of memory (`None`: unknown).
+    pub fn validate_within(&self, available: Option<u64>) -> Result<(), SettingsError> {
+        self.render.validate_within(available)
     }
 
     /// A `photonmap render` command line that renders this view: the same
@@ -330,9 +331,9 @@ mod tests {
     fn invalid_settings_are_refused_with_the_clis_message() {
         let scene = Scene::build(default_scene::description());
         let mut cfg = RenderConfig::for_scene(&scene);
-        assert_eq!(cfg.validate(), Ok(()));
+        assert_eq!(cfg.validate_within(None), Ok(()));
         cfg.render.photon_mapper.alpha = 1.0;
-        assert!(cfg.validate().unwrap_err().to_string().contains("--alpha"));
+        assert!(cfg.validate_within(None).unwrap_err().to_string().contains("--alpha"));
     }
 
     #[test]

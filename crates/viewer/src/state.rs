@@ -11,7 +11,7 @@ use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, PassRow, PhotonCache, PhotonPass, Probe};
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, EnvironmentChoice, default_scene};
-use photonmap::{Image, Method, RenderSettings, Scene};
+use photonmap::{Image, Method, RenderSettings, Scene, SettingsError};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -252,6 +252,10 @@ pub struct ViewerState {
     /// Hide wall-clock readings (frame times, time to first image) so a
     /// snapshot of injected state is the same on every run.
     pub deterministic: bool,
+    /// Bytes of memory available (`None`: unknown), read once a frame
+    /// ([`Self::refresh_memory`]): the settings' check needs it up to three
+    /// times a frame, and each read of `/proc/meminfo` is a system call.
+    pub memory_available: Option<u64>,
 }
 
 /// Recent files kept at most.
@@ -274,7 +278,19 @@ impl ViewerState {
             error: None,
             notice: None,
             deterministic: false,
+            memory_available: photonmap::sysinfo::memory_available(),
         }
+    }
+
+    /// Reads the memory available now, for this frame's checks.
+    pub fn refresh_memory(&mut self) {
+        self.memory_available = photonmap::sysinfo::memory_available();
+    }
+
+    /// The problem with the render settings, if any (the CLI's own check,
+    /// against the memory read this frame).
+    pub fn settings_problem(&self) -> Result<(), SettingsError> {
+        self.config.validate_within(self.memory_available)
     }
 
     /// The one way to switch scenes (a file, the default scene): the
@@ -328,6 +344,26 @@ impl ViewerState {
 mod tests {
     use super::*;
     use photonmap::integrator::ProgressiveRender;
+
+    /// The settings' check reads the memory the frame read, not
+    /// `/proc/meminfo` again: with little memory left, a photon budget
+    /// that fits nowhere is refused; with the reading unknown, not.
+    #[test]
+    fn the_settings_check_uses_this_frames_memory_reading() {
+        let mut state = ViewerState::new(LoadedScene::default_scene());
+        state.config.render.method = Method::PhotonMapper;
+        state.config.render.photon_mapper.photons.global_photons = 100_000_000_000;
+        state.memory_available = Some(1 << 30);
+        assert!(
+            state
+                .settings_problem()
+                .unwrap_err()
+                .to_string()
+                .contains("fewer photons")
+        );
+        state.memory_available = None;
+        assert_eq!(state.settings_problem(), Ok(()));
+    }
 
     /// Rows are kept only for the pass in flight of the current render:
     /// not another generation's, not a pass already in, not a wrong size;

@@ -810,7 +810,14 @@ impl Scene {
     /// Shading data at barycentrics `(b1, b2)` on triangle `prim` of the
     /// world's own triangles (a point sampled on a light).
     pub fn surface_at(&self, prim: u32, b1: f32, b2: f32) -> SurfaceHit {
-        self.surface_on(&self.accel.triangle(prim), NO_INSTANCE, prim, b1, b2, Arrival::default())
+        self.surface_on(
+            &self.accel.triangle(prim),
+            NO_INSTANCE,
+            prim,
+            b1,
+            b2,
+            Arrival::default(),
+        )
     }
 
     /// [`Self::surface_at`] on `tri` (world space), triangle `prim` of

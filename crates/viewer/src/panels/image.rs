@@ -72,7 +72,7 @@ pub fn show(ui: &mut egui::Ui, state: &ViewerState, texture: Option<&egui::Textu
 
 /// Why the image area is empty: never a black screen without a reason.
 fn empty_message(state: &ViewerState) -> String {
-    if let Err(e) = state.config.validate() {
+    if let Err(e) = state.settings_problem() {
         return format!("Not rendering: {e}");
     }
     if state.scene.scene.lights.is_empty() {

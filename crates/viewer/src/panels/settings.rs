@@ -18,7 +18,7 @@ pub fn show(ui: &mut egui::Ui, state: &ViewerState) -> Vec<Command> {
         ui.heading("Render");
         let mut config = state.config.clone();
         render_section(ui, state, &mut config);
-        if let Err(e) = state.config.validate() {
+        if let Err(e) = state.settings_problem() {
             let text = egui::RichText::new(format!("Not rendering: {e}")).color(super::colour(palette::ERROR));
             ui.add(egui::Label::new(text).wrap());
         }
