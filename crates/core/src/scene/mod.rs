@@ -778,18 +778,18 @@ impl Scene {
 
     fn surface(&self, ray: &crate::geometry::Ray, hit: Hit) -> SurfaceHit {
         let tri = self.accel.hit_triangle(&hit);
-        let arrival = Arrival {
-            t: hit.t,
-            ..self.footprint(ray, &tri, hit.t)
-        };
+        let arrival = self.arrival(ray, &tri, hit.t);
         self.surface_on(&tri, hit.instance, hit.prim, hit.b1, hit.b2, arrival)
     }
 
-    /// The arriving ray's cone at distance `t` on `tri`, and the texture
-    /// footprint it gives there: only texture lookups read it.
-    fn footprint(&self, ray: &crate::geometry::Ray, tri: &Triangle, t: f32) -> Arrival {
+    /// `ray` arriving at distance `t` on `tri`: its cone there and the
+    /// texture footprint it gives (only texture lookups read them).
+    fn arrival(&self, ray: &crate::geometry::Ray, tri: &Triangle, t: f32) -> Arrival {
         if ray.cone == Cone::default() || self.textures.is_empty() {
-            return Arrival::default();
+            return Arrival {
+                t,
+                ..Arrival::default()
+            };
         }
         let width = ray.cone.width_at(t);
         // |cos| to the geometric normal: its side (a mirroring placement
