@@ -20,8 +20,13 @@ use rayon::prelude::*;
 /// Irradiance precomputed at a subset of the global photons.
 pub(crate) struct IrradianceCache {
     pub tree: BucketKdTree,
-    /// Per tree point: irradiance and the surface normal it was computed for.
-    pub values: Vec<(Rgb, Vec3)>,
+    /// Per tree point: the surface normal its irradiance was computed for.
+    /// Apart from the irradiance: a lookup reads the normal of every
+    /// candidate nearer than the best so far and one irradiance, and the
+    /// normals' first read was a third of the lookup's time (a cache miss).
+    pub normals: Vec<Vec3>,
+    /// Per tree point: the irradiance.
+    pub irradiance: Vec<Rgb>,
 }
 
 /// A pass keeps its irradiance cache only while the median cache point's
@@ -45,10 +50,10 @@ impl IrradianceCache {
     /// The irradiance of the nearest cache point within `r` of `p` whose
     /// normal faces within [`MIN_NORMAL_COS`] of `n`.
     fn nearest(&self, p: Vec3, n: Vec3, r: f32) -> Option<Rgb> {
-        let faces = |i: u32| self.values[i as usize].1.dot(n) >= MIN_NORMAL_COS;
+        let faces = |i: u32| self.normals[i as usize].dot(n) >= MIN_NORMAL_COS;
         self.tree
             .nearest_where(p.to_array(), r * r, faces)
-            .map(|nb| self.values[nb.index as usize].0)
+            .map(|nb| self.irradiance[nb.index as usize])
     }
 }
 
@@ -323,10 +328,8 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCa
     let (tree, order) = BucketKdTree::build(&positions);
     Some(IrradianceCache {
         tree,
-        values: order
-            .iter()
-            .map(|&i| (values[i as usize].1, values[i as usize].2))
-            .collect(),
+        normals: order.iter().map(|&i| values[i as usize].2).collect(),
+        irradiance: order.iter().map(|&i| values[i as usize].1).collect(),
     })
 }
 
