@@ -32,9 +32,8 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
-use super::direct::bsdf_hit_weight;
 use super::pass_maps::PassMaps;
-use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, trace_path};
+use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_path};
 use super::photon_mapper::Scratch;
 use crate::Rgb;
 use crate::estimate::fixed_radius_estimate;
@@ -180,7 +179,7 @@ impl PathEstimator for CausticMerging<'_> {
         // asks for emitters on surfaces only.
         match self.split.caustic_from() {
             Some(from) => self.merging.continue_weight(scene, hit, dir, from),
-            None => prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, hit, 1.0, pdf)),
+            None => light_sampling_weight(scene, hit, prev),
         }
     }
 

@@ -120,7 +120,7 @@ pub(super) trait PathEstimator {
     /// BSDF sample from `prev` (its point and density; `None` after a
     /// delta lobe or from the camera).
     fn emitter_weight(&self, scene: &Scene, hit: &SurfaceHit, _dir: Vec3, prev: Option<(Vec3, f32)>) -> f32 {
-        prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, hit, 1.0, pdf))
+        light_sampling_weight(scene, hit, prev)
     }
 
     /// At vertex `bounce`, after its light sample (if any) and before the
@@ -130,6 +130,13 @@ pub(super) trait PathEstimator {
     /// The path continued from `at` along `next`, with the sample's MIS
     /// data as [`continue_path`] returned it.
     fn continued(&mut self, _at: &ShadedHit, _next: &Ray, _mis: Option<(Vec3, f32)>) {}
+}
+
+/// The path tracer's MIS weight of the emitter at `hit` reached by a BSDF
+/// sample from `prev` (point and density), against one light sample; 1
+/// after a delta lobe or from the camera (`None`).
+pub(super) fn light_sampling_weight(scene: &Scene, hit: &SurfaceHit, prev: Option<(Vec3, f32)>) -> f32 {
+    prev.map_or(1.0, |(p, pdf)| bsdf_hit_weight(scene, p, hit, 1.0, pdf))
 }
 
 /// Follows the camera path from `ray`: emitters it reaches, a light
