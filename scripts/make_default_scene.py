@@ -7,7 +7,9 @@ Conventions as in tests/scenes/README.md: CCW front faces, flat walls with
 duplicated vertices, smooth analytic sphere normals, emitters facing down.
 Standard library only, so it runs anywhere: python3 scripts/make_default_scene.py
 """
-import json, math, struct, pathlib
+import math, struct, pathlib
+
+from glb import write_glb
 
 positions, normals, indices = [], [], []
 meshes, nodes = [], []
@@ -123,14 +125,5 @@ gltf = {
     "cameras": [{"name": "camera", "type": "perspective", "perspective": {"yfov": math.radians(36.0), "aspectRatio": 4 / 3, "znear": 0.001}}],
     "accessors": accessors, "bufferViews": buffer_views, "buffers": [{"byteLength": len(blob)}],
 }
-while len(blob) % 4:
-    blob += b"\0"
-js = json.dumps(gltf, separators=(",", ":")).encode()
-while len(js) % 4:
-    js += b" "
-out = bytearray(b"glTF" + struct.pack("<II", 2, 12 + 8 + len(js) + 8 + len(blob)))
-out += struct.pack("<I", len(js)) + b"JSON" + js
-out += struct.pack("<I", len(blob)) + b"BIN\0" + blob
 path = pathlib.Path(__file__).resolve().parent.parent / "assets" / "default.glb"
-path.write_bytes(out)
-print(f"wrote {path} ({len(out)} bytes)")
+print(f"wrote {path} ({write_glb(path, gltf, blob)} bytes)")

@@ -14,7 +14,10 @@ what they lack, each on one object of an open box:
   - a glass box (transmission, ior 1.5, absorbing volume).
 Standard library only: python3 scripts/pgo/make_training_scene.py
 """
-import json, math, pathlib, struct, zlib
+import math, pathlib, struct, sys, zlib
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+from glb import write_glb  # noqa: E402 (scripts/glb.py)
 
 blob = bytearray()
 buffer_views, accessors, meshes, nodes = [], [], [], []
@@ -166,9 +169,5 @@ gltf = {
 }
 align()
 gltf["buffers"] = [{"byteLength": len(blob)}]
-js = json.dumps(gltf, separators=(",", ":")).encode()
-js += b" " * (-len(js) % 4)
 out = pathlib.Path(__file__).with_name("textured.glb")
-body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(blob), 0x004E4942) + bytes(blob)
-out.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
-print(f"wrote {out} ({out.stat().st_size} bytes)")
+print(f"wrote {out} ({write_glb(out, gltf, blob)} bytes)")
