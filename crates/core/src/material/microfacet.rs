@@ -54,10 +54,10 @@ impl Ggx {
     /// the spherical-cap form of Dupuy & Benyoub 2023.
     pub fn sample_visible_normal(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let wh = Vec3::new(self.alpha * wo.x, self.alpha * wo.y, wo.z).normalize();
-        let phi = 2.0 * PI * u.x;
+        let (sin_phi, cos_phi) = crate::sampling::sin_cos_turn(u.x);
         let z = (1.0 - u.y) * (1.0 + wh.z) - wh.z;
         let sin_theta = (1.0 - z * z).clamp(0.0, 1.0).sqrt();
-        let c = Vec3::new(sin_theta * phi.cos(), sin_theta * phi.sin(), z);
+        let c = Vec3::new(sin_theta * cos_phi, sin_theta * sin_phi, z);
         let h = c + wh;
         Vec3::new(self.alpha * h.x, self.alpha * h.y, h.z.max(0.0)).normalize_or(Vec3::Z)
     }

@@ -149,22 +149,84 @@ fn pow2i(k: i32) -> f32 {
 }
 
 /// Quantises a unit direction to (θ, φ) bytes: byte `t` is θ's 256th of
-/// [0, π], byte `p` is φ's 256th of [−π, π) (from −π). The bins are found
-/// by binary search against their edges' cosines and edge directions
-/// rather than through `acos` and `atan2`, which made encoding half the
-/// cost of storing a photon; `encode_direction_trig` (a test) is the definition
-/// (the two differ only within float rounding of a bin edge; tested).
+/// [0, π], byte `p` is φ's 256th of [−π, π) (from −π). Each bin is the
+/// count of its axis's edges the direction lies past, compared against the
+/// edges' cosines (θ) and edge directions (φ, by half-turns) rather than
+/// through `acos` and `atan2`, which made encoding half the cost of storing
+/// a photon. The count starts at a polynomial estimate of the angle (within
+/// a hundredth of a bin) and is corrected by the exact comparisons, so it
+/// is the count a search of the edges would give, at one or two
+/// predictable comparisons instead of a search's eight unpredictable ones
+/// (a binary search was 10 % of photon tracing). `encode_direction_trig`
+/// (a test) is the definition (the two differ only within float rounding
+/// of a bin edge; tested), `encode_direction_search` the count by search
+/// (tested identical).
 pub fn encode_direction(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
     let l = lut();
     // θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
-    let t = l.theta_edges.partition_point(|&c| d.z <= c);
+    let t = count_from(&l.theta_edges, acos_estimate(d.z) * (256.0 / PI), |&c| d.z <= c);
     // φ + π by half-turns: the upper half (y > 0) is bins 128..=255, the
     // lower half, turned by π onto the upper, is bins 0..=127. Within a
     // half, φ ≥ kπ/128 ⟺ the edge direction k is clockwise of (x, y).
     if d.y == 0.0 {
         // On the x axis `atan2` gives ±0 (bin 128) or ±π (bin 0: −π, or
         // +π wrapped around).
+        return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
+    }
+    let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
+    let q = count_from(&l.phi_edges, upper_angle_estimate(x, y) * (128.0 / PI), |&(c, s)| {
+        c * y - s * x >= 0.0
+    });
+    [t as u8, (base + q) as u8]
+}
+
+/// How many of `edges` satisfy `past` (a prefix of them: `past` holds for
+/// the first ones and fails for the rest), counting from `estimate` (any
+/// number; the nearer, the fewer comparisons).
+#[inline]
+fn count_from<T>(edges: &[T], estimate: f32, past: impl Fn(&T) -> bool) -> usize {
+    // `as` saturates: NaN → 0, past the end → the end.
+    let mut k = (estimate as usize).min(edges.len());
+    while k < edges.len() && past(&edges[k]) {
+        k += 1;
+    }
+    while k > 0 && !past(&edges[k - 1]) {
+        k -= 1;
+    }
+    k
+}
+
+/// `acos(z)` within 1e-4 radians (Abramowitz & Stegun 4.4.45, from
+/// `z`'s sign by symmetry): a starting point for [`count_from`].
+#[inline]
+fn acos_estimate(z: f32) -> f32 {
+    let a = z.abs().min(1.0);
+    let r = (1.0 - a).sqrt() * (1.570_728_8 + a * (-0.212_114_4 + a * (0.074_261_0 - a * 0.018_729_3)));
+    if z < 0.0 { PI - r } else { r }
+}
+
+/// The angle of `(x, y)`, `y > 0`, in (0, π) within 1e-4 radians: an
+/// odd polynomial for `atan` on [0, 1] and the octant's symmetries.
+#[inline]
+fn upper_angle_estimate(x: f32, y: f32) -> f32 {
+    let (ax, swap) = (x.abs(), y > x.abs());
+    let r = if swap { ax / y } else { y / ax };
+    let r2 = r * r;
+    // atan(r) ≈ r (0.99987 − 0.33029 r² + 0.18014 r⁴ − 0.08520 r⁶ + 0.02083 r⁸)
+    let atan = r * (0.999_866 + r2 * (-0.330_299_5 + r2 * (0.180_141 + r2 * (-0.085_133 + r2 * 0.020_835_1))));
+    let first = if swap { PI / 2.0 - atan } else { atan };
+    if x < 0.0 { PI - first } else { first }
+}
+
+/// The count [`encode_direction`] computes, by binary search of the edges
+/// (its test oracle).
+#[cfg(test)]
+fn encode_direction_search(d: Vec3) -> [u8; 2] {
+    let d = d.try_normalize().unwrap_or(Vec3::Z);
+    let l = lut();
+    let t = l.theta_edges.partition_point(|&c| d.z <= c);
+    if d.y == 0.0 {
         return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
     }
     let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
@@ -294,6 +356,42 @@ mod tests {
             }
         }
         assert!(differ * 1000 < n, "{differ} of {n} differ");
+    }
+
+    /// Counting from the polynomial estimates finds the bins a search of
+    /// the edges finds, for every direction: random ones, the axes, and
+    /// directions on and beside every bin edge.
+    #[test]
+    fn direction_bins_from_estimates_are_the_searched_bins() {
+        let mut rng = Rng::for_key(5, 0, 0);
+        let mut dirs: Vec<Vec3> = (0..200_000)
+            .map(|_| crate::sampling::uniform_sphere(rng.uniform2()))
+            .collect();
+        dirs.extend([Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z]);
+        for k in 0..=256 {
+            for eps in [-1e-6f32, 0.0, 1e-6] {
+                let theta = k as f32 / 256.0 * PI + eps;
+                let phi = k as f32 / 128.0 * PI + eps;
+                dirs.push(Vec3::new(theta.sin() * 0.6, theta.sin() * 0.8, theta.cos()));
+                dirs.push(Vec3::new(phi.cos(), phi.sin(), 0.3));
+            }
+        }
+        for d in dirs {
+            assert_eq!(encode_direction(d), encode_direction_search(d), "{d}");
+        }
+    }
+
+    #[test]
+    fn angle_estimates_are_within_a_hundredth_of_a_bin() {
+        for i in 0..=20_000 {
+            let z = -1.0 + i as f32 / 10_000.0;
+            assert!((acos_estimate(z) - z.acos()).abs() < 1e-4, "acos {z}");
+            let a = i as f32 / 20_000.0 * PI;
+            let (s, c) = a.sin_cos();
+            if s > 0.0 {
+                assert!((upper_angle_estimate(c, s) - s.atan2(c)).abs() < 1e-4, "atan2 {a}");
+            }
+        }
     }
 
     #[test]

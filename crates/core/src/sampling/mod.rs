@@ -1,8 +1,10 @@
 //! Warps from the unit square to directions and points, with their densities.
 
 mod alias;
+mod trig;
 
 pub use alias::AliasTable;
+pub use trig::{sin_cos_quarter, sin_cos_turn};
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -14,12 +16,15 @@ pub fn concentric_disc(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, PI / 4.0 * (o.y / o.x))
+    // θ = π/4 · (y/x), or π/2 − π/4 · (x/y): both from an angle within
+    // a quarter turn's half.
+    if o.x.abs() > o.y.abs() {
+        let (s, c) = sin_cos_quarter(PI / 4.0 * (o.y / o.x));
+        o.x * Vec2::new(c, s)
     } else {
-        (o.y, PI / 2.0 - PI / 4.0 * (o.x / o.y))
-    };
-    r * Vec2::new(theta.cos(), theta.sin())
+        let (s, c) = sin_cos_quarter(PI / 4.0 * (o.x / o.y));
+        o.y * Vec2::new(s, c)
+    }
 }
 
 /// Cosine-weighted direction about +z; pdf `cos θ / π`.
@@ -38,8 +43,8 @@ pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
 pub fn uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    let (sin_phi, cos_phi) = sin_cos_turn(u.y);
+    Vec3::new(r * cos_phi, r * sin_phi, z)
 }
 
 pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
@@ -49,8 +54,8 @@ pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
 pub fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
     let z = 1.0 - u.x * (1.0 - cos_max);
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    let (sin_phi, cos_phi) = sin_cos_turn(u.y);
+    Vec3::new(r * cos_phi, r * sin_phi, z)
 }
 
 pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
