@@ -355,6 +355,8 @@ fn triangle_shading(
         }
         shading.push(TriangleShading {
             normals,
+            n_geo: ng,
+            offset_scale: offset_scale(&accel.triangle(slot as u32)),
             uvs: attrs.uvs[orig],
             material: material_id,
             light,
@@ -483,6 +485,11 @@ fn specular_object_bounds(
 #[derive(Clone, Copy, Debug)]
 struct TriangleShading {
     normals: [Vec3; 3],
+    /// The slot's unit geometric normal and [`SurfaceHit::offset_scale`]
+    /// (in its mesh's space), computed once: the cross product's square
+    /// root and division were a quarter of `surface_on`'s time.
+    n_geo: Vec3,
+    offset_scale: f32,
     uvs: [Vec2; 3],
     material: u32,
     /// Index into the light list when emissive, else `u32::MAX`.
@@ -826,18 +833,19 @@ impl Scene {
     fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32, arrival: Arrival) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
-        let mut n_geo = tri.normal();
         let mut n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
-        if let Some(p) = self.accel.placement(instance) {
-            // The stored winding is the mesh's: a mirror turns it inward.
-            if p.mirrors() {
-                n_geo = -n_geo;
+        let (n_geo, offset_scale) = match self.accel.placement(instance) {
+            None => (s.n_geo, s.offset_scale),
+            Some(p) => {
+                // The stored winding is the mesh's: a mirror turns it inward.
+                let n_geo = if p.mirrors() { -tri.normal() } else { tri.normal() };
+                n_interp = p.normal(n_interp);
+                if n_interp.dot(n_geo) < 0.0 {
+                    n_interp = -n_interp;
+                }
+                (n_geo, offset_scale(tri))
             }
-            n_interp = p.normal(n_interp);
-            if n_interp.dot(n_geo) < 0.0 {
-                n_interp = -n_interp;
-            }
-        }
+        };
         let n_interp = n_interp.try_normalize().unwrap_or(n_geo);
         let bary = Vec2::new(b1, b2);
         // Built once, in place: a hit assembled and then patched (its
@@ -855,7 +863,7 @@ impl Scene {
             prim,
             instance,
             light: (s.light != u32::MAX).then_some(s.light),
-            offset_scale: offset_scale(tri),
+            offset_scale,
             cone: arrival.cone,
             lod_scale: arrival.lod_scale,
         }
