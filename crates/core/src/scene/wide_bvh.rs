@@ -108,10 +108,11 @@ impl BoxRay {
     pub(super) fn new(origin: Vec3A, dir: Vec3A) -> BoxRay {
         // A zero component becomes a tiny one of the same sign: its planes
         // are then at ±huge (finite) distances instead of 0·∞ = NaN.
-        let d = dir
-            .to_array()
-            .map(|c| if c.abs() < 1e-30 { 1e-30f32.copysign(c) } else { c });
-        let inv = d.map(|c| 1.0 / c);
+        // Whole-vector operations: one division for the three components
+        // (three scalar ones were the wait at every ray's start).
+        let tiny = Vec3A::splat(1e-30);
+        let d = Vec3A::select(dir.abs().cmplt(tiny), tiny.copysign(dir), dir);
+        let inv = (Vec3A::ONE / d).to_array();
         BoxRay {
             origin: origin.to_array(),
             inv,
