@@ -2,7 +2,8 @@
 //! and general range reduction: a sampled direction needs both of an
 //! angle in a known range, and `sincosf` was 2.5 % of the path tracer's
 //! time on sds (cosine-weighted BSDF samples) and 2 % of photon tracing.
-//! Both are within 2 ulp of libm's (tested against `f64`).
+//! Both are within a relative error of 2ε (`f32::EPSILON`) of the exact
+//! values (tested against `f64`).
 
 use std::f32::consts::FRAC_PI_2;
 
@@ -44,14 +45,16 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    /// Units in the last place of `want` (at least `f32::EPSILON / 2`'s worth
-    /// near zero, where a relative ulp means nothing for a direction).
+    /// The error relative to `|want|` (to 0.5 where `|want|` is smaller:
+    /// near zero a relative error means nothing for a direction's
+    /// components), in units of `f32::EPSILON`: one such unit is one or
+    /// two ulp.
     fn ulps(got: f32, want: f64) -> f64 {
         (got as f64 - want).abs() / (want.abs().max(0.5) * f32::EPSILON as f64)
     }
 
     #[test]
-    fn quarter_turn_is_within_two_ulp() {
+    fn quarter_turn_is_within_two_epsilon() {
         for i in -10_000..=10_000 {
             let a = i as f32 / 10_000.0 * std::f32::consts::FRAC_PI_4;
             let (s, c) = sin_cos_quarter(a);
@@ -61,7 +64,7 @@ mod tests {
     }
 
     #[test]
-    fn whole_turn_is_within_two_ulp_and_exact_at_the_quadrants() {
+    fn whole_turn_is_within_two_epsilon_and_exact_at_the_quadrants() {
         for i in 0..=40_000 {
             let u = i as f32 / 40_000.0;
             let (s, c) = sin_cos_turn(u);

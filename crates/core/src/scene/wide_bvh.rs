@@ -109,7 +109,7 @@ impl BoxRay {
         // A zero component becomes a tiny one of the same sign: its planes
         // are then at ±huge (finite) distances instead of 0·∞ = NaN.
         // Whole-vector operations: one division for the three components
-        // (three scalar ones were the wait at every ray's start).
+        // instead of three in a row (bit-identical).
         let tiny = Vec3A::splat(1e-30);
         let d = Vec3A::select(dir.abs().cmplt(tiny), tiny.copysign(dir), dir);
         let inv = (Vec3A::ONE / d).to_array();
