@@ -182,12 +182,7 @@ impl ViewerApp {
             }
             Command::SetView(v) => s.view = v,
             Command::SetConfig(c) => s.config = *c,
-            Command::ResetConfig => {
-                s.config = crate::settings::RenderConfig {
-                    fixed_size: s.config.fixed_size,
-                    ..crate::settings::RenderConfig::for_scene(&s.scene.scene)
-                }
-            }
+            Command::ResetConfig => s.config = s.config.defaults_for(&s.scene.scene),
             Command::SetDisplay(d) => s.display = d,
             Command::SetCamera(o) => s.orbit = o,
             Command::Probe(film) => {

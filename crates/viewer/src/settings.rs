@@ -42,6 +42,26 @@ impl RenderConfig {
         }
     }
 
+    /// What "Defaults" restores on `scene`: its preset, but a fixed size
+    /// (set by loading a reference image) stays, so the image can still
+    /// be compared with the reference.
+    pub fn defaults_for(&self, scene: &Scene) -> RenderConfig {
+        RenderConfig {
+            fixed_size: self.fixed_size,
+            ..RenderConfig::for_scene(scene)
+        }
+    }
+
+    /// What switching to `scene` starts with: its defaults, with both
+    /// resolution choices (fixed size and scale) kept — they belong to
+    /// the window, not to the scene.
+    pub fn for_new_scene(&self, scene: &Scene) -> RenderConfig {
+        RenderConfig {
+            resolution_scale: self.resolution_scale,
+            ..self.defaults_for(scene)
+        }
+    }
+
     /// Longest light path: photon bounces and path-tracer bounces alike.
     pub fn max_depth(&self) -> u32 {
         self.render.photon_mapper.photons.max_bounces
@@ -262,6 +282,34 @@ mod tests {
             photons: None,
             environment: &EnvironmentChoice::Automatic,
         }
+    }
+
+    #[test]
+    fn defaults_keep_a_fixed_size_and_a_new_scene_keeps_the_resolution_too() {
+        let scene = Scene::build(default_scene::description());
+        let mut cfg = RenderConfig::for_scene(&scene);
+        cfg.fixed_size = Some((64, 48));
+        cfg.resolution_scale = 0.8;
+        cfg.set_max_depth(3);
+        cfg.limit = Limit::Passes(4);
+        let preset = RenderConfig::for_scene(&scene);
+        let defaults = cfg.defaults_for(&scene);
+        assert_eq!(
+            defaults,
+            RenderConfig {
+                fixed_size: Some((64, 48)),
+                ..preset.clone()
+            }
+        );
+        let switched = cfg.for_new_scene(&scene);
+        assert_eq!(
+            switched,
+            RenderConfig {
+                fixed_size: Some((64, 48)),
+                resolution_scale: 0.8,
+                ..preset
+            }
+        );
     }
 
     #[test]

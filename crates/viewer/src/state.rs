@@ -296,11 +296,7 @@ impl ViewerState {
     /// The one way to switch scenes (a file, the default scene): the
     /// scene's own settings and camera, the resolution choices kept.
     pub fn switch_scene(&mut self, scene: LoadedScene) {
-        self.config = RenderConfig {
-            fixed_size: self.config.fixed_size,
-            resolution_scale: self.config.resolution_scale,
-            ..RenderConfig::for_scene(&scene.scene)
-        };
+        self.config = self.config.for_new_scene(&scene.scene);
         self.orbit = scene.home();
         if let Some(p) = &scene.path {
             self.recent.retain(|r| r != p);
