@@ -125,7 +125,7 @@ fn continue_weight(scene: &Scene, hit: &SurfaceHit, dir: Vec3, from: DiffuseVert
     let Some(light) = hit.light else {
         return 1.0;
     };
-    let n = scene.accel.geometric_normal(hit.prim);
+    let n = scene.geometric_normal(hit.prim);
     let q = caustic_emission_density(scene, light as usize, hit.p, n, -dir);
     // Rounded as the photons record it, so both weights sum to one.
     let q = decode_density(encode_density(q));
@@ -288,7 +288,7 @@ mod tests {
             let w_continue = continue_weight(&scene, &light_hit, dir, DiffuseVertex { pdf, cos }, merging_area);
             // The photon: emitted at x₀ towards the chain, arriving along −wk.
             let light = light_hit.light.unwrap() as usize;
-            let n0 = scene.accel.geometric_normal(light_hit.prim);
+            let n0 = scene.geometric_normal(light_hit.prim);
             let q = decode_density(encode_density(caustic_emission_density(
                 &scene,
                 light,

@@ -237,7 +237,7 @@ impl EmitFrom<'_> {
         let scene = self.scene;
         let b = uniform_triangle(rng.uniform2());
         let x = scene.accel.point(prim, b.x, b.y);
-        let n = scene.accel.geometric_normal(prim);
+        let n = scene.geometric_normal(prim);
         // None from a black texel of a textured light.
         let le = scene.triangle_light_emission(prim, le, textured, b).max(Rgb::ZERO);
         if le.max_element() <= 0.0 {

@@ -891,6 +891,13 @@ impl Scene {
         if mapped.dot(n_geo) > 0.0 { mapped } else { n_interp }
     }
 
+    /// The unit geometric normal of slot `prim` as stored at load: in its
+    /// mesh's space, which for the world's own triangles is world space —
+    /// every light's: `Scene::build` flattens emissive shared meshes.
+    pub fn geometric_normal(&self, prim: u32) -> Vec3 {
+        self.shading[prim as usize].n_geo
+    }
+
     pub fn material(&self, hit: &SurfaceHit) -> &Material {
         &self.materials[hit.material as usize]
     }
@@ -980,7 +987,7 @@ impl Scene {
     /// [`SurfaceHit`] otherwise.
     pub(crate) fn triangle_light_emission(&self, prim: u32, le: Rgb, textured: bool, b: Vec2) -> Rgb {
         if textured {
-            self.emitted(&self.surface_at(prim, b.x, b.y), self.accel.geometric_normal(prim))
+            self.emitted(&self.surface_at(prim, b.x, b.y), self.geometric_normal(prim))
         } else {
             le
         }
