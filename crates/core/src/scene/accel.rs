@@ -16,7 +16,7 @@ use std::time::Duration;
 use super::Bounds;
 use super::placement::Placement;
 use super::tri_pack::{LANES, TriPack, lanes};
-use super::wide_bvh::{BoxRay, LeafTest, MAX_LEAF, WideBvh};
+use super::wide_bvh::{BoxRay, LANE_BITS, LeafTest, MAX_LEAF, WideBvh};
 use crate::geometry::Ray;
 
 /// [`Hit::instance`] of a hit on the world's own triangles.
@@ -103,11 +103,12 @@ pub struct Accel {
     top: Option<WideBvh>,
     instances: Vec<Instance>,
     top_first: Vec<u32>,
-    /// One pack per BVH leaf, the world's leaves first, then each mesh's.
+    /// The triangle packs, the world's first, then each mesh's; a pack
+    /// holds one or more consecutive leaves ([`share_packs`]).
     packs: Vec<TriPack>,
-    /// Leaf `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
+    /// Pack `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
     leaf_first: Vec<u32>,
-    /// The leaf of each slot (for the per-hit lookups: point, normal).
+    /// The pack of each slot (for the per-hit lookups: point, normal).
     slot_leaf: Vec<u32>,
 }
 
@@ -140,29 +141,70 @@ impl Leaves {
             ..BvhBuildParams::medium_build()
         };
         let bvh2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
-        let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+        let (mut bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+        let (codes, packs) = share_packs(&leaves);
         let (slot_base, leaf_base) = (self.order.len() as u32, self.packs.len() as u32);
         let order = &bvh2.primitive_indices;
         // Exact sizes: pushed one by one, the packs (the largest table)
         // would hold up to twice their bytes.
-        self.packs.reserve_exact(leaves.len());
-        self.leaf_first.reserve_exact(leaves.len());
+        self.packs.reserve_exact(packs.len());
+        self.leaf_first.reserve_exact(packs.len());
         self.order.reserve_exact(order.len());
         self.slot_leaf.reserve_exact(order.len());
-        self.slot_leaf.resize(self.slot_leaf.len() + order.len(), 0);
-        for (leaf, &(first, count)) in leaves.iter().enumerate() {
-            let slots = first as usize..(first + count) as usize;
-            let global = (slot_base as usize + slots.start)..(slot_base as usize + slots.end);
-            self.slot_leaf[global].fill(leaf_base + leaf as u32);
-            self.packs.push(TriPack::new(slots.map(|s| {
-                let t = &tris[order[s] as usize];
-                [t.v0.into(), t.v1.into(), t.v2.into()]
-            })));
-            self.leaf_first.push(slot_base + first);
+        // Slots in pack order, so each pack's lanes are consecutive slots.
+        for (p, pack_leaves) in packs.iter().enumerate() {
+            self.leaf_first.push(self.order.len() as u32);
+            let slots = pack_leaves.iter().flat_map(|&l| {
+                let (first, count) = leaves[l];
+                first..first + count
+            });
+            let mut tris_here = Vec::with_capacity(LANES);
+            for s in slots {
+                let t = &tris[order[s as usize] as usize];
+                tris_here.push([t.v0.into(), t.v1.into(), t.v2.into()]);
+                self.slot_leaf.push(leaf_base + p as u32);
+                self.order.push(input_base + order[s as usize]);
+            }
+            self.packs.push(TriPack::new(tris_here.into_iter()));
         }
-        self.order.extend(order.iter().map(|&i| input_base + i));
+        debug_assert_eq!(self.order.len() - slot_base as usize, order.len());
+        bvh.map_leaves(|leaf| codes[leaf as usize]);
         Some((bvh, leaf_base))
     }
+}
+
+/// Packs for `leaves` (their `(first, count)` in the tree's leaf order):
+/// each leaf's code (its pack `<< LANE_BITS` plus its first lane there)
+/// and each pack's leaves in lane order. A 4-lane pack test costs the
+/// same for one triangle as for four, and obvhs's leaves hold about two,
+/// so the leaves of each run of eight — a wide node's siblings, mostly,
+/// which a ray tends to visit together — share packs, largest first, each
+/// in the first pack with room (first-fit decreasing).
+fn share_packs(leaves: &[(u32, u32)]) -> (Vec<u32>, Vec<Vec<usize>>) {
+    let mut codes = vec![0u32; leaves.len()];
+    let mut packs: Vec<Vec<usize>> = Vec::new();
+    for (run, chunk) in leaves.chunks(8).enumerate() {
+        let mut by_size: Vec<usize> = (0..chunk.len()).map(|k| run * 8 + k).collect();
+        by_size.sort_by_key(|&l| std::cmp::Reverse(leaves[l].1));
+        let open = packs.len();
+        let mut room: Vec<u32> = Vec::new();
+        for l in by_size {
+            let count = leaves[l].1;
+            let k = match room.iter().position(|&r| r >= count) {
+                Some(k) => k,
+                None => {
+                    room.push(LANES as u32);
+                    packs.push(Vec::new());
+                    room.len() - 1
+                }
+            };
+            let first_lane = LANES as u32 - room[k];
+            codes[l] = ((open + k) as u32) << LANE_BITS | first_lane;
+            room[k] -= count;
+            packs[open + k].push(l);
+        }
+    }
+    (codes, packs)
 }
 
 /// obvhs's triangles: the only copy of the positions while a tree is
@@ -416,11 +458,20 @@ fn top_level(boxes: &[Aabb], placed: Vec<Instance>) -> (Option<WideBvh>, Vec<Ins
         ..BvhBuildParams::medium_build()
     };
     let bvh2 = build_bvh2(boxes, params, &mut Duration::default());
-    let (bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+    let (mut bvh, leaves) = WideBvh::from_bvh2(&bvh2);
+    bvh.map_leaves(|leaf| leaf << LANE_BITS);
     let order = &bvh2.primitive_indices;
     let instances = order.iter().map(|&i| placed[i as usize]).collect();
     let top_first = leaves.iter().map(|&(first, _)| first).collect();
     (Some(bvh), instances, top_first)
+}
+
+/// The pack (in `accel.packs`, from the traversed BVH's first pack
+/// `base`) and first lane of the leaf with code `code` (see
+/// [`share_packs`]).
+#[inline(always)]
+fn pack_of(base: u32, code: u32) -> (u32, u32) {
+    (base + (code >> LANE_BITS), code & ((1 << LANE_BITS) - 1))
 }
 
 /// The closest-hit leaf test: lanes nearest first, the first one
@@ -438,9 +489,9 @@ struct Closest<'a, A> {
 
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
     #[inline(always)]
-    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
-        let leaf = self.leaf_base + leaf;
-        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
+    fn test(&mut self, code: u32, count: u32, t_max: f32) -> Option<f32> {
+        let (leaf, first_lane) = pack_of(self.leaf_base, code);
+        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
         let mut mask = hits.mask;
         while let Some(lane) = hits.nearest(mask) {
             let slot = self.accel.leaf_first[leaf as usize] + lane as u32;
@@ -476,7 +527,7 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut PlacedClosest<'_, A> {
     fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
         let accel = self.accel;
         let (mut t_max, mut found) = (t_max, None);
-        let first = accel.top_first[leaf as usize];
+        let first = accel.top_first[(leaf >> LANE_BITS) as usize];
         for instance in first..first + count {
             let placed = &accel.instances[instance as usize];
             let mesh = &accel.meshes[placed.mesh as usize];
@@ -513,9 +564,9 @@ struct AnyHit<'a, A> {
 
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for AnyHit<'_, A> {
     #[inline(always)]
-    fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
-        let leaf = self.leaf_base + leaf;
-        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count));
+    fn test(&mut self, code: u32, count: u32, t_max: f32) -> Option<f32> {
+        let (leaf, first_lane) = pack_of(self.leaf_base, code);
+        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
         let mut mask = hits.mask;
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
@@ -540,7 +591,7 @@ struct PlacedAnyHit<'a, A> {
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for PlacedAnyHit<'_, A> {
     fn test(&mut self, leaf: u32, count: u32, t_max: f32) -> Option<f32> {
         let accel = self.accel;
-        let first = accel.top_first[leaf as usize];
+        let first = accel.top_first[(leaf >> LANE_BITS) as usize];
         (first..first + count).find_map(|instance| {
             let placed = &accel.instances[instance as usize];
             let mesh = &accel.meshes[placed.mesh as usize];

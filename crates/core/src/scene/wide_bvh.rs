@@ -343,7 +343,10 @@ fn visit_order<P>(
         if c & LEAF == 0 {
             prefetch(&nodes[c as usize], std::mem::size_of::<Node>());
         } else {
-            prefetch(&prims[leaf_range(c).0 as usize], std::mem::size_of::<P>());
+            prefetch(
+                &prims[(leaf_range(c).0 >> LANE_BITS) as usize],
+                std::mem::size_of::<P>(),
+            );
         }
         stack.push(e);
     };
@@ -482,6 +485,12 @@ const COUNT_SHIFT: u32 = 29;
 /// Triangles per leaf at most (what the two count bits hold).
 pub(super) const MAX_LEAF: u32 = 4;
 
+/// A leaf's index field, as the tree's owner sets it with
+/// [`WideBvh::map_leaves`]: the item its test reads (a triangle pack, a
+/// run of placed copies) `<< LANE_BITS`, plus the leaf's first lane in
+/// it, so that small leaves can share a pack.
+pub(super) const LANE_BITS: u32 = 2;
+
 fn leaf_child(index: u32, count: u32) -> u32 {
     assert!((1..=MAX_LEAF).contains(&count), "a leaf of {count} triangles");
     assert!(index < 1 << COUNT_SHIFT, "over 2^29 leaves");
@@ -492,6 +501,22 @@ fn leaf_child(index: u32, count: u32) -> u32 {
 #[inline(always)]
 fn leaf_range(child: u32) -> (u32, u32) {
     (child & ((1 << COUNT_SHIFT) - 1), ((child >> COUNT_SHIFT) & 3) + 1)
+}
+
+impl WideBvh {
+    /// Replaces each leaf's index field `i` (as [`Self::from_bvh2`]
+    /// numbered it) by `code(i)`, keeping its count: see [`LANE_BITS`].
+    pub(super) fn map_leaves(&mut self, code: impl Fn(u32) -> u32) {
+        for n in &mut self.nodes {
+            for slot in 0..WIDTH {
+                let c = n.child[slot];
+                if n.used & (1 << slot) != 0 && c & LEAF != 0 {
+                    let (index, count) = leaf_range(c);
+                    n.child[slot] = leaf_child(code(index), count);
+                }
+            }
+        }
+    }
 }
 
 /// Up to eight descendants of the inner binary node `bin` that cover it:
