@@ -1,13 +1,14 @@
 //! Ray-tracing acceleration: a BVH over the scene's own triangles (built
 //! by `obvhs`, flattened and traversed by [`super::wide_bvh`]), each leaf's
-//! triangles one [`TriPack`] tested four at a time; and, for meshes that
+//! triangles lanes of one [`TriPack`] (small leaves share one:
+//! [`share_packs`]) tested four at a time; and, for meshes that
 //! many nodes place (instancing), one BVH per mesh in its object space
 //! under a top-level BVH over the placed copies (a two-level BVH: the
 //! mesh's triangles are stored once however often it is placed).
 //!
 //! Triangle slots number every stored triangle: the world's first, then
-//! each shared mesh's. Within one BVH the slots are its primitive order,
-//! so a leaf's triangles are one contiguous run of slots.
+//! each shared mesh's. Within one BVH the slots follow its packs' lanes,
+//! so a pack's (and a leaf's) triangles are one contiguous run of slots.
 
 use glam::{Vec3, Vec3A};
 use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder::build_bvh2_from_tris};
@@ -33,8 +34,8 @@ pub struct Hit {
     /// Which placed copy of a shared mesh was hit ([`Accel::placement`]),
     /// or [`NO_INSTANCE`].
     pub instance: u32,
-    /// The leaf whose pack holds the triangle: [`Accel::hit_triangle`]
-    /// reads the pack just tested (in cache) instead of looking it up.
+    /// The pack that holds the triangle: [`Accel::hit_triangle`] reads
+    /// the pack just tested (in cache) instead of looking it up.
     leaf: u32,
 }
 
