@@ -105,7 +105,7 @@ pub struct Accel {
     instances: Vec<Instance>,
     top_first: Vec<u32>,
     /// The triangle packs, the world's first, then each mesh's; a pack
-    /// holds one or more consecutive leaves ([`share_packs`]).
+    /// holds one leaf or several small siblings ([`share_packs`]).
     packs: Vec<TriPack>,
     /// Pack `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
     leaf_first: Vec<u32>,
@@ -614,6 +614,40 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for PlacedAnyHit<'_, A> {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    /// Every leaf gets lanes of its own in one pack, no pack holds more
+    /// than four triangles, and small siblings share: first-fit
+    /// decreasing packs 3 + 1 and 2 + 2.
+    #[test]
+    fn small_leaves_share_packs_without_overlapping() {
+        let (codes, packs) = share_packs(&[(0, 3), (3, 2), (5, 1), (6, 2)]);
+        assert_eq!(packs, vec![vec![0, 2], vec![1, 3]]);
+        assert_eq!(codes, vec![0, 1 << LANE_BITS, 3, 1 << LANE_BITS | 2]);
+        let mut rng = Rng::for_key(8, 0, 0);
+        let mut first = 0;
+        let leaves: Vec<(u32, u32)> = (0..1000)
+            .map(|_| {
+                let count = 1 + rng.next_u32() % 4;
+                first += count;
+                (first - count, count)
+            })
+            .collect();
+        let (codes, packs) = share_packs(&leaves);
+        let mut lanes_used = vec![0u32; packs.len()];
+        for (l, &(_, count)) in leaves.iter().enumerate() {
+            let (pack, lane) = ((codes[l] >> LANE_BITS) as usize, codes[l] & 3);
+            let mine = lanes(count) << lane;
+            assert!(mine <= 0b1111 && lanes_used[pack] & mine == 0, "leaf {l}");
+            lanes_used[pack] |= mine;
+            assert!(packs[pack].contains(&l));
+        }
+        // Each pack's leaves fill its lanes from 0 without gaps.
+        for (p, ls) in packs.iter().enumerate() {
+            let n: u32 = ls.iter().map(|&l| leaves[l].1).sum();
+            assert_eq!(lanes_used[p], lanes(n));
+        }
+        assert!(packs.len() < leaves.len() * 3 / 4, "{} packs", packs.len());
+    }
 
     /// The nearest triangle along the ray, one at a time in f64.
     fn brute(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> Option<(usize, f32)> {
