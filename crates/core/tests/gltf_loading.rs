@@ -47,7 +47,7 @@ fn kit_conventions_are_followed() {
         (le.x - 17.0).abs() < 1e-5 && (le.y - 12.0).abs() < 1e-4 && (le.z - 4.0).abs() < 1e-4,
         "{le:?}"
     );
-    assert!(scene.accel.geometric_normal(prim).y < -0.999, "emitter must face down");
+    assert!(scene.geometric_normal(prim).y < -0.999, "emitter must face down");
     let total_area: f32 = scene
         .lights
         .iter()

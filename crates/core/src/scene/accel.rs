@@ -36,7 +36,7 @@ pub struct Hit {
     pub instance: u32,
     /// The pack that holds the triangle: [`Accel::hit_triangle`] reads
     /// the pack just tested (in cache) instead of looking it up.
-    leaf: u32,
+    pack: u32,
 }
 
 /// A triangle as its vertex 0 and two edges.
@@ -77,11 +77,11 @@ impl Triangle {
     }
 }
 
-/// A mesh stored once, in its object space: its BVH, whose leaf `i` is
-/// the accel's leaf `leaf_base + i`.
+/// A mesh stored once, in its object space: its BVH, whose packs start
+/// at the accel's pack `pack_base`.
 struct SharedMesh {
     bvh: WideBvh,
-    leaf_base: u32,
+    pack_base: u32,
 }
 
 /// A placed copy of a shared mesh.
@@ -107,10 +107,10 @@ pub struct Accel {
     /// The triangle packs, the world's first, then each mesh's; a pack
     /// holds one leaf or several small siblings ([`share_packs`]).
     packs: Vec<TriPack>,
-    /// Pack `i`'s first slot; its lane `j` is slot `leaf_first[i] + j`.
-    leaf_first: Vec<u32>,
+    /// Pack `i`'s first slot; its lane `j` is slot `pack_first[i] + j`.
+    pack_first: Vec<u32>,
     /// The pack of each slot (for the per-hit lookups: point, normal).
-    slot_leaf: Vec<u32>,
+    slot_pack: Vec<u32>,
 }
 
 // A leaf fills at most one pack.
@@ -120,8 +120,8 @@ const _: () = assert!(MAX_LEAF as usize <= LANES);
 #[derive(Default)]
 struct Leaves {
     packs: Vec<TriPack>,
-    leaf_first: Vec<u32>,
-    slot_leaf: Vec<u32>,
+    pack_first: Vec<u32>,
+    slot_pack: Vec<u32>,
     /// `order[slot]`: the input index of the triangle at `slot`.
     order: Vec<u32>,
 }
@@ -144,17 +144,17 @@ impl Leaves {
         let bvh2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
         let (mut bvh, leaves) = WideBvh::from_bvh2(&bvh2);
         let (codes, packs) = share_packs(&leaves);
-        let (slot_base, leaf_base) = (self.order.len() as u32, self.packs.len() as u32);
+        let (slot_base, pack_base) = (self.order.len() as u32, self.packs.len() as u32);
         let order = &bvh2.primitive_indices;
         // Exact sizes: pushed one by one, the packs (the largest table)
         // would hold up to twice their bytes.
         self.packs.reserve_exact(packs.len());
-        self.leaf_first.reserve_exact(packs.len());
+        self.pack_first.reserve_exact(packs.len());
         self.order.reserve_exact(order.len());
-        self.slot_leaf.reserve_exact(order.len());
+        self.slot_pack.reserve_exact(order.len());
         // Slots in pack order, so each pack's lanes are consecutive slots.
         for (p, pack_leaves) in packs.iter().enumerate() {
-            self.leaf_first.push(self.order.len() as u32);
+            self.pack_first.push(self.order.len() as u32);
             let slots = pack_leaves.iter().flat_map(|&l| {
                 let (first, count) = leaves[l];
                 first..first + count
@@ -163,14 +163,14 @@ impl Leaves {
             for s in slots {
                 let t = &tris[order[s as usize] as usize];
                 tris_here.push([t.v0.into(), t.v1.into(), t.v2.into()]);
-                self.slot_leaf.push(leaf_base + p as u32);
+                self.slot_pack.push(pack_base + p as u32);
                 self.order.push(input_base + order[s as usize]);
             }
             self.packs.push(TriPack::new(tris_here.into_iter()));
         }
         debug_assert_eq!(self.order.len() - slot_base as usize, order.len());
         bvh.map_leaves(|leaf| codes[leaf as usize]);
-        Some((bvh, leaf_base))
+        Some((bvh, pack_base))
     }
 }
 
@@ -265,16 +265,16 @@ impl Accel {
                     boxes.push(placed_box(&tris, &placement));
                     placed.push(Instance { mesh, placement });
                 }
-                let (bvh, leaf_base) = leaves.add(tris, input_base).expect("a mesh with triangles has a tree");
-                shared.push(SharedMesh { bvh, leaf_base });
+                let (bvh, pack_base) = leaves.add(tris, input_base).expect("a mesh with triangles has a tree");
+                shared.push(SharedMesh { bvh, pack_base });
             }
             input_base += n;
         }
         let (top, instances, top_first) = top_level(&boxes, placed);
         let Leaves {
             packs,
-            leaf_first,
-            slot_leaf,
+            pack_first,
+            slot_pack,
             order,
         } = leaves;
         let accel = Accel {
@@ -284,15 +284,15 @@ impl Accel {
             instances,
             top_first,
             packs,
-            leaf_first,
-            slot_leaf,
+            pack_first,
+            slot_pack,
         };
         (accel, order)
     }
 
     /// Stored triangles (a shared mesh counts once).
     pub fn len(&self) -> usize {
-        self.slot_leaf.len()
+        self.slot_pack.len()
     }
 
     /// Placed copies of shared meshes.
@@ -309,12 +309,12 @@ impl Accel {
             .chain(self.meshes.iter().map(|m| &m.bvh));
         trees.map(WideBvh::memory_bytes).sum::<usize>()
             + self.packs.capacity() * std::mem::size_of::<TriPack>()
-            + (self.leaf_first.capacity() + self.slot_leaf.capacity() + self.top_first.capacity()) * 4
+            + (self.pack_first.capacity() + self.slot_pack.capacity() + self.top_first.capacity()) * 4
             + self.instances.capacity() * std::mem::size_of::<Instance>()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.slot_leaf.is_empty()
+        self.slot_pack.is_empty()
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
@@ -333,7 +333,7 @@ impl Accel {
         }
         let mut closest = Closest {
             accel: self,
-            leaf_base: 0,
+            pack_base: 0,
             instance: NO_INSTANCE,
             origin,
             dir,
@@ -376,7 +376,7 @@ impl Accel {
         }
         let any = AnyHit {
             accel: self,
-            leaf_base: 0,
+            pack_base: 0,
             origin,
             dir,
             accept: &accept,
@@ -403,14 +403,14 @@ impl Accel {
     /// world's own triangles (every light is one), object space for a
     /// shared mesh's.
     pub fn triangle(&self, prim: u32) -> Triangle {
-        self.in_leaf(self.slot_leaf[prim as usize], prim)
+        self.in_pack(self.slot_pack[prim as usize], prim)
     }
 
     /// The triangle `hit` hit, in world space, from the pack its test just
     /// read. Its vertex order is the stored one: under a mirroring
     /// placement its winding normal points inward ([`Placement::mirrors`]).
     pub fn hit_triangle(&self, hit: &Hit) -> Triangle {
-        let tri = self.in_leaf(hit.leaf, hit.prim);
+        let tri = self.in_pack(hit.pack, hit.prim);
         match self.placement(hit.instance) {
             Some(p) => tri.placed(p),
             None => tri,
@@ -423,20 +423,15 @@ impl Accel {
         self.instances.get(instance as usize).map(|i| &i.placement)
     }
 
-    fn in_leaf(&self, leaf: u32, prim: u32) -> Triangle {
-        let lane = prim - self.leaf_first[leaf as usize];
-        let (v0, e1, e2) = self.packs[leaf as usize].edges(lane as usize);
+    fn in_pack(&self, pack: u32, prim: u32) -> Triangle {
+        let lane = prim - self.pack_first[pack as usize];
+        let (v0, e1, e2) = self.packs[pack as usize].edges(lane as usize);
         Triangle { v0, e1, e2 }
     }
 
     /// [`Triangle::point`] of slot `prim`.
     pub fn point(&self, prim: u32, b1: f32, b2: f32) -> Vec3 {
         self.triangle(prim).point(b1, b2)
-    }
-
-    /// [`Triangle::normal`] of slot `prim`.
-    pub fn geometric_normal(&self, prim: u32) -> Vec3 {
-        self.triangle(prim).normal()
     }
 
     pub fn area(&self, prim: u32) -> f32 {
@@ -479,8 +474,8 @@ fn pack_of(base: u32, code: u32) -> (u32, u32) {
 /// `accept` lets count is the leaf's hit.
 struct Closest<'a, A> {
     accel: &'a Accel,
-    /// The traversed BVH's first leaf in `accel.packs`.
-    leaf_base: u32,
+    /// The traversed BVH's first pack in `accel.packs`.
+    pack_base: u32,
     instance: u32,
     origin: Vec3A,
     dir: Vec3A,
@@ -491,11 +486,11 @@ struct Closest<'a, A> {
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
     #[inline(always)]
     fn test(&mut self, code: u32, count: u32, t_max: f32) -> Option<f32> {
-        let (leaf, first_lane) = pack_of(self.leaf_base, code);
-        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
+        let (pack, first_lane) = pack_of(self.pack_base, code);
+        let hits = self.accel.packs[pack as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
         let mut mask = hits.mask;
         while let Some(lane) = hits.nearest(mask) {
-            let slot = self.accel.leaf_first[leaf as usize] + lane as u32;
+            let slot = self.accel.pack_first[pack as usize] + lane as u32;
             let (t, b1, b2) = (hits.t[lane], hits.b1[lane], hits.b2[lane]);
             if (self.accept)(slot, b1, b2) {
                 self.best = Some(Hit {
@@ -504,7 +499,7 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut Closest<'_, A> {
                     b1,
                     b2,
                     instance: self.instance,
-                    leaf,
+                    pack,
                 });
                 return Some(t);
             }
@@ -535,14 +530,14 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut PlacedClosest<'_, A> {
             let (origin, dir) = placed.placement.ray_to_object(self.origin, self.dir);
             let mut closest = Closest {
                 accel,
-                leaf_base: mesh.leaf_base,
+                pack_base: mesh.pack_base,
                 instance,
                 origin,
                 dir,
                 accept: self.accept,
                 best: None,
             };
-            let packs = &accel.packs[mesh.leaf_base as usize..];
+            let packs = &accel.packs[mesh.pack_base as usize..];
             if let Some(t) = mesh
                 .bvh
                 .traverse(packs, &BoxRay::new(origin, dir), t_max, false, &mut closest)
@@ -557,7 +552,7 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for &mut PlacedClosest<'_, A> {
 /// The occlusion leaf test: any lane `accept` lets count.
 struct AnyHit<'a, A> {
     accel: &'a Accel,
-    leaf_base: u32,
+    pack_base: u32,
     origin: Vec3A,
     dir: Vec3A,
     accept: &'a A,
@@ -566,13 +561,13 @@ struct AnyHit<'a, A> {
 impl<A: Fn(u32, f32, f32) -> bool> LeafTest for AnyHit<'_, A> {
     #[inline(always)]
     fn test(&mut self, code: u32, count: u32, t_max: f32) -> Option<f32> {
-        let (leaf, first_lane) = pack_of(self.leaf_base, code);
-        let hits = self.accel.packs[leaf as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
+        let (pack, first_lane) = pack_of(self.pack_base, code);
+        let hits = self.accel.packs[pack as usize].intersect(self.origin, self.dir, t_max, lanes(count) << first_lane);
         let mut mask = hits.mask;
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
             mask &= mask - 1;
-            let slot = self.accel.leaf_first[leaf as usize] + lane as u32;
+            let slot = self.accel.pack_first[pack as usize] + lane as u32;
             if (self.accept)(slot, hits.b1[lane], hits.b2[lane]) {
                 return Some(hits.t[lane]);
             }
@@ -599,12 +594,12 @@ impl<A: Fn(u32, f32, f32) -> bool> LeafTest for PlacedAnyHit<'_, A> {
             let (origin, dir) = placed.placement.ray_to_object(self.origin, self.dir);
             let any = AnyHit {
                 accel,
-                leaf_base: mesh.leaf_base,
+                pack_base: mesh.pack_base,
                 origin,
                 dir,
                 accept: self.accept,
             };
-            let packs = &accel.packs[mesh.leaf_base as usize..];
+            let packs = &accel.packs[mesh.pack_base as usize..];
             mesh.bvh.traverse(packs, &BoxRay::new(origin, dir), t_max, true, any)
         })
     }

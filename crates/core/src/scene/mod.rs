@@ -329,7 +329,8 @@ fn triangle_shading(
     let mut lights = Vec::new();
     for (slot, &orig) in order.iter().enumerate() {
         let orig = orig as usize;
-        let ng = accel.geometric_normal(slot as u32);
+        let tri = accel.triangle(slot as u32);
+        let ng = tri.normal();
         let normals = match attrs.normals[orig] {
             Some(ns) => ns.map(|n| {
                 let n = n.try_normalize().unwrap_or(ng);
@@ -356,7 +357,7 @@ fn triangle_shading(
         shading.push(TriangleShading {
             normals,
             n_geo: ng,
-            offset_scale: offset_scale(&accel.triangle(slot as u32)),
+            offset_scale: offset_scale(&tri),
             uvs: attrs.uvs[orig],
             material: material_id,
             light,
