@@ -493,6 +493,55 @@ pub fn trace_photons(scene: &Scene, kind: MapKind, settings: &TraceSettings) -> 
 mod tests {
     use super::*;
 
+    /// The aimed cones' density is the one their sampler draws from, sums
+    /// over cones that overlap, and covers their union exactly once:
+    /// `E[1/p(ω)]` over the sampler's directions is the solid angle of the
+    /// cones' union, which uniform directions on the sphere measure
+    /// independently. Two spheres overlap as seen from `x` (a direction
+    /// there has both cones' density), a third stands apart. ptc's MIS
+    /// weight of a caustic photon reads this density; a wrong sum where
+    /// cones overlap would bias the merged caustics without failing the
+    /// emission-consistency test below.
+    #[test]
+    fn aimed_cones_density_integrates_to_the_solid_angle_they_cover() {
+        let sphere = |center: Vec3, radius| Sphere { center, radius };
+        let spheres = [
+            sphere(Vec3::new(3.0, 0.0, 0.0), 1.0),
+            sphere(Vec3::new(3.0, 0.9, 0.3), 0.7),
+            sphere(Vec3::new(0.0, -0.5, -4.0), 0.6),
+        ];
+        let cones = AimCones::new(Vec3::ZERO, &spheres).expect("x is outside every sphere");
+        let mut rng = Rng::for_key(5, 0, 0);
+        let n = 400_000;
+        let mut sum = 0.0f64;
+        for _ in 0..n {
+            let (dir, pdf) = cones.sample(rng.uniform(), rng.uniform2()).expect("cones sample");
+            assert!(
+                (pdf / cones.pdf(dir) - 1.0).abs() < 1e-5,
+                "returned density is the density at dir"
+            );
+            sum += 1.0 / pdf as f64;
+        }
+        let by_cones = sum / n as f64;
+        let m = 4_000_000;
+        let inside = (0..m)
+            .filter(|_| {
+                let d = uniform_sphere(rng.uniform2());
+                cones.iter().any(|(axis, cos_max, _)| d.dot(axis) >= cos_max)
+            })
+            .count();
+        let by_sphere = 4.0 * std::f64::consts::PI * inside as f64 / m as f64;
+        // Standard errors: ≈ 0.1 % for the cones' estimate, ≈ 0.4 % for
+        // the sphere's count (a union of ≈ 4 % of the sphere).
+        assert!(
+            (by_cones / by_sphere - 1.0).abs() < 0.02,
+            "cones {by_cones} sr, sphere {by_sphere} sr"
+        );
+        // The overlap is real: the union is less than the cones' sum.
+        let sum_of_cones: f64 = cones.iter().map(|c| c.2 as f64).sum();
+        assert!(by_sphere < 0.95 * sum_of_cones, "{by_sphere} vs {sum_of_cones}");
+    }
+
     /// The path tracer's MIS weight of a caustic path is only right if
     /// `caustic_emission_density` gives, for the emission's point and
     /// direction, the density the tracer sampled it with.
