@@ -32,8 +32,9 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
+use super::image_pass::LANES;
 use super::pass_maps::PassMaps;
-use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_path};
+use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_paths};
 use super::photon_mapper::Scratch;
 use crate::Rgb;
 use crate::estimate::fixed_radius_estimate;
@@ -165,17 +166,18 @@ struct CausticMerging<'a> {
     c: Components,
     split: Split,
     merging: Merging<'a>,
-    scratch: &'a mut Scratch,
 }
 
 impl PathEstimator for CausticMerging<'_> {
+    type Context = Scratch;
+
     fn add(&mut self, bounce: u32, kind: Contribution, l: Rgb) {
         *self.c.get_mut(component(self.split.first_specular, bounce, kind)) += l;
     }
 
     fn emitter_weight(&self, scene: &Scene, hit: &SurfaceHit, dir: Vec3, prev: Option<(Vec3, f32)>) -> f32 {
         // Environment caustics are the path tracer's alone (their photons
-        // record no density, so they merge with weight 0): `trace_path`
+        // record no density, so they merge with weight 0): `trace_paths`
         // asks for emitters on surfaces only.
         match self.split.caustic_from() {
             Some(from) => self.merging.continue_weight(scene, hit, dir, from),
@@ -183,7 +185,7 @@ impl PathEstimator for CausticMerging<'_> {
         }
     }
 
-    fn at_vertex(&mut self, bounce: u32, at: &ShadedHit, beta: Rgb) {
+    fn at_vertex(&mut self, bounce: u32, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch) {
         let specular = at.bsdf.is_delta();
         if bounce == 0 {
             self.split.first_specular = specular;
@@ -191,7 +193,7 @@ impl PathEstimator for CausticMerging<'_> {
         if specular {
             self.split.specular_since = true;
         } else {
-            let l = self.merging.estimate(at, beta, self.scratch);
+            let l = self.merging.estimate(at, beta, scratch);
             self.add(bounce, Contribution::Caustic, l);
             self.split.specular_since = false;
         }
@@ -205,24 +207,26 @@ impl PathEstimator for CausticMerging<'_> {
     }
 }
 
-/// The radiance along `ray`, by component.
+/// The radiance along each lane's ray, by component (zero for an empty
+/// lane).
 pub(super) fn radiance(
     scene: &Scene,
     maps: &PassMaps,
     pt: &PathTracerSettings,
-    ray: Ray,
-    rng: &mut Rng,
+    rays: [Option<Ray>; LANES],
+    rngs: &mut [Rng; LANES],
     scratch: &mut Scratch,
-) -> Components {
-    let mut est = CausticMerging {
+) -> [Components; LANES] {
+    let mut ests: [CausticMerging; LANES] = std::array::from_fn(|_| CausticMerging {
         c: Components::default(),
         split: Split::default(),
         merging: Merging::new(maps),
-        scratch,
-    };
-    trace_path(scene, ray, pt, rng, &mut est);
-    est.c.zero_nonfinite();
-    est.c
+    });
+    trace_paths(scene, rays, pt, rngs, &mut ests, scratch);
+    ests.map(|mut est| {
+        est.c.zero_nonfinite();
+        est.c
+    })
 }
 
 #[cfg(test)]

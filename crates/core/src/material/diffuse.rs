@@ -27,17 +27,25 @@ impl Lambertian {
     }
 
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
-        if wo.z <= 0.0 {
-            return None;
-        }
+        let (s, usable) = self.sample_lane(wo, u);
+        usable.then_some(s)
+    }
+
+    /// [`Self::sample`] without a branch: the sample, and whether it is
+    /// one (`wo` above the surface, a positive density). The path
+    /// tracer's lanes continue eight Lambertian vertices with it in one
+    /// vectorised loop.
+    #[inline(always)]
+    pub(crate) fn sample_lane(&self, wo: Vec3, u: Vec2) -> (BsdfSample, bool) {
         let wi = cosine_hemisphere(u);
         let pdf = cosine_hemisphere_pdf(wi.z);
-        (pdf > 0.0).then_some(BsdfSample {
+        let s = BsdfSample {
             wi,
             weight: self.albedo,
             pdf,
             is_delta: false,
             eta: 1.0,
-        })
+        };
+        (s, (wo.z > 0.0) & (pdf > 0.0))
     }
 }

@@ -317,7 +317,7 @@ impl Bsdf {
 
 /// A finite sample of positive density and some weight.
 #[inline(always)]
-fn carries_energy(s: &BsdfSample) -> bool {
+pub(crate) fn carries_energy(s: &BsdfSample) -> bool {
     let ok = s.wi.is_finite() && s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
     ok && s.weight.max_element() > 0.0
 }

@@ -11,6 +11,7 @@ use std::f32::consts::{FRAC_1_PI, PI};
 
 /// Concentric (Shirley–Chiu) map of the unit square onto the unit disc; keeps
 /// strata compact, which matters for low sample counts.
+#[inline]
 pub fn concentric_disc(u: Vec2) -> Vec2 {
     let o = 2.0 * u - Vec2::ONE;
     if o.x == 0.0 && o.y == 0.0 {
@@ -28,6 +29,7 @@ pub fn concentric_disc(u: Vec2) -> Vec2 {
 }
 
 /// Cosine-weighted direction about +z; pdf `cos θ / π`.
+#[inline]
 pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = concentric_disc(u);
     let z = (1.0 - d.length_squared()).max(0.0).sqrt();

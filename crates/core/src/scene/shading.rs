@@ -7,6 +7,7 @@ use crate::geometry::{Frame, offset_ray_origin};
 use glam::Vec3;
 
 /// Shading frame at a hit, with the geometric normal for ray offsets.
+#[derive(Clone, Copy)]
 pub(crate) struct ShadingPoint {
     pub frame: Frame,
     /// Geometric normal on the side of `frame.n`.
@@ -76,6 +77,7 @@ pub(crate) fn visible(scene: &Scene, p: Vec3, n_geo: Vec3, scale: f32, q: Vec3, 
 
 /// A hit ready to shade: its BSDF, shading frame and the direction back
 /// along the arriving ray, in world and local coordinates.
+#[derive(Clone, Copy)]
 pub(crate) struct ShadedHit {
     pub hit: SurfaceHit,
     pub bsdf: crate::material::Bsdf,
@@ -87,6 +89,38 @@ pub(crate) struct ShadedHit {
 }
 
 impl ShadedHit {
+    /// What a lane of the path tracer's wavefront holds before its first
+    /// hit, or once its path has ended: a black Lambertian at the origin,
+    /// finite throughout, so the lanes' vector stage computes on it and
+    /// discards the result.
+    pub fn placeholder() -> ShadedHit {
+        let frame = Frame::from_normal(Vec3::Z);
+        ShadedHit {
+            hit: SurfaceHit {
+                p: Vec3::ZERO,
+                t: 0.0,
+                n_geo: Vec3::Z,
+                n_shading: Vec3::Z,
+                uv: glam::Vec2::ZERO,
+                bary: glam::Vec2::ZERO,
+                material: 0,
+                prim: 0,
+                instance: 0,
+                light: None,
+                offset_scale: 0.0,
+                cone: Default::default(),
+                lod_scale: 0.0,
+            },
+            bsdf: crate::material::Bsdf::Lambertian(crate::material::Lambertian {
+                albedo: crate::Rgb::ZERO,
+            }),
+            sp: ShadingPoint { frame, n_geo: Vec3::Z },
+            wo: Vec3::Z,
+            wo_l: Vec3::Z,
+        }
+    }
+
+    #[inline]
     pub fn new(scene: &Scene, hit: SurfaceHit, wo: Vec3) -> ShadedHit {
         let bsdf = scene.bsdf(&hit);
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
