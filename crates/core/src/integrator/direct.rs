@@ -8,30 +8,18 @@ use crate::Rgb;
 use crate::rng::Rng;
 use crate::sampling::power_heuristic;
 use crate::scene::{Light, Scene, ShadedHit, SurfaceHit, visible};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 /// One light sample at `hit`, times the path throughput `beta`, weighted against `bsdf_samples` BSDF samples
 /// of the same lobe (1 for a path tracer; the gather-ray count for final
 /// gathering, the multi-sample power heuristic). Light must arrive on the
 /// geometric side of `wo` (reflection only).
 pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_samples: f32, rng: &mut Rng) -> Rgb {
-    let u_light = rng.uniform();
-    let u = rng.uniform2();
-    sample_light_at(scene, at, beta, bsdf_samples, (u_light, u))
-}
-
-/// [`sample_light`] with its random numbers drawn: `u_light` picks the
-/// light, `u` the point on it.
-pub(crate) fn sample_light_at(
-    scene: &Scene,
-    at: &ShadedHit,
-    beta: Rgb,
-    bsdf_samples: f32,
-    (u_light, u): (f32, Vec2),
-) -> Rgb {
     let ShadedHit {
         hit, bsdf, sp, wo_l, ..
     } = at;
+    let u_light = rng.uniform();
+    let u = rng.uniform2();
     let Some(ls) = scene.sample_li(hit.p, u_light, u) else {
         return Rgb::ZERO;
     };

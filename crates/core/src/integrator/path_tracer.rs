@@ -2,14 +2,13 @@
 //! multiple importance sampling (power heuristic) against BSDF sampling,
 //! Russian roulette. Independent of the photon mapper so it can check it.
 
-use super::direct::{bsdf_hit_weight, environment_radiance, sample_light_at};
+use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use super::image_pass::LANES;
 use crate::Rgb;
 use crate::geometry::Ray;
 use crate::material::{Bsdf, Lambertian, carries_energy};
 use crate::rng::Rng;
-use crate::sampling::{power_heuristic, uniform_triangle};
-use crate::scene::{Light, Scene, ShadedHit, SurfaceHit, Triangle, spawn_origin};
+use crate::scene::{Scene, ShadedHit, SurfaceHit, spawn_origin};
 use glam::{Vec2, Vec3};
 
 /// Path-tracer settings. The defaults follow the references (Mitsuba
@@ -177,11 +176,10 @@ struct Lane {
 /// Follows [`LANES`] camera paths side by side (`None`: an empty lane),
 /// each with its own stream `rngs[i]` and estimator `ests[i]`: emitters
 /// they reach, a light sample at each non-delta vertex, BSDF sampling with
-/// Russian roulette. Each lane runs alone except at two stages, each one
-/// loop over the lanes that the compiler vectorises: the light samples of
-/// triangle lights at Lambertian vertices ([`light_steps`]), and the
-/// continuations from Lambertian vertices ([`lambertian_steps`]). Every
-/// lane draws the same random numbers in the same order and does the same
+/// Russian roulette. Each lane runs alone except at one stage: the
+/// continuation of every lane at a Lambertian vertex is one loop over the
+/// lanes ([`lambertian_steps`]), which the compiler vectorises. Every lane
+/// draws the same random numbers in the same order and does the same
 /// arithmetic as a path traced alone, so images do not depend on which
 /// paths share a call.
 pub(super) fn trace_paths<E: PathEstimator>(
@@ -198,44 +196,17 @@ pub(super) fn trace_paths<E: PathEstimator>(
         prev: None,
         alive: ray.is_some(),
     });
-    // A lane's vertex stays here for the vector stages; empty and finished
+    // A lane's vertex stays here for the vector stage; empty and finished
     // lanes keep an old (or the placeholder) one, computed and ignored.
     let mut ats = [ShadedHit::placeholder(); LANES];
     let mut u = [Vec2::ZERO; LANES];
     for bounce in 0..=settings.max_bounces {
-        let mut plans = [LightPlan::Ended; LANES];
-        for i in 0..LANES {
-            if !lanes[i].alive {
-                continue;
-            }
-            plans[i] = arrive(
-                scene,
-                (&mut lanes[i], &mut ats[i]),
-                bounce,
-                settings,
-                &mut rngs[i],
-                &mut ests[i],
-            );
-        }
-        let shadows = plans
-            .iter()
-            .any(|p| matches!(p, LightPlan::Together(_)))
-            .then(|| light_steps(scene, &ats, &lanes, &plans));
         let mut lambertian = [false; LANES];
         for i in 0..LANES {
-            let shadow = shadows.as_ref().map(|s| s.lane(i));
-            let lane = (&mut lanes[i], &ats[i], &mut u[i]);
-            lambertian[i] = leave(
-                scene,
-                lane,
-                plans[i],
-                shadow,
-                bounce,
-                settings,
-                &mut rngs[i],
-                &mut ests[i],
-                ctx,
-            );
+            if lanes[i].alive {
+                let lane = (&mut lanes[i], &mut ats[i], &mut u[i]);
+                lambertian[i] = vertex(scene, lane, bounce, settings, &mut rngs[i], &mut ests[i], ctx);
+            }
         }
         if lambertian.contains(&true) {
             let steps = lambertian_steps(&ats, &lanes, &u);
@@ -258,49 +229,27 @@ pub(super) fn trace_paths<E: PathEstimator>(
     }
 }
 
-/// How a lane's vertex takes its light sample.
-#[derive(Clone, Copy)]
-enum LightPlan {
-    /// The path ended at this vertex, or before it: nothing to do.
-    Ended,
-    /// A delta vertex: no light sample.
-    None,
-    /// [`sample_light_at`] with these numbers, on its own.
-    Alone(f32, Vec2),
-    /// A triangle light without a texture at a Lambertian vertex: the
-    /// lanes' light stage.
-    Together(TriangleSample),
-}
-
-/// A light sample's choice of an untextured triangle light, and the
-/// numbers for its point.
-#[derive(Clone, Copy, Default)]
-struct TriangleSample {
-    light: usize,
-    pmf: f32,
-    le: Rgb,
-    area: f32,
-    u: Vec2,
-}
-
-/// One lane's `bounce`-th vertex up to its light sample: its hit (the
-/// environment if none), the emitter there, the shading point in `at`,
-/// and the light sample's random numbers with how it will be taken.
+/// One lane's `bounce`-th vertex: its hit (the environment if none), the
+/// emitter there, its light sample, then its continuation — left to the
+/// lanes' vector stage when the BSDF is Lambertian (true; its BSDF
+/// sample's random numbers drawn into `u`, as [`continue_path`] draws
+/// them), otherwise [`continue_path`]'s.
 #[inline(always)]
-fn arrive<E: PathEstimator>(
+fn vertex<E: PathEstimator>(
     scene: &Scene,
-    (lane, at): (&mut Lane, &mut ShadedHit),
+    (lane, at, u): (&mut Lane, &mut ShadedHit, &mut Vec2),
     bounce: u32,
     settings: &PathTracerSettings,
     rng: &mut Rng,
     est: &mut E,
-) -> LightPlan {
+    ctx: &mut E::Context,
+) -> bool {
     let ray = lane.ray;
     let Some(hit) = scene.intersect(&ray) else {
         let le = environment_radiance(scene, ray.dir, lane.prev.map(|(_, pdf)| pdf), 1.0);
         est.add(bounce, Contribution::Emission, lane.t.beta * le);
         lane.alive = false;
-        return LightPlan::Ended;
+        return false;
     };
     if let Some(t) = scene.volume_transmittance(&ray, &hit) {
         lane.t.beta *= t;
@@ -314,72 +263,11 @@ fn arrive<E: PathEstimator>(
     }
     if bounce == settings.max_bounces {
         lane.alive = false;
-        return LightPlan::Ended;
+        return false;
     }
     *at = ShadedHit::new(scene, hit, -ray.dir);
-    if at.bsdf.is_delta() {
-        return LightPlan::None;
-    }
-    // `sample_light`'s draws.
-    let u_light = rng.uniform();
-    let u = rng.uniform2();
-    let Bsdf::Lambertian(_) = at.bsdf else {
-        return LightPlan::Alone(u_light, u);
-    };
-    match scene.light_sampler.choose(u_light) {
-        Some((light, pmf, _)) => match scene.lights[light] {
-            Light::Triangle {
-                le,
-                area,
-                textured: false,
-                ..
-            } => LightPlan::Together(TriangleSample {
-                light,
-                pmf,
-                le,
-                area,
-                u,
-            }),
-            _ => LightPlan::Alone(u_light, u),
-        },
-        None => LightPlan::Alone(u_light, u),
-    }
-}
-
-/// The rest of one lane's vertex: its light sample's contribution (the
-/// shadow ray of a light stage's sample, `shadow`), the estimator's
-/// vertex event, then its continuation — left to the lanes' vector stage
-/// when the BSDF is Lambertian (true; its BSDF sample's random numbers
-/// drawn into `u`, as [`continue_path`] draws them), otherwise
-/// [`continue_path`]'s.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn leave<E: PathEstimator>(
-    scene: &Scene,
-    (lane, at, u): (&mut Lane, &ShadedHit, &mut Vec2),
-    plan: LightPlan,
-    shadow: Option<LightStep>,
-    bounce: u32,
-    settings: &PathTracerSettings,
-    rng: &mut Rng,
-    est: &mut E,
-    ctx: &mut E::Context,
-) -> bool {
-    let l = match plan {
-        LightPlan::Ended => return false,
-        LightPlan::None => None,
-        LightPlan::Alone(u_light, u) => Some(sample_light_at(scene, at, lane.t.beta, 1.0, (u_light, u))),
-        LightPlan::Together(_) => {
-            let s = shadow.expect("the light stage ran");
-            // `visible`'s shadow ray.
-            Some(if s.ok && !scene.occluded(s.origin, s.to_target, 1.0) {
-                s.l
-            } else {
-                Rgb::ZERO
-            })
-        }
-    };
-    if let Some(l) = l {
+    if !at.bsdf.is_delta() {
+        let l = sample_light(scene, at, lane.t.beta, 1.0, rng);
         est.add(bounce, Contribution::LightSample, l);
     }
     est.at_vertex(bounce, at, lane.t.beta, ctx);
@@ -398,121 +286,6 @@ fn leave<E: PathEstimator>(
         None => lane.alive = false,
     }
     false
-}
-
-/// The lanes' light samples of untextured triangle lights at Lambertian
-/// vertices, up to the shadow ray: one array per quantity.
-#[derive(Default)]
-struct LightSteps {
-    /// A usable sample above the surface that the BSDF reflects.
-    ok: [bool; LANES],
-    /// The shadow ray: origin, and the offset target minus it.
-    origin: [Vec3; LANES],
-    to_target: [Vec3; LANES],
-    /// The contribution if the light is visible.
-    l: [Rgb; LANES],
-}
-
-/// One lane's entry of [`LightSteps`].
-#[derive(Clone, Copy)]
-struct LightStep {
-    ok: bool,
-    origin: Vec3,
-    to_target: Vec3,
-    l: Rgb,
-}
-
-impl LightSteps {
-    fn lane(&self, i: usize) -> LightStep {
-        LightStep {
-            ok: self.ok[i],
-            origin: self.origin[i],
-            to_target: self.to_target[i],
-            l: self.l[i],
-        }
-    }
-}
-
-/// [`sample_light_at`] for every lane whose plan is
-/// [`LightPlan::Together`], up to the shadow ray (the others' entries are
-/// computed on placeholders and ignored). Compiled with AVX2 where the
-/// processor has it.
-fn light_steps(
-    scene: &Scene,
-    at: &[ShadedHit; LANES],
-    lanes: &[Lane; LANES],
-    plans: &[LightPlan; LANES],
-) -> LightSteps {
-    let samples = plans.map(|p| match p {
-        LightPlan::Together(s) => s,
-        _ => TriangleSample::default(),
-    });
-    let shapes: [(Triangle, Vec3); LANES] = std::array::from_fn(|i| scene.light_sampler.shape(samples[i].light));
-    let beta = lanes.map(|l| l.t.beta);
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2 (checked above).
-        #[allow(unsafe_code)]
-        return unsafe { light_steps_avx2(at, &beta, &shapes, &samples) };
-    }
-    light_steps_in(at, &beta, &shapes, &samples)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn light_steps_avx2(
-    at: &[ShadedHit; LANES],
-    beta: &[Rgb; LANES],
-    shapes: &[(Triangle, Vec3); LANES],
-    samples: &[TriangleSample; LANES],
-) -> LightSteps {
-    light_steps_in(at, beta, shapes, samples)
-}
-
-/// The loop itself: branch-free, each lane's operations those of
-/// `LightSampler::sample_triangle`, `sample_light_at` and `visible` for a
-/// Lambertian vertex, in their order (a test holds them equal bit for
-/// bit).
-#[inline(always)]
-fn light_steps_in(
-    at: &[ShadedHit; LANES],
-    beta: &[Rgb; LANES],
-    shapes: &[(Triangle, Vec3); LANES],
-    samples: &[TriangleSample; LANES],
-) -> LightSteps {
-    let mut out = LightSteps::default();
-    for i in 0..LANES {
-        let (a, (tri, n), s) = (&at[i], shapes[i], samples[i]);
-        let b = uniform_triangle(s.u);
-        let q = tri.point(b.x, b.y);
-        let d = q - a.hit.p;
-        let dist2 = d.length_squared();
-        let rcp = d.length_recip();
-        let wi = d * rcp;
-        let cos_l = -wi.dot(n);
-        let pdf = s.pmf * dist2 / (cos_l * s.area);
-        let sampled = rcp.is_finite()
-            & (rcp > 0.0)
-            & (cos_l > 0.0)
-            & (s.area > 0.0)
-            & (pdf > 0.0)
-            & pdf.is_finite()
-            & (s.le.max_element() > 0.0);
-        let bsdf = Lambertian {
-            albedo: match a.bsdf {
-                Bsdf::Lambertian(l) => l.albedo,
-                _ => Rgb::ZERO,
-            },
-        };
-        let wi_l = a.sp.frame.to_local(wi);
-        let f = bsdf.eval(a.wo_l, wi_l);
-        out.ok[i] = sampled & (wi.dot(a.sp.n_geo) > 0.0) & (f.max_element() > 0.0);
-        out.origin[i] = spawn_origin(a.hit.p, a.sp.n_geo, d, a.hit.offset_scale);
-        out.to_target[i] = spawn_origin(q, n, -d, a.hit.offset_scale) - out.origin[i];
-        let w = power_heuristic(pdf, 1.0 * bsdf.pdf(a.wo_l, wi_l));
-        out.l[i] = beta[i] * f * wi_l.z.abs() * s.le * (w / pdf);
-    }
-    out
 }
 
 /// The lanes' Lambertian continuations up to Russian roulette, one array
@@ -685,70 +458,6 @@ pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mu
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The lanes' light stage, with its shadow ray, gives each lane what
-    /// [`sample_light_at`] gives it alone, bit for bit: real vertices of a
-    /// kit scene (rays from inside the room in all directions), each
-    /// lane's stream drawn as `arrive` draws it.
-    #[test]
-    fn light_steps_are_sample_light_bit_for_bit() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-        let scene = crate::load_scene(&dir.join("sds.gltf")).expect("kit scene loads");
-        let settings = PathTracerSettings::default();
-        let centre = scene.bounds.center();
-        let mut data = Rng::for_key(23, 0, 0);
-        let (mut together, mut lit) = (0, 0);
-        for round in 0..500u64 {
-            let mut lanes = [Lane {
-                ray: Ray::new(centre, Vec3::Z),
-                t: Throughput::new(),
-                prev: None,
-                alive: true,
-            }; LANES];
-            let mut ats = [ShadedHit::placeholder(); LANES];
-            let mut plans = [LightPlan::Ended; LANES];
-            let mut expected = [None; LANES];
-            for i in 0..LANES {
-                lanes[i].ray = Ray::new(centre, crate::sampling::uniform_sphere(data.uniform2()));
-                lanes[i].t.beta = Rgb::new(data.uniform(), data.uniform(), data.uniform());
-                let mut rng = Rng::for_key(round, i as u64, 2);
-                let mut alone = rng.clone();
-                let mut sum = RadianceSum(Rgb::ZERO);
-                plans[i] = arrive(&scene, (&mut lanes[i], &mut ats[i]), 1, &settings, &mut rng, &mut sum);
-                if matches!(plans[i], LightPlan::Together(_)) {
-                    let u_light = alone.uniform();
-                    let u = alone.uniform2();
-                    expected[i] = Some(sample_light_at(&scene, &ats[i], lanes[i].t.beta, 1.0, (u_light, u)));
-                }
-            }
-            if expected.iter().all(Option::is_none) {
-                continue;
-            }
-            let steps = light_steps(&scene, &ats, &lanes, &plans);
-            for (i, expected) in expected.iter().enumerate() {
-                let Some(expected) = expected else { continue };
-                let s = steps.lane(i);
-                let got = if s.ok && !scene.occluded(s.origin, s.to_target, 1.0) {
-                    s.l
-                } else {
-                    Rgb::ZERO
-                };
-                assert_eq!(
-                    got.to_array().map(f32::to_bits),
-                    expected.to_array().map(f32::to_bits),
-                    "lane {i}, round {round}"
-                );
-                together += 1;
-                lit += usize::from(got != Rgb::ZERO);
-            }
-        }
-        // Most vertices are Lambertian under the one triangle light, and
-        // both outcomes (lit, shadowed or facing away) occur.
-        assert!(
-            together > 2000 && lit > together / 4 && lit < together,
-            "{lit} lit of {together}"
-        );
-    }
 
     /// The lanes' vector stage continues a Lambertian vertex exactly as
     /// [`continue_path`] does: the same next ray, throughput and MIS

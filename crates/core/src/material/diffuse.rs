@@ -12,7 +12,6 @@ pub struct Lambertian {
 }
 
 impl Lambertian {
-    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Rgb {
         if wo.z <= 0.0 || !same_hemisphere(wo, wi) {
             return Rgb::ZERO;
@@ -20,7 +19,6 @@ impl Lambertian {
         self.albedo * FRAC_1_PI
     }
 
-    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 || !same_hemisphere(wo, wi) {
             return 0.0;

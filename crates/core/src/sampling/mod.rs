@@ -66,7 +66,6 @@ pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
 
 /// Uniform barycentrics `(b1, b2)` on a triangle (Heitz's low-distortion
 /// square-to-triangle map, which keeps stratification).
-#[inline]
 pub fn uniform_triangle(u: Vec2) -> Vec2 {
     let (mut b0, mut b1);
     if u.x < u.y {
@@ -77,10 +76,7 @@ pub fn uniform_triangle(u: Vec2) -> Vec2 {
         b0 = u.x - b1;
     }
     b0 = b0.clamp(0.0, 1.0);
-    // `clamp` as `max` then `min` (equal here: neither is NaN or −0, and
-    // the bounds are ordered): `clamp`'s panic on bounds it cannot prove
-    // ordered kept the path tracer's light stage from vectorising.
-    b1 = b1.max(0.0).min(1.0 - b0);
+    b1 = b1.clamp(0.0, 1.0 - b0);
     Vec2::new(b0, b1)
 }
 

@@ -210,12 +210,6 @@ impl LightSampler {
         self.table.pmf(i)
     }
 
-    /// Emissive triangle light `i`'s triangle and unit normal (world space;
-    /// a default triangle for other lights).
-    pub(crate) fn shape(&self, i: usize) -> (Triangle, Vec3) {
-        self.shapes[i]
-    }
-
     /// Picks a light from `u`; returns its index, pmf and a leftover uniform.
     pub fn choose(&self, u: f32) -> Option<(usize, f32, f32)> {
         if self.table.is_empty() {
