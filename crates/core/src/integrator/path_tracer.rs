@@ -208,10 +208,14 @@ pub(super) fn trace_paths<E: PathEstimator>(
                 lambertian[i] = vertex(scene, lane, bounce, settings, &mut rngs[i], &mut ests[i], ctx);
             }
         }
-        if lambertian.contains(&true) {
-            let steps = lambertian_steps(&ats, &lanes, &u);
+        let waiting = lambertian.iter().filter(|&&l| l).count();
+        if waiting > 0 {
+            let steps = (waiting >= MIN_LANES).then(|| lambertian_steps(&ats, &lanes, &u));
             for i in (0..LANES).filter(|&i| lambertian[i]) {
-                let next = steps.lane(i);
+                let next = match &steps {
+                    Some(steps) => steps.lane(i),
+                    None => lambertian_step(&ats[i], &lanes[i], u[i]),
+                };
                 finish_lambertian(
                     &mut lanes[i],
                     &ats[i],
@@ -355,28 +359,50 @@ fn lambertian_steps_avx2(at: &[ShadedHit; LANES], lanes: &[Lane; LANES], u: &[Ve
 fn lambertian_steps_in(at: &[ShadedHit; LANES], lanes: &[Lane; LANES], u: &[Vec2; LANES]) -> LambertianSteps {
     let mut out = LambertianSteps::default();
     for i in 0..LANES {
-        let a = &at[i];
-        let albedo = match a.bsdf {
-            Bsdf::Lambertian(l) => l.albedo,
-            _ => Rgb::ZERO,
-        };
-        let (s, sampled) = Lambertian { albedo }.sample_lane(a.wo_l, u[i]);
-        let wi = a.sp.frame.to_world(s.wi);
-        // Opaque reflection below the geometric surface would leak light.
-        out.ok[i] = sampled & carries_energy(&s) & (wi.dot(a.sp.n_geo) > 0.0);
-        let t = Throughput {
-            beta: lanes[i].t.beta * s.weight,
-            ..lanes[i].t
-        };
-        out.finite[i] = t.beta.is_finite();
-        out.beta[i] = t.beta;
-        out.q[i] = survival(&t);
-        out.origin[i] = spawn_origin(a.hit.p, a.sp.n_geo, wi, a.hit.offset_scale);
-        out.dir[i] = wi;
+        let s = lambertian_step(&at[i], &lanes[i], u[i]);
+        out.ok[i] = s.ok;
+        out.finite[i] = s.finite;
+        out.beta[i] = s.beta;
+        out.q[i] = s.q;
+        out.origin[i] = s.origin;
+        out.dir[i] = s.dir;
         out.pdf[i] = s.pdf;
     }
     out
 }
+
+/// One lane's Lambertian continuation up to Russian roulette: the body of
+/// the lanes' vector loop, and what a lane runs alone when too few lanes
+/// are at Lambertian vertices for the loop to pay ([`MIN_LANES`]).
+#[inline(always)]
+fn lambertian_step(a: &ShadedHit, lane: &Lane, u: Vec2) -> LambertianStep {
+    let albedo = match a.bsdf {
+        Bsdf::Lambertian(l) => l.albedo,
+        _ => Rgb::ZERO,
+    };
+    let (s, sampled) = Lambertian { albedo }.sample_lane(a.wo_l, u);
+    let wi = a.sp.frame.to_world(s.wi);
+    let t = Throughput {
+        beta: lane.t.beta * s.weight,
+        ..lane.t
+    };
+    LambertianStep {
+        // Opaque reflection below the geometric surface would leak light.
+        ok: sampled & carries_energy(&s) & (wi.dot(a.sp.n_geo) > 0.0),
+        finite: t.beta.is_finite(),
+        beta: t.beta,
+        q: survival(&t),
+        origin: spawn_origin(a.hit.p, a.sp.n_geo, wi, a.hit.offset_scale),
+        dir: wi,
+        pdf: s.pdf,
+    }
+}
+
+/// The fewest lanes at Lambertian vertices for which the vector loop
+/// runs: it costs as much for one lane as for eight, and on
+/// cornell-diffuse, whose paths are short, a batch averaged 3.2 live lanes
+/// (the loop ran at a loss there: wall time 1.05×).
+const MIN_LANES: usize = 4;
 
 /// The rest of a Lambertian lane's continuation (as [`continue_path`]
 /// ends): the checks, Russian roulette, the next ray.
