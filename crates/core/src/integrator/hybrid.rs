@@ -32,15 +32,15 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
+use super::image_pass::LANES;
 use super::pass_maps::PassMaps;
-use super::path_tracer::{
-    CameraSample, Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_paths,
-};
+use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_paths};
 use super::photon_mapper::Scratch;
 use crate::Rgb;
 use crate::estimate::fixed_radius_estimate;
 use crate::geometry::Ray;
 use crate::photon::{PhotonPayload, caustic_emission_density, decode_density, encode_density};
+use crate::rng::Rng;
 use crate::scene::{Scene, ShadedHit, SurfaceHit};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -207,33 +207,31 @@ impl PathEstimator for CausticMerging<'_> {
     }
 }
 
-/// The radiance along each sample's ray, by component, in `samples`'
-/// order.
+/// The radiance along each lane's ray, by component (zero for an empty
+/// lane).
 pub(super) fn radiance(
     scene: &Scene,
     maps: &PassMaps,
     pt: &PathTracerSettings,
-    samples: &mut [CameraSample],
+    rays: [Option<Ray>; LANES],
+    rngs: &mut [Rng; LANES],
     scratch: &mut Scratch,
-) -> Vec<Components> {
-    let new_est = || CausticMerging {
+) -> [Components; LANES] {
+    let mut ests: [CausticMerging; LANES] = std::array::from_fn(|_| CausticMerging {
         c: Components::default(),
         split: Split::default(),
         merging: Merging::new(maps),
-    };
-    trace_paths(scene, samples, pt, new_est, scratch)
-        .into_iter()
-        .map(|mut est| {
-            est.c.zero_nonfinite();
-            est.c
-        })
-        .collect()
+    });
+    trace_paths(scene, rays, pt, rngs, &mut ests, scratch);
+    ests.map(|mut est| {
+        est.c.zero_nonfinite();
+        est.c
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::Rng;
 
     /// Follows the path tracer's continuation from the diffuse vertex `at`
     /// through ideal specular bounces: the emitter hit that ends a caustic

@@ -3,6 +3,7 @@
 //! Russian roulette. Independent of the photon mapper so it can check it.
 
 use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
+use super::image_pass::LANES;
 use crate::Rgb;
 use crate::geometry::Ray;
 use crate::material::{Bsdf, Lambertian, carries_energy};
@@ -172,96 +173,64 @@ struct Lane {
     alive: bool,
 }
 
-/// How many camera paths [`trace_paths`] traces side by side: one AVX2
-/// register of `f32`s, so that its vector stage is one instruction per
-/// operation.
-pub(super) const LANES: usize = 8;
-
-/// A camera sample for [`trace_paths`]: its ray and its own stream.
-pub(super) type CameraSample = (Ray, Rng);
-
-/// Follows the camera paths of `samples`, [`LANES`] side by side, each
-/// with its own stream and its own estimator (`new_est()`): emitters they
-/// reach, a light sample at each non-delta vertex, BSDF sampling with
-/// Russian roulette. A lane whose path ends takes the next sample, so the
-/// lanes stay full. Each lane runs alone except at one stage: the
-/// continuation of the lanes at Lambertian vertices is one loop over the
-/// lanes ([`lambertian_steps`]), which the compiler vectorises. Every
-/// path draws the same random numbers in the same order and does the same
-/// arithmetic as a path traced alone, so results do not depend on which
-/// paths share lanes. Returns the estimators, in `samples`' order.
+/// Follows [`LANES`] camera paths side by side (`None`: an empty lane),
+/// each with its own stream `rngs[i]` and estimator `ests[i]`: emitters
+/// they reach, a light sample at each non-delta vertex, BSDF sampling with
+/// Russian roulette. Each lane runs alone except at one stage: the
+/// continuation of every lane at a Lambertian vertex is one loop over the
+/// lanes ([`lambertian_steps`]), which the compiler vectorises. Every lane
+/// draws the same random numbers in the same order and does the same
+/// arithmetic as a path traced alone, so images do not depend on which
+/// paths share a call.
 pub(super) fn trace_paths<E: PathEstimator>(
     scene: &Scene,
-    samples: &mut [CameraSample],
+    rays: [Option<Ray>; LANES],
     settings: &PathTracerSettings,
-    mut new_est: impl FnMut() -> E,
+    rngs: &mut [Rng; LANES],
+    ests: &mut [E; LANES],
     ctx: &mut E::Context,
-) -> Vec<E> {
-    let mut done: Vec<Option<E>> = samples.iter().map(|_| None).collect();
-    let idle = Lane {
-        ray: Ray::new(Vec3::ZERO, Vec3::Z),
+) {
+    let mut lanes = rays.map(|ray| Lane {
+        ray: ray.unwrap_or(Ray::new(Vec3::ZERO, Vec3::Z)),
         t: Throughput::new(),
         prev: None,
-        alive: false,
-    };
-    let mut lanes = [idle; LANES];
-    // Which sample each lane traces, at which bounce, into which estimator.
-    let mut item = [0usize; LANES];
-    let mut bounce = [0u32; LANES];
-    let mut ests: [Option<E>; LANES] = std::array::from_fn(|_| None);
-    let mut next = 0;
-    // A lane's vertex stays here for the vector stage; idle lanes keep an
-    // old (or the placeholder) one, computed on and ignored.
+        alive: ray.is_some(),
+    });
+    // A lane's vertex stays here for the vector stage; empty and finished
+    // lanes keep an old (or the placeholder) one, computed and ignored.
     let mut ats = [ShadedHit::placeholder(); LANES];
     let mut u = [Vec2::ZERO; LANES];
-    loop {
+    for bounce in 0..=settings.max_bounces {
+        let mut lambertian = [false; LANES];
         for i in 0..LANES {
-            if !lanes[i].alive && next < samples.len() {
-                lanes[i] = Lane {
-                    ray: samples[next].0,
-                    alive: true,
-                    ..idle
+            if lanes[i].alive {
+                let lane = (&mut lanes[i], &mut ats[i], &mut u[i]);
+                lambertian[i] = vertex(scene, lane, bounce, settings, &mut rngs[i], &mut ests[i], ctx);
+            }
+        }
+        let waiting = lambertian.iter().filter(|&&l| l).count();
+        if waiting > 0 {
+            let steps = (waiting >= MIN_LANES).then(|| lambertian_steps(&ats, &lanes, &u));
+            for i in (0..LANES).filter(|&i| lambertian[i]) {
+                let next = match &steps {
+                    Some(steps) => steps.lane(i),
+                    None => lambertian_step(&ats[i], &lanes[i], u[i]),
                 };
-                (item[i], bounce[i], ests[i]) = (next, 0, Some(new_est()));
-                next += 1;
+                finish_lambertian(
+                    &mut lanes[i],
+                    &ats[i],
+                    next,
+                    bounce,
+                    settings,
+                    &mut rngs[i],
+                    &mut ests[i],
+                );
             }
         }
         if !lanes.iter().any(|l| l.alive) {
             break;
         }
-        let mut lambertian = [false; LANES];
-        for i in 0..LANES {
-            if !lanes[i].alive {
-                continue;
-            }
-            let (est, rng) = (
-                ests[i].as_mut().expect("a live lane's estimator"),
-                &mut samples[item[i]].1,
-            );
-            let lane = (&mut lanes[i], &mut ats[i], &mut u[i]);
-            lambertian[i] = vertex(scene, lane, bounce[i], settings, rng, est, ctx);
-        }
-        let waiting = lambertian.iter().filter(|&&l| l).count();
-        let steps = (waiting >= MIN_LANES).then(|| lambertian_steps(&ats, &lanes, &u));
-        for i in (0..LANES).filter(|&i| lambertian[i]) {
-            let step = match &steps {
-                Some(steps) => steps.lane(i),
-                None => lambertian_step(&ats[i], &lanes[i], u[i]),
-            };
-            let (est, rng) = (
-                ests[i].as_mut().expect("a live lane's estimator"),
-                &mut samples[item[i]].1,
-            );
-            finish_lambertian(&mut lanes[i], &ats[i], step, bounce[i], settings, rng, est);
-        }
-        for i in 0..LANES {
-            bounce[i] += 1;
-            if !lanes[i].alive && ests[i].is_some() {
-                done[item[i]] = ests[i].take();
-            }
-        }
     }
-    done.into_iter().map(|e| e.expect("every sample traced")).collect()
 }
 
 /// One lane's `bounce`-th vertex: its hit (the environment if none), the
@@ -482,27 +451,33 @@ impl PathEstimator for RadianceSum {
     }
 }
 
-/// Radiance arriving along each sample's ray, in `samples`' order.
-pub(super) fn radiance_of(scene: &Scene, samples: &mut [CameraSample], settings: &PathTracerSettings) -> Vec<Rgb> {
-    trace_paths(scene, samples, settings, || RadianceSum(Rgb::ZERO), &mut ())
-        .into_iter()
-        .map(|RadianceSum(l)| {
-            if l.is_finite() {
-                l
-            } else {
-                super::note_nonfinite();
-                Rgb::ZERO
-            }
-        })
-        .collect()
+/// Radiance arriving along each lane's ray (zero for an empty lane).
+pub(super) fn radiance_lanes(
+    scene: &Scene,
+    rays: [Option<Ray>; LANES],
+    settings: &PathTracerSettings,
+    rngs: &mut [Rng; LANES],
+) -> [Rgb; LANES] {
+    let mut sums = [RadianceSum(Rgb::ZERO); LANES];
+    trace_paths(scene, rays, settings, rngs, &mut sums, &mut ());
+    sums.map(|RadianceSum(l)| {
+        if l.is_finite() {
+            l
+        } else {
+            super::note_nonfinite();
+            Rgb::ZERO
+        }
+    })
 }
 
-/// Radiance arriving along `ray` (one path; a render pass traces a row's
-/// samples eight side by side).
+/// Radiance arriving along `ray` (one path; a render pass traces eight
+/// side by side).
 pub fn radiance(scene: &Scene, ray: Ray, settings: &PathTracerSettings, rng: &mut Rng) -> Rgb {
-    let mut samples = [(ray, rng.clone())];
-    let l = radiance_of(scene, &mut samples, settings)[0];
-    *rng = samples[0].1.clone();
+    let mut rngs: [Rng; LANES] = std::array::from_fn(|_| rng.clone());
+    let mut rays = [None; LANES];
+    rays[0] = Some(ray);
+    let [l, ..] = radiance_lanes(scene, rays, settings, &mut rngs);
+    *rng = rngs[0].clone();
     l
 }
 

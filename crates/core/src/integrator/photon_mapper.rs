@@ -22,7 +22,7 @@
 
 use super::components::Components;
 use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
-use super::image_pass::{RowsDone, each_sample, render_image};
+use super::image_pass::{RowsDone, each_lane, render_image};
 use super::pass_maps::PassMaps;
 use super::specular_chain::{self, ChainEnd};
 use crate::Rgb;
@@ -327,6 +327,6 @@ pub fn render_pm_pass(
         stop,
         rows,
         Scratch::new,
-        |scratch, samples| each_sample(samples, |ray, rng| camera_sample(scene, maps, s, ray, rng, scratch)),
+        |scratch, rays, rngs| each_lane(rays, rngs, |ray, rng| camera_sample(scene, maps, s, ray, rng, scratch)),
     )
 }

@@ -12,7 +12,7 @@ use super::components::{Accumulation, ComponentFilms, Components};
 use super::hybrid;
 use super::image_pass::{RowsDone, render_image};
 use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
-use super::path_tracer::radiance_of as path_radiance;
+use super::path_tracer::radiance_lanes as path_radiance;
 use super::photon_mapper::{PhotonMapperSettings, Scratch, render_pm_pass};
 use super::settings::{Budget, Method, RenderSettings, SettingsError};
 use crate::film::Film;
@@ -379,12 +379,7 @@ impl<'s> ProgressiveRender<'s> {
             stop,
             rows,
             || (),
-            |_, samples| {
-                path_radiance(scene, samples, pt)
-                    .into_iter()
-                    .map(|l| l.as_dvec3())
-                    .collect()
-            },
+            |_, rays, rngs| path_radiance(scene, rays, pt, rngs).map(|l| l.as_dvec3()),
         )?;
         Some(Pass {
             index: self.passes,
@@ -430,7 +425,7 @@ impl<'s> ProgressiveRender<'s> {
                     stop,
                     rows,
                     Scratch::new,
-                    |scratch, samples| hybrid::radiance(scene, &maps, pt, samples, scratch),
+                    |scratch, rays, rngs| hybrid::radiance(scene, &maps, pt, rays, rngs, scratch),
                 )?
             }
             _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop, rows)?,
