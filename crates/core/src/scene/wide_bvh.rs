@@ -18,6 +18,7 @@
 
 use glam::Vec3A;
 use obvhs::bvh2::Bvh2;
+use std::mem::MaybeUninit;
 
 /// Children per node.
 pub(super) const WIDTH: usize = 8;
@@ -129,14 +130,18 @@ pub(super) struct WideBvh {
 /// Traversal stack entry: a node to visit and the ray's entry distance.
 type Entry = (u32, f32);
 
-/// Entries kept on the call stack. Zeroing them is paid per ray (a 256-entry
-/// array cost 6 % of traversal time in memset); a deeper stack, which
-/// ordered traversal of a sane tree does not reach, spills to the heap.
+/// Entries kept on the call stack; a deeper stack, which ordered
+/// traversal of a sane tree does not reach, spills to the heap.
 const INLINE_STACK: usize = 48;
 
-/// The traversal stack.
+/// The traversal stack. Its inline entries start uninitialised: zeroing
+/// them was paid per ray (a 256-entry array cost 6 % of traversal time in
+/// memset; 48 entries 13 stores a ray, 0.6 % of a path-traced render's
+/// instructions on sds, whose rays test ≈ 2 nodes). The array is written
+/// `[const { MaybeUninit::uninit() }; N]`: the non-`const` repeat of
+/// `MaybeUninit::uninit()` was still zeroed (rustc 1.95).
 struct Stack {
-    inline: [Entry; INLINE_STACK],
+    inline: [MaybeUninit<Entry>; INLINE_STACK],
     len: usize,
     spill: Vec<Entry>,
 }
@@ -145,7 +150,7 @@ impl Stack {
     #[inline(always)]
     fn new() -> Stack {
         Stack {
-            inline: [(0, 0.0); INLINE_STACK],
+            inline: [const { MaybeUninit::uninit() }; INLINE_STACK],
             len: 0,
             spill: Vec::new(),
         }
@@ -154,7 +159,7 @@ impl Stack {
     #[inline(always)]
     fn push(&mut self, e: Entry) {
         if self.len < INLINE_STACK {
-            self.inline[self.len] = e;
+            self.inline[self.len].write(e);
             self.len += 1;
         } else {
             self.spill.push(e);
@@ -167,7 +172,10 @@ impl Stack {
             return Some(e);
         }
         self.len = self.len.checked_sub(1)?;
-        Some(self.inline[self.len])
+        // SAFETY: entries below `len` were written by `push` (`len` only
+        // grows there, after the write, and shrinks here).
+        #[allow(unsafe_code)]
+        Some(unsafe { self.inline[self.len].assume_init() })
     }
 }
 
@@ -229,7 +237,7 @@ impl WideBvh {
     /// stacked). With `any_hit`, stops at the first hit. Returns the
     /// nearest hit distance found, if any.
     ///
-    /// One of the crate's two `unsafe` sites (the other: `prefetch`):
+    /// One of the crate's few `unsafe` sites (with `prefetch` and the stack):
     /// calling the AVX2 build, sound only on a CPU that has AVX2 — checked
     /// on the line before.
     #[inline(always)]
