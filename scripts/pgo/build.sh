@@ -14,6 +14,14 @@
 # treated as cold), `llvm-profdata merge`, then the optimised build
 # (target/pgo/use). Needs rustup's llvm-tools component (installed here
 # if missing). About twice a release build's time.
+#
+# Both builds add PGO_RUSTFLAGS, by default `-C target-cpu=native`: the
+# binary is for the machine that measures (as Mitsuba's LLVM back end
+# compiles its kernels for the host), and will not run on an older CPU.
+# Same images (Rust never contracts `a*b+c` into FMA); on this project's
+# Zen 3 VM 9.6 % fewer instructions than PGO alone on sds pt, wall time
+# 0.89-0.97 of it (docs/performance.md, "Session 18"). PGO_RUSTFLAGS=
+# (empty) builds a portable binary.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
@@ -23,10 +31,12 @@ if [ ! -x "$profdata" ]; then
   rustup component add llvm-tools
 fi
 work=$root/target/pgo
-rm -rf "$work/profiles"
+extra=${PGO_RUSTFLAGS--C target-cpu=native}
+# No stale binary left behind if a build below fails.
+rm -rf "$work/profiles" "$work/photonmap"
 mkdir -p "$work/profiles"
 echo "== instrumented build" >&2
-RUSTFLAGS="-Cprofile-generate=$work/profiles" \
+RUSTFLAGS="-Cprofile-generate=$work/profiles $extra" \
   cargo build --release --locked -p photonmap-cli --target-dir "$work/gen"
 bin=$work/gen/release/photonmap
 out=$(mktemp -d)
@@ -50,7 +60,7 @@ for m in "pt --spp 8" "ptc --passes 3" "pm --passes 3"; do
 done
 "$profdata" merge -o "$work/merged.profdata" "$work/profiles"
 echo "== optimised build" >&2
-RUSTFLAGS="-Cprofile-use=$work/merged.profdata" \
+RUSTFLAGS="-Cprofile-use=$work/merged.profdata $extra" \
   cargo build --release --locked -p photonmap-cli --target-dir "$work/use"
 cp "$work/use/release/photonmap" "$work/photonmap"
 echo "built $work/photonmap" >&2
