@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # A profile-guided (PGO) release build of the `photonmap` CLI, the binary
-# our speed figures come from (docs/performance.md, "Session 15"): the same
-# images bit for bit as `cargo build --release`, 8-16 % less time on the
-# kit scenes. The compiler learns from training renders which branches
-# are hot and lays out and inlines for them.
+# our speed figures come from (docs/performance.md, "Session 15" and
+# "Session 18"): the same images bit for bit as `cargo build --release`,
+# less time on the kit scenes (sds pt 0.89 of it with PGO alone, ≈ 0.87
+# with the host flag below, session 18). The compiler learns from
+# training renders which branches are hot and lays out and inlines for
+# them.
 #
 #   scripts/pgo/build.sh            -> target/pgo/photonmap
 #

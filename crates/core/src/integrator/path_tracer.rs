@@ -401,7 +401,9 @@ fn lambertian_step(a: &ShadedHit, lane: &Lane, u: Vec2) -> LambertianStep {
 /// The fewest lanes at Lambertian vertices for which the vector loop
 /// runs: it costs as much for one lane as for eight, and on
 /// cornell-diffuse, whose paths are short, a batch averaged 3.2 live lanes
-/// (the loop ran at a loss there: wall time 1.05×).
+/// (pt there: 577.1 M instructions with the loop always, 564.2 M with
+/// this threshold; sds unchanged; 2 instead of 4 was no faster on sds in
+/// the PGO build, session 18).
 const MIN_LANES: usize = 4;
 
 /// The rest of a Lambertian lane's continuation (as [`continue_path`]
