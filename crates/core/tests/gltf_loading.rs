@@ -58,11 +58,11 @@ fn kit_conventions_are_followed() {
         .sum();
     assert!((total_area - 0.64 * 0.52).abs() < 1e-5, "{total_area} {area}");
     // Glass IOR from the file; the mirror is ideal specular.
-    let glass = scene.materials.iter().find(|m| m.name == "glass").unwrap();
+    let glass = scene.materials().iter().find(|m| m.name == "glass").unwrap();
     assert!(glass.is_transmissive() && (glass.ior - 1.5).abs() < 1e-6);
     assert!(
         scene
-            .materials
+            .materials()
             .iter()
             .find(|m| m.name == "mirror")
             .unwrap()

@@ -104,8 +104,8 @@ pub fn run(args: InfoArgs) -> Result<()> {
     if s.dropped_triangles > 0 {
         outln!(o, "dropped degenerate triangles: {}", s.dropped_triangles);
     }
-    outln!(o, "materials: {}", scene.materials.len());
-    for m in &scene.materials {
+    outln!(o, "materials: {}", scene.materials().len());
+    for m in scene.materials() {
         outln!(o, "  {}: {}", m.name, material_kind(m));
     }
     outln!(

@@ -165,6 +165,17 @@ pub struct ShadingParams {
     pub roughness: f32,
 }
 
+impl ShadingParams {
+    /// Material `m`'s own parameters, before any texture.
+    pub fn of(m: &Material) -> ShadingParams {
+        ShadingParams {
+            base_color: m.base_color,
+            metallic: m.metallic,
+            roughness: m.roughness,
+        }
+    }
+}
+
 /// σ = −ln(colour) / distance per channel: white light travelling
 /// `distance` inside the medium comes out as `colour`. `None` where nothing
 /// is absorbed (a white colour or an infinite distance) or a value is not

@@ -308,6 +308,16 @@ fn table<T: Copy>(parts: &[&[TriangleDesc]], attr: impl Fn(&TriangleDesc) -> Opt
     all().map(|t| attr(t).unwrap_or(none)).collect()
 }
 
+/// Material `m`'s BSDF if every hit on it has the same one: no texture
+/// changes its parameters and the scene has no vertex colours
+/// (`vertex_colours`). The same value `Scene::bsdf` computes at a hit
+/// (white vertex colour and no texture leave the parameters' bits as they
+/// are).
+fn fixed_bsdf(m: &Material, vertex_colours: bool) -> Option<Bsdf> {
+    let textured = m.base_color_texture.is_some() || m.metallic_roughness_texture.is_some();
+    (!textured && !vertex_colours).then(|| m.bsdf(ShadingParams::of(m)))
+}
+
 /// A load-order table in BVH slot order (empty stays empty).
 fn in_slot_order<T: Copy>(order: &[u32], table: Vec<T>) -> Vec<T> {
     if table.is_empty() {
@@ -521,7 +531,15 @@ pub struct Scene {
     pub name: String,
     pub accel: Accel,
     shading: Vec<TriangleShading>,
-    pub materials: Vec<Material>,
+    /// Private so that `fixed_bsdfs` cannot go stale ([`Self::materials`]).
+    materials: Vec<Material>,
+    /// Per material, its BSDF when no hit can change it (no base-colour or
+    /// metallic-roughness texture, no vertex colours), built once here
+    /// rather than at every hit: `Material::bsdf` classifies its
+    /// parameters with branches on the material a ray happened to hit,
+    /// about one mispredict a vertex on sds (`cachegrind
+    /// --branch-sim=yes`) and 4 % of the path tracer's instructions.
+    fixed_bsdfs: Vec<Option<Bsdf>>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
     pub light_sampler: LightSampler,
@@ -682,12 +700,14 @@ impl Scene {
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let alpha_tested = materials.iter().any(Material::is_alpha_tested);
         let absorbing = materials.iter().any(|m| m.absorption.is_some());
+        let fixed_bsdfs = materials.iter().map(|m| fixed_bsdf(m, !colors.is_empty())).collect();
         Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name,
             accel,
             shading,
             materials,
+            fixed_bsdfs,
             textures,
             lights,
             light_sampler,
@@ -952,14 +972,18 @@ impl Scene {
             .map_or(Vec4::ONE, |c| interpolate(c, bary))
     }
 
+    /// The scene's materials, indexed by [`SurfaceHit::material`].
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
     /// The BSDF at a hit, with textures applied.
     pub fn bsdf(&self, hit: &SurfaceHit) -> Bsdf {
+        if let Some(b) = self.fixed_bsdfs[hit.material as usize] {
+            return b;
+        }
         let m = self.material(hit);
-        let mut params = ShadingParams {
-            base_color: m.base_color,
-            metallic: m.metallic,
-            roughness: m.roughness,
-        };
+        let mut params = ShadingParams::of(m);
         params.base_color *= self.vertex_color(hit.prim, hit.bary).truncate();
         if let Some(c) = self.lookup(m.base_color_texture, hit, true) {
             params.base_color *= c.truncate();

@@ -74,9 +74,15 @@ impl TriPack {
         p
     }
 
-    /// Lane `lane`'s vertex 0 and its two edges.
+    /// Lane `lane`'s vertex 0 and its two edges. Read as arrays: `Vec4`'s
+    /// `Index` is a `match` on the lane, which compiles to an indirect
+    /// jump that a random lane mispredicts (≈ 0.7 times a hit on sds,
+    /// `cachegrind --branch-sim=yes`).
     pub(super) fn edges(&self, lane: usize) -> (Vec3, Vec3, Vec3) {
-        let get = |v: &[Vec4; 3]| Vec3::new(v[0][lane], v[1][lane], v[2][lane]);
+        let get = |v: &[Vec4; 3]| {
+            let c = |i: usize| <Vec4 as AsRef<[f32; LANES]>>::as_ref(&v[i])[lane];
+            Vec3::new(c(0), c(1), c(2))
+        };
         (get(&self.v0), get(&self.e1), get(&self.e2))
     }
 
@@ -92,8 +98,10 @@ impl TriPack {
         let (px, py, pz) = (dy * fz - dz * fy, dz * fx - dx * fz, dx * fy - dy * fx);
         let det = (ex * px + ey * py) + ez * pz;
         // |det| and the sign folded in: the tests read as for a
-        // front-facing triangle.
-        let sign = det.signum();
+        // front-facing triangle. `copysign` rather than `signum`: the
+        // same ±1 for every lane that can hit (`ok` drops a zero or
+        // non-finite `det`) in half the instructions.
+        let sign = Vec4::ONE.copysign(det);
         let abs_det = det.abs();
         let mut ok = det.cmpne(Vec4::ZERO) & det.is_finite_mask();
         let s = [0, 1, 2].map(|a| Vec4::splat(origin[a]) - self.v0[a]);

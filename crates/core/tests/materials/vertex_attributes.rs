@@ -85,3 +85,52 @@ fn a_texture_on_the_second_uv_set_reads_it() {
         albedo(1)
     );
 }
+
+/// A material without textures has one BSDF, built once when the scene is
+/// (`Scene::bsdf`'s per-material cache): it is the BSDF computed at a hit,
+/// which white vertex colours force (they are read per hit), for every
+/// kind of material.
+#[test]
+fn an_untextured_materials_bsdf_is_the_one_computed_at_each_hit() {
+    let materials = [
+        diffuse(Rgb::new(0.7, 0.5, 0.2), None),
+        Material {
+            base_color: Rgb::splat(0.9),
+            metallic: 1.0,
+            roughness: 0.0,
+            ..Material::default()
+        },
+        Material {
+            base_color: Rgb::new(0.3, 0.6, 0.9),
+            metallic: 0.4,
+            roughness: 0.35,
+            ..Material::default()
+        },
+        Material {
+            base_color: Rgb::splat(0.5),
+            metallic: 0.0,
+            roughness: 0.2,
+            specular: 1.0,
+            ..Material::default()
+        },
+        Material {
+            transmission: 1.0,
+            ior: 1.5,
+            ..Material::default()
+        },
+    ];
+    for m in materials {
+        let bsdf = |colors| {
+            let scene = Scene::build(SceneDescription {
+                triangles: quad(None, colors),
+                materials: vec![m.clone()],
+                ..Default::default()
+            });
+            let hit = scene
+                .intersect(&Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z))
+                .expect("the quad");
+            format!("{:?}", scene.bsdf(&hit))
+        };
+        assert_eq!(bsdf(None), bsdf(Some([Vec4::ONE; 3])), "{m:?}");
+    }
+}
