@@ -92,7 +92,23 @@ impl Frame {
 /// assumes a unit-sized scene: at scale 10⁻⁴ it moved rays visibly off the
 /// surface (tests/render_tests/tests/robustness.rs). Here both are relative
 /// to `scale`, which is what the intersection's rounding error scales with.
+#[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
+    offset_with(p, n, scale, ulp_bumped)
+}
+
+/// [`offset_ray_origin`] for the body of a loop over path lanes that the
+/// compiler vectorises: its integer bump one coordinate at a time, which
+/// LLVM vectorises across the lanes (eight at once with AVX2), where the
+/// SSE2 form, one lane's three coordinates at once, would stop it (the
+/// Lambertian stage took twice the instructions). The same bits.
+#[inline(always)]
+pub fn offset_ray_origin_in_lanes(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
+    offset_with(p, n, scale, ulp_bumped_portable)
+}
+
+#[inline(always)]
+fn offset_with(p: Vec3, n: Vec3, scale: f32, bumped: impl Fn(Vec3, Vec3) -> Vec3) -> Vec3 {
     let s = if scale.is_finite() {
         scale.max(p.abs().max_element())
     } else {
@@ -100,18 +116,73 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     };
     let origin = s / 32.0;
     let float_scale = s / 65_536.0;
-    const INT_SCALE: f32 = 256.0;
-    let of_i = (n * INT_SCALE).as_ivec3();
-    let bump = |x: f32, o: i32| -> f32 {
-        let bits = x.to_bits() as i32;
-        let moved = if x < 0.0 { bits - o } else { bits + o };
-        f32::from_bits(moved as u32)
-    };
-    let p_i = Vec3::new(bump(p.x, of_i.x), bump(p.y, of_i.y), bump(p.z, of_i.z));
+    let p_i = bumped(p, n);
     let pick = |x: f32, xi: f32, nx: f32| {
         if x.abs() < origin { x + float_scale * nx } else { xi }
     };
     Vec3::new(pick(p.x, p_i.x, n.x), pick(p.y, p_i.y, n.y), pick(p.z, p_i.z, n.z))
+}
+
+/// Ray Tracing Gems' integer scale: a unit normal moves each coordinate
+/// by up to 256 ULPs.
+const INT_SCALE: f32 = 256.0;
+
+/// `p` with each coordinate moved `n · 256` ULPs away from zero (towards
+/// zero where `n` points that way): the integer half of
+/// [`offset_ray_origin`]. Written for one coordinate at a time it cost
+/// ≈ 20 instructions a call, most of them Rust's saturating `f32 as i32`
+/// (three a path vertex; 1.5 % of a path-traced render's instructions);
+/// here it is a few SSE2 instructions, the same bits for any finite `n`
+/// with |n| < 2²³ (a test compares the two).
+#[inline(always)]
+fn ulp_bumped(p: Vec3, n: Vec3) -> Vec3 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: SSE2 is part of every x86-64 processor (the target's
+        // baseline); the function is `unsafe` to call only because it
+        // names the feature so that its intrinsics may be used.
+        #[allow(unsafe_code)]
+        unsafe {
+            ulp_bumped_sse2(p, n)
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    ulp_bumped_portable(p, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+#[inline]
+fn ulp_bumped_sse2(p: Vec3, n: Vec3) -> Vec3 {
+    {
+        use std::arch::x86_64::*;
+        let pv: __m128 = Vec3A::from(p).into();
+        let nv: __m128 = Vec3A::from(n).into();
+        // Truncating conversion, as `as i32` (NaN: 0, as `as` gives).
+        let o = _mm_cvttps_epi32(_mm_mul_ps(nv, _mm_set1_ps(INT_SCALE)));
+        let o = _mm_and_si128(o, _mm_castps_si128(_mm_cmpord_ps(nv, nv)));
+        // −o where the coordinate is negative: (o ^ m) − m with m = −1.
+        let neg = _mm_castps_si128(_mm_cmplt_ps(pv, _mm_setzero_ps()));
+        let o = _mm_sub_epi32(_mm_xor_si128(o, neg), neg);
+        let moved = _mm_add_epi32(_mm_castps_si128(pv), o);
+        Vec3::from(Vec3A::from(_mm_castsi128_ps(moved)))
+    }
+}
+
+/// [`ulp_bumped`] one coordinate at a time (Ray Tracing Gems' listing).
+#[inline(always)]
+fn ulp_bumped_portable(p: Vec3, n: Vec3) -> Vec3 {
+    let of_i = (n * INT_SCALE).as_ivec3();
+    let bump = |x: f32, o: i32| -> f32 {
+        let bits = x.to_bits() as i32;
+        let moved = if x < 0.0 {
+            bits.wrapping_sub(o)
+        } else {
+            bits.wrapping_add(o)
+        };
+        f32::from_bits(moved as u32)
+    };
+    Vec3::new(bump(p.x, of_i.x), bump(p.y, of_i.y), bump(p.z, of_i.z))
 }
 
 /// Reflection of `wo` about `n` (both pointing away from the surface).
@@ -144,6 +215,33 @@ mod tests {
             assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5);
             let v = Vec3::new(0.2, 0.5, -0.7);
             assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+        }
+    }
+
+    /// The SSE2 bump is the one-coordinate listing bit for bit, signed
+    /// zeros, tiny and huge coordinates, and NaN normals included.
+    #[test]
+    fn ulp_bump_matches_the_portable_listing() {
+        let mut rng = crate::rng::Rng::for_key(23, 0, 0);
+        let coordinate = |rng: &mut crate::rng::Rng| match (rng.uniform() * 6.0) as u32 {
+            0 => 0.0,
+            1 => -0.0,
+            2 => (rng.uniform() - 0.5) * 1e-30,
+            3 => (rng.uniform() - 0.5) * 1e30,
+            _ => (rng.uniform() - 0.5) * 20.0,
+        };
+        for i in 0..20_000 {
+            let p = Vec3::new(coordinate(&mut rng), coordinate(&mut rng), coordinate(&mut rng));
+            let mut n = crate::sampling::uniform_sphere(rng.uniform2());
+            if i % 97 == 0 {
+                n.y = f32::NAN;
+            }
+            let (a, b) = (ulp_bumped(p, n), ulp_bumped_portable(p, n));
+            assert_eq!(
+                a.to_array().map(f32::to_bits),
+                b.to_array().map(f32::to_bits),
+                "{p} {n}"
+            );
         }
     }
 

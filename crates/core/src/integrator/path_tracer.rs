@@ -8,7 +8,7 @@ use crate::Rgb;
 use crate::geometry::Ray;
 use crate::material::{Bsdf, Lambertian, carries_energy};
 use crate::rng::Rng;
-use crate::scene::{Scene, ShadedHit, SurfaceHit, spawn_origin};
+use crate::scene::{Scene, ShadedHit, SurfaceHit, spawn_origin_in_lanes};
 use glam::{Vec2, Vec3};
 
 /// Path-tracer settings. The defaults follow the references (Mitsuba
@@ -392,7 +392,7 @@ fn lambertian_step(a: &ShadedHit, lane: &Lane, u: Vec2) -> LambertianStep {
         finite: t.beta.is_finite(),
         beta: t.beta,
         q: survival(&t),
-        origin: spawn_origin(a.hit.p, a.sp.n_geo, wi, a.hit.offset_scale),
+        origin: spawn_origin_in_lanes(a.hit.p, a.sp.n_geo, wi, a.hit.offset_scale),
         dir: wi,
         pdf: s.pdf,
     }

@@ -328,7 +328,7 @@ impl Accel {
     pub fn intersect_where(&self, ray: &Ray, accept: impl Fn(u32, f32, f32) -> bool) -> Option<Hit> {
         let origin = Vec3A::from(ray.origin);
         let dir = Vec3A::from(ray.dir);
-        if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
+        if !traceable(origin, dir) {
             return None;
         }
         let mut closest = Closest {
@@ -371,7 +371,7 @@ impl Accel {
     pub fn occluded_where(&self, origin: Vec3, dir: Vec3, t_max: f32, accept: impl Fn(u32, f32, f32) -> bool) -> bool {
         let origin = Vec3A::from(origin);
         let dir = Vec3A::from(dir);
-        if !origin.is_finite() || !dir.is_finite() || dir == Vec3A::ZERO {
+        if !traceable(origin, dir) {
             return false;
         }
         let any = AnyHit {
@@ -441,6 +441,16 @@ impl Accel {
     pub fn vertices(&self, prim: u32) -> [Vec3; 3] {
         self.triangle(prim).vertices()
     }
+}
+
+/// A ray traversal can answer: finite origin and direction, and a
+/// direction that is not zero (a NaN ray would enter every box: its slab
+/// distances compare false). One mask for both finiteness tests: `x · 0`
+/// is zero exactly for finite `x` and NaN otherwise (paid twice a path
+/// vertex; the two tests apart took twice the instructions).
+#[inline(always)]
+fn traceable(origin: Vec3A, dir: Vec3A) -> bool {
+    (origin * 0.0 + dir * 0.0).cmpeq(Vec3A::ZERO).all() && dir != Vec3A::ZERO
 }
 
 /// The top level: a BVH over the placed copies' boxes, one per leaf, and
@@ -784,6 +794,46 @@ mod tests {
             assert!(accel.occluded(o, d, 2.0), "{d:?}");
         }
         assert!(accel.intersect(&Ray::new(-o, Vec3::Z)).is_none());
+    }
+
+    /// Rays with a NaN or infinite component, or no direction, are
+    /// refused before traversal (which a NaN ray would walk whole), by the
+    /// one-mask test that means "every component finite, direction not
+    /// zero"; every other ray is traced.
+    #[test]
+    fn only_finite_rays_with_a_direction_are_traced() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -2.5,
+            1e-38,
+            3e38,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let mut rng = Rng::for_key(31, 0, 0);
+        let mut pick = || values[(rng.uniform() * values.len() as f32) as usize];
+        for _ in 0..20_000 {
+            let o = Vec3A::new(pick(), pick(), pick());
+            let d = Vec3A::new(pick(), pick(), pick());
+            let want = o.is_finite() && d.is_finite() && d != Vec3A::ZERO;
+            assert_eq!(traceable(o, d), want, "{o} {d}");
+        }
+        // A floor the refused rays would otherwise reach.
+        let floor = [[-1.0, 0.0, -1.0], [1.0, 0.0, -1.0], [0.0, 0.0, 1.0]].map(Vec3::from);
+        let (accel, _) = Accel::build([floor]);
+        let up = Vec3::new(0.0, 1.0, 0.0);
+        assert!(accel.intersect(&Ray::new(up, -Vec3::Y)).is_some());
+        for (o, d) in [
+            (up, Vec3::ZERO),
+            (up, Vec3::new(f32::NAN, -1.0, 0.0)),
+            (Vec3::new(0.0, 1.0, f32::INFINITY), -Vec3::Y),
+        ] {
+            assert!(accel.intersect(&Ray::new(o, d)).is_none(), "{o} {d}");
+            assert!(!accel.occluded(o, d, 2.0), "{o} {d}");
+        }
     }
 
     #[test]

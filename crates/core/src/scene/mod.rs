@@ -24,7 +24,7 @@ pub use environment::{
 pub use gltf_loader::{load_gltf, load_gltf_slice};
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub use placement::Placement;
-pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_ray, visible};
+pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_origin_in_lanes, spawn_ray, visible};
 pub use tangents::perturbed_normal;
 pub use texture::{Filter, Mipmaps, Texture, WrapMode};
 

@@ -3,7 +3,7 @@
 //! surface on the right side, and visibility between two surface points.
 
 use super::{Scene, SurfaceHit};
-use crate::geometry::{Frame, offset_ray_origin};
+use crate::geometry::{Frame, offset_ray_origin, offset_ray_origin_in_lanes};
 use glam::Vec3;
 
 /// Shading frame at a hit, with the geometric normal for ray offsets.
@@ -52,7 +52,20 @@ pub(crate) fn shading_cosine_ratio(wi: Vec3, n_shading: Vec3, n_geo: Vec3) -> f3
 /// `scale`: see [`offset_ray_origin`].
 #[inline]
 pub(crate) fn spawn_origin(p: Vec3, n_geo: Vec3, dir: Vec3, scale: f32) -> Vec3 {
-    offset_ray_origin(p, if dir.dot(n_geo) >= 0.0 { n_geo } else { -n_geo }, scale)
+    offset_ray_origin(p, leaving_side(n_geo, dir), scale)
+}
+
+/// [`spawn_origin`] in a loop over path lanes that the compiler vectorises
+/// (see [`offset_ray_origin_in_lanes`]).
+#[inline(always)]
+pub(crate) fn spawn_origin_in_lanes(p: Vec3, n_geo: Vec3, dir: Vec3, scale: f32) -> Vec3 {
+    offset_ray_origin_in_lanes(p, leaving_side(n_geo, dir), scale)
+}
+
+/// `n_geo` turned to the side `dir` leaves on.
+#[inline(always)]
+fn leaving_side(n_geo: Vec3, dir: Vec3) -> Vec3 {
+    if dir.dot(n_geo) >= 0.0 { n_geo } else { -n_geo }
 }
 
 /// The ray leaving `hit` in direction `dir` (`n_geo` on the side of the
