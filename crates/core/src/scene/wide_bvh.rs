@@ -344,10 +344,12 @@ fn visit_order<P>(
         *mask &= *mask - 1;
         (n.child[i], t[i])
     };
-    // What is stacked is fetched now and read later (the child visited
-    // next is read at once: nothing to gain there).
-    let mut push = |e: Entry| {
-        let c = e.0;
+    // Every child the ray enters is fetched before the order is worked
+    // out: the stacked ones are read later, and the nearest, read next,
+    // gets the ordering's instructions as a head start on its load.
+    let mut m = mask;
+    while m != 0 {
+        let c = take(&mut m).0;
         if c & LEAF == 0 {
             prefetch(&nodes[c as usize], std::mem::size_of::<Node>());
         } else {
@@ -356,8 +358,8 @@ fn visit_order<P>(
                 std::mem::size_of::<P>(),
             );
         }
-        stack.push(e);
-    };
+    }
+    let mut push = |e: Entry| stack.push(e);
     if mask == 0 {
         return None;
     }
