@@ -249,19 +249,21 @@ fn vertex<E: PathEstimator>(
     ctx: &mut E::Context,
 ) -> bool {
     let ray = lane.ray;
-    let Some(hit) = scene.intersect(&ray) else {
+    // Written in place (see `Scene::intersect_into`).
+    if !scene.intersect_into(&ray, &mut at.hit) {
         let le = environment_radiance(scene, ray.dir, lane.prev.map(|(_, pdf)| pdf), 1.0);
         est.add(bounce, Contribution::Emission, lane.t.beta * le);
         lane.alive = false;
         return false;
-    };
-    if let Some(t) = scene.volume_transmittance(&ray, &hit) {
+    }
+    let hit = &at.hit;
+    if let Some(t) = scene.volume_transmittance(&ray, hit) {
         lane.t.beta *= t;
     }
     if hit.light.is_some() {
-        let le = scene.emitted(&hit, -ray.dir);
+        let le = scene.emitted(hit, -ray.dir);
         if le.max_element() > 0.0 {
-            let w = est.emitter_weight(scene, &hit, ray.dir, lane.prev);
+            let w = est.emitter_weight(scene, hit, ray.dir, lane.prev);
             est.add(bounce, Contribution::Emission, lane.t.beta * le * w);
         }
     }
@@ -269,7 +271,7 @@ fn vertex<E: PathEstimator>(
         lane.alive = false;
         return false;
     }
-    *at = ShadedHit::new(scene, hit, -ray.dir);
+    at.shade_in_place(scene, -ray.dir);
     if !at.bsdf.is_delta() {
         let l = sample_light(scene, at, lane.t.beta, 1.0, rng);
         est.add(bounce, Contribution::LightSample, l);

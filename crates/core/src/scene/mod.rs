@@ -729,6 +729,27 @@ impl Scene {
 
     /// Closest hit along `ray`, with shading data.
     pub fn intersect(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
+        self.closest(ray)
+    }
+
+    /// [`Self::intersect`] written into `out` (left as it was on a miss):
+    /// false when nothing is hit. For a caller that keeps the hit in a
+    /// larger record (the path tracer's lanes): a returned `SurfaceHit`,
+    /// written field by field, was copied out with 32-byte loads that
+    /// could not be forwarded from those stores (8 % of the path tracer's
+    /// own samples on sds, `perf annotate`).
+    pub fn intersect_into(&self, ray: &crate::geometry::Ray, out: &mut SurfaceHit) -> bool {
+        match self.closest(ray) {
+            Some(hit) => {
+                *out = hit;
+                true
+            }
+            None => false,
+        }
+    }
+
+    #[inline(always)]
+    fn closest(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
         let hit = if self.alpha_tested {
             self.accel
                 .intersect_where(ray, |slot, b1, b2| self.present(slot, b1, b2))?

@@ -75,6 +75,15 @@ pub(crate) fn spawn_ray(hit: &SurfaceHit, n_geo: Vec3, dir: Vec3) -> crate::geom
     crate::geometry::Ray::new(spawn_origin(hit.p, n_geo, dir, hit.offset_scale), dir)
 }
 
+/// A hit's BSDF, shading frame, and `wo` in that frame.
+#[inline(always)]
+fn shading_of(scene: &Scene, hit: &SurfaceHit, wo: Vec3) -> (crate::material::Bsdf, ShadingPoint, Vec3) {
+    let bsdf = scene.bsdf(hit);
+    let sp = shading_point(hit, wo, bsdf.is_transmissive());
+    let wo_l = sp.frame.to_local(wo);
+    (bsdf, sp, wo_l)
+}
+
 /// Unoccluded test between a surface point and a light sample point.
 /// `scale` is the surface hit's [`SurfaceHit::offset_scale`].
 pub(crate) fn visible(scene: &Scene, p: Vec3, n_geo: Vec3, scale: f32, q: Vec3, n_light: Vec3) -> bool {
@@ -135,9 +144,7 @@ impl ShadedHit {
 
     #[inline]
     pub fn new(scene: &Scene, hit: SurfaceHit, wo: Vec3) -> ShadedHit {
-        let bsdf = scene.bsdf(&hit);
-        let sp = shading_point(&hit, wo, bsdf.is_transmissive());
-        let wo_l = sp.frame.to_local(wo);
+        let (bsdf, sp, wo_l) = shading_of(scene, &hit, wo);
         ShadedHit {
             hit,
             bsdf,
@@ -145,6 +152,14 @@ impl ShadedHit {
             wo,
             wo_l,
         }
+    }
+
+    /// Shades the hit already in `self.hit` (as [`Self::new`] would), in
+    /// place: for a hit that [`Scene::intersect_into`] wrote here.
+    #[inline]
+    pub fn shade_in_place(&mut self, scene: &Scene, wo: Vec3) {
+        let (bsdf, sp, wo_l) = shading_of(scene, &self.hit, wo);
+        (self.bsdf, self.sp, self.wo, self.wo_l) = (bsdf, sp, wo, wo_l);
     }
 
     /// The ray leaving this hit towards `dir` (world).
