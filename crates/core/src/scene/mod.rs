@@ -597,6 +597,28 @@ pub struct SurfaceHit {
     pub lod_scale: f32,
 }
 
+impl SurfaceHit {
+    /// A hit at the origin facing +z, finite throughout: what the path
+    /// tracer's idle lanes hold ([`ShadedHit::placeholder`]).
+    pub fn placeholder() -> SurfaceHit {
+        SurfaceHit {
+            p: Vec3::ZERO,
+            t: 0.0,
+            n_geo: Vec3::Z,
+            n_shading: Vec3::Z,
+            uv: Vec2::ZERO,
+            bary: Vec2::ZERO,
+            material: 0,
+            prim: 0,
+            instance: 0,
+            light: None,
+            offset_scale: 0.0,
+            cone: Cone::default(),
+            lod_scale: 0.0,
+        }
+    }
+}
+
 /// How the ray that found a hit arrived: [`SurfaceHit`]'s `t`, `cone`
 /// and `lod_scale`, known before the hit is built so it is built once.
 #[derive(Clone, Copy, Default)]

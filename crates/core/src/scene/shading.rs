@@ -118,21 +118,7 @@ impl ShadedHit {
     pub fn placeholder() -> ShadedHit {
         let frame = Frame::from_normal(Vec3::Z);
         ShadedHit {
-            hit: SurfaceHit {
-                p: Vec3::ZERO,
-                t: 0.0,
-                n_geo: Vec3::Z,
-                n_shading: Vec3::Z,
-                uv: glam::Vec2::ZERO,
-                bary: glam::Vec2::ZERO,
-                material: 0,
-                prim: 0,
-                instance: 0,
-                light: None,
-                offset_scale: 0.0,
-                cone: Default::default(),
-                lod_scale: 0.0,
-            },
+            hit: SurfaceHit::placeholder(),
             bsdf: crate::material::Bsdf::Lambertian(crate::material::Lambertian {
                 albedo: crate::Rgb::ZERO,
             }),
