@@ -153,11 +153,14 @@ fn pow2i(k: i32) -> f32 {
 /// count of its axis's edges the direction lies past, compared against the
 /// edges' cosines (θ) and edge directions (φ, by half-turns) rather than
 /// through `acos` and `atan2`, which made encoding half the cost of storing
-/// a photon. The count starts at a polynomial estimate of the angle (within
-/// a hundredth of a bin) and is corrected by the exact comparisons, so it
-/// is the count a search of the edges would give, at one or two
-/// predictable comparisons instead of a search's eight unpredictable ones
-/// (a binary search was 10 % of photon tracing). `encode_direction_trig`
+/// a photon. The count starts at a table's count for a cell of `z` (θ)
+/// or of the pseudo-angle `x / (|x| + y)` (φ) — cells narrower than a
+/// bin but for θ's polar caps — and is corrected by the exact
+/// comparisons, so it is the count a search of the edges would give, at
+/// one or two predictable comparisons instead of a search's eight
+/// unpredictable ones (a binary search was 10 % of photon tracing; the
+/// polynomial angle estimates the tables replaced, with their square
+/// root and division, 175 instructions an encoding). `encode_direction_trig`
 /// (a test) is the definition (the two differ only within float rounding
 /// of a bin edge; tested), `encode_direction_search` the count by search
 /// (tested identical).
@@ -165,7 +168,7 @@ pub fn encode_direction(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
     let l = lut();
     // θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
-    let t = count_from(&l.theta_edges, acos_estimate(d.z) * (256.0 / PI), |&c| d.z <= c);
+    let t = count_from(&l.theta_edges, l.theta_start[z_cell(d.z)], |&c| d.z <= c);
     // φ + π by half-turns: the upper half (y > 0) is bins 128..=255, the
     // lower half, turned by π onto the upper, is bins 0..=127. Within a
     // half, φ ≥ kπ/128 ⟺ the edge direction k is clockwise of (x, y).
@@ -175,19 +178,42 @@ pub fn encode_direction(d: Vec3) -> [u8; 2] {
         return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
     }
     let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
-    let q = count_from(&l.phi_edges, upper_angle_estimate(x, y) * (128.0 / PI), |&(c, s)| {
+    let q = count_from(&l.phi_edges, l.phi_start[pseudo_angle_cell(x, y)], |&(c, s)| {
         c * y - s * x >= 0.0
     });
     [t as u8, (base + q) as u8]
 }
 
-/// How many of `edges` satisfy `past` (a prefix of them: `past` holds for
-/// the first ones and fails for the rest), counting from `estimate` (any
-/// number; the nearer, the fewer comparisons).
+/// Cells of `z ∈ [−1, 1]` in the θ start table: 1/512 wide, under a
+/// tenth of a bin's `Δz` wherever `sin θ > 0.16` (all but 1.3 % of the
+/// sphere), so the count moves by at most one from its start there.
+const Z_CELLS: usize = 1024;
+
+/// Cells of the pseudo-angle `x / (|x| + y) ∈ [−1, 1]` (decreasing in
+/// the angle of `(x, y)`, `y > 0`, with slope between 1/2 and 1 against
+/// it) in the φ start table: 1/256 wide, under a third of a bin.
+const PSEUDO_CELLS: usize = 512;
+
 #[inline]
-fn count_from<T>(edges: &[T], estimate: f32, past: impl Fn(&T) -> bool) -> usize {
-    // `as` saturates: NaN → 0, past the end → the end.
-    let mut k = (estimate as usize).min(edges.len());
+fn z_cell(z: f32) -> usize {
+    // `as` saturates, NaN → 0; through i32, which is a few instructions
+    // cheaper than the saturating cast to u64.
+    (((z + 1.0) * (Z_CELLS as f32 / 2.0)) as i32).clamp(0, Z_CELLS as i32 - 1) as usize
+}
+
+/// The cell of `(x, y)`'s angle, `y > 0`: increasing with the angle.
+#[inline]
+fn pseudo_angle_cell(x: f32, y: f32) -> usize {
+    let p = x / (x.abs() + y);
+    (((1.0 - p) * (PSEUDO_CELLS as f32 / 2.0)) as i32).clamp(0, PSEUDO_CELLS as i32 - 1) as usize
+}
+
+/// How many of `edges` satisfy `past` (a prefix of them: `past` holds for
+/// the first ones and fails for the rest), counting from `start` (any
+/// count; the nearer, the fewer comparisons).
+#[inline]
+fn count_from<T>(edges: &[T], start: u8, past: impl Fn(&T) -> bool) -> usize {
+    let mut k = usize::from(start).min(edges.len());
     while k < edges.len() && past(&edges[k]) {
         k += 1;
     }
@@ -195,28 +221,6 @@ fn count_from<T>(edges: &[T], estimate: f32, past: impl Fn(&T) -> bool) -> usize
         k -= 1;
     }
     k
-}
-
-/// `acos(z)` within 1e-4 radians (Abramowitz & Stegun 4.4.45, from
-/// `z`'s sign by symmetry): a starting point for [`count_from`].
-#[inline]
-fn acos_estimate(z: f32) -> f32 {
-    let a = z.abs().min(1.0);
-    let r = (1.0 - a).sqrt() * (1.570_728_8 + a * (-0.212_114_4 + a * (0.074_261_0 - a * 0.018_729_3)));
-    if z < 0.0 { PI - r } else { r }
-}
-
-/// The angle of `(x, y)`, `y > 0`, in (0, π) within 1e-4 radians: an
-/// odd polynomial for `atan` on [0, 1] and the octant's symmetries.
-#[inline]
-fn upper_angle_estimate(x: f32, y: f32) -> f32 {
-    let (ax, swap) = (x.abs(), y > x.abs());
-    let r = if swap { ax / y } else { y / ax };
-    let r2 = r * r;
-    // atan(r) ≈ r (0.99987 − 0.33029 r² + 0.18014 r⁴ − 0.08520 r⁶ + 0.02083 r⁸)
-    let atan = r * (0.999_866 + r2 * (-0.330_299_5 + r2 * (0.180_141 + r2 * (-0.085_133 + r2 * 0.020_835_1))));
-    let first = if swap { PI / 2.0 - atan } else { atan };
-    if x < 0.0 { PI - first } else { first }
 }
 
 /// The count [`encode_direction`] computes, by binary search of the edges
@@ -257,6 +261,11 @@ struct DirectionLut {
     theta_edges: [f32; 255],
     /// `(cos, sin)` of `kπ/128` for k = 1..=127.
     phi_edges: [(f32, f32); 127],
+    /// The θ count at each [`z_cell`]'s centre: where counting starts.
+    theta_start: [u8; Z_CELLS],
+    /// The φ count (within a half-turn) at each [`pseudo_angle_cell`]'s
+    /// centre.
+    phi_start: [u8; PSEUDO_CELLS],
 }
 
 fn lut() -> &'static DirectionLut {
@@ -264,16 +273,36 @@ fn lut() -> &'static DirectionLut {
     LUT.get_or_init(|| {
         let theta = |i: usize| (i as f32 + 0.5) / 256.0 * PI;
         let phi = |i: usize| (i as f32 + 0.5) / 256.0 * 2.0 * PI - PI;
+        let theta_edges: [f32; 255] = std::array::from_fn(|i| ((i + 1) as f32 / 256.0 * PI).cos());
+        let phi_edges: [(f32, f32); 127] = std::array::from_fn(|i| {
+            let a = (i + 1) as f32 / 128.0 * PI;
+            (a.cos(), a.sin())
+        });
+        // The end cells start at the poles themselves: the normals of
+        // axis-aligned walls are common, and count there at once.
+        let theta_start = std::array::from_fn(|i| {
+            let z = match i {
+                0 => -1.0,
+                i if i == Z_CELLS - 1 => 1.0,
+                i => -1.0 + (i as f32 + 0.5) * (2.0 / Z_CELLS as f32),
+            };
+            theta_edges.partition_point(|&c| z <= c) as u8
+        });
+        // The cell's centre pseudo-angle p is that of (p, 1 − |p|).
+        let phi_start = std::array::from_fn(|j| {
+            let p = 1.0 - (j as f32 + 0.5) * (2.0 / PSEUDO_CELLS as f32);
+            let (x, y) = (p, 1.0 - p.abs());
+            phi_edges.partition_point(|&(c, s)| c * y - s * x >= 0.0) as u8
+        });
         DirectionLut {
             sin_theta: std::array::from_fn(|i| theta(i).sin()),
             cos_theta: std::array::from_fn(|i| theta(i).cos()),
             cos_phi: std::array::from_fn(|i| phi(i).cos()),
             sin_phi: std::array::from_fn(|i| phi(i).sin()),
-            theta_edges: std::array::from_fn(|i| ((i + 1) as f32 / 256.0 * PI).cos()),
-            phi_edges: std::array::from_fn(|i| {
-                let a = (i + 1) as f32 / 128.0 * PI;
-                (a.cos(), a.sin())
-            }),
+            theta_edges,
+            phi_edges,
+            theta_start,
+            phi_start,
         }
     })
 }
@@ -358,11 +387,11 @@ mod tests {
         assert!(differ * 1000 < n, "{differ} of {n} differ");
     }
 
-    /// Counting from the polynomial estimates finds the bins a search of
+    /// Counting from the start tables finds the bins a search of
     /// the edges finds, for every direction: random ones, the axes, and
     /// directions on and beside every bin edge.
     #[test]
-    fn direction_bins_from_estimates_are_the_searched_bins() {
+    fn direction_bins_counted_from_the_start_tables_are_the_searched_bins() {
         let mut rng = Rng::for_key(5, 0, 0);
         let mut dirs: Vec<Vec3> = (0..200_000)
             .map(|_| crate::sampling::uniform_sphere(rng.uniform2()))
@@ -381,15 +410,29 @@ mod tests {
         }
     }
 
+    /// The start tables are what makes counting cheap: away from θ's
+    /// polar caps (sin θ ≤ 0.16) every direction's bin is within one of
+    /// its cell's start, so the count takes at most one step.
     #[test]
-    fn angle_estimates_are_within_a_hundredth_of_a_bin() {
-        for i in 0..=20_000 {
-            let z = -1.0 + i as f32 / 10_000.0;
-            assert!((acos_estimate(z) - z.acos()).abs() < 1e-4, "acos {z}");
-            let a = i as f32 / 20_000.0 * PI;
-            let (s, c) = a.sin_cos();
-            if s > 0.0 {
-                assert!((upper_angle_estimate(c, s) - s.atan2(c)).abs() < 1e-4, "atan2 {a}");
+    fn start_cells_are_within_a_bin_but_at_the_poles() {
+        let l = lut();
+        let mut rng = Rng::for_key(6, 0, 0);
+        for _ in 0..200_000 {
+            let d = crate::sampling::uniform_sphere(rng.uniform2());
+            let b = encode_direction_search(d);
+            if d.z.abs() < 0.987 {
+                let start = l.theta_start[z_cell(d.z)];
+                assert!(
+                    (b[0] as i32 - start as i32).abs() <= 1,
+                    "θ {d}: bin {} start {start}",
+                    b[0]
+                );
+            }
+            if d.y != 0.0 {
+                let (x, y) = if d.y > 0.0 { (d.x, d.y) } else { (-d.x, -d.y) };
+                let start = l.phi_start[pseudo_angle_cell(x, y)];
+                let q = b[1] as i32 % 128;
+                assert!((q - start as i32).abs() <= 1, "φ {d}: bin {} start {start}", b[1]);
             }
         }
     }
