@@ -599,7 +599,7 @@ pub struct SurfaceHit {
 
 impl SurfaceHit {
     /// A hit at the origin facing +z, finite throughout: what the path
-    /// tracer's idle lanes hold ([`ShadedHit::placeholder`]).
+    /// tracer's idle lanes hold (`ShadedHit::placeholder`).
     pub fn placeholder() -> SurfaceHit {
         SurfaceHit {
             p: Vec3::ZERO,
