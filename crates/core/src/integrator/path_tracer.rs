@@ -197,7 +197,9 @@ pub(super) fn trace_paths<E: PathEstimator>(
         alive: ray.is_some(),
     });
     // A lane's vertex stays here for the vector stage; empty and finished
-    // lanes keep an old (or the placeholder) one, computed and ignored.
+    // lanes keep an old (or the placeholder) one, computed and ignored
+    // (one that ended at `max_bounces` holds its last hit with the
+    // previous vertex's shading: finite all the same).
     let mut ats = [ShadedHit::placeholder(); LANES];
     let mut u = [Vec2::ZERO; LANES];
     for bounce in 0..=settings.max_bounces {
