@@ -250,16 +250,19 @@ fn vertex<E: PathEstimator>(
     est: &mut E,
     ctx: &mut E::Context,
 ) -> bool {
-    let ray = lane.ray;
-    // Written in place (see `Scene::intersect_into`).
-    if !scene.intersect_into(&ray, &mut at.hit) {
+    // The lane's own ray, not a copy: a fresh copy's stores were read
+    // back at once by traversal's wider loads, which could not be
+    // forwarded from them. The hit is written in place for the same
+    // reason (see `Scene::intersect_into`).
+    let ray = &lane.ray;
+    if !scene.intersect_into(ray, &mut at.hit) {
         let le = environment_radiance(scene, ray.dir, lane.prev.map(|(_, pdf)| pdf), 1.0);
         est.add(bounce, Contribution::Emission, lane.t.beta * le);
         lane.alive = false;
         return false;
     }
     let hit = &at.hit;
-    if let Some(t) = scene.volume_transmittance(&ray, hit) {
+    if let Some(t) = scene.volume_transmittance(ray, hit) {
         lane.t.beta *= t;
     }
     if hit.light.is_some() {
