@@ -167,8 +167,7 @@ fn pow2i(k: i32) -> f32 {
 pub fn encode_direction(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
     let l = lut();
-    // θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
-    let t = count_from(&l.theta_edges, l.theta_start[z_cell(d.z)], |&c| d.z <= c);
+    let t = count_from(&l.theta_edges, l.theta_start[z_cell(d.z)], |&c| past_theta_edge(d.z, c));
     // φ + π by half-turns: the upper half (y > 0) is bins 128..=255, the
     // lower half, turned by π onto the upper, is bins 0..=127. Within a
     // half, φ ≥ kπ/128 ⟺ the edge direction k is clockwise of (x, y).
@@ -178,14 +177,28 @@ pub fn encode_direction(d: Vec3) -> [u8; 2] {
         return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
     }
     let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
-    let q = count_from(&l.phi_edges, l.phi_start[pseudo_angle_cell(x, y)], |&(c, s)| {
-        c * y - s * x >= 0.0
+    let q = count_from(&l.phi_edges, l.phi_start[pseudo_angle_cell(x, y)], |&e| {
+        past_phi_edge(x, y, e)
     });
     [t as u8, (base + q) as u8]
 }
 
-/// Cells of `z ∈ [−1, 1]` in the θ start table: 1/512 wide, under a
-/// tenth of a bin's `Δz` wherever `sin θ > 0.16` (all but 1.3 % of the
+/// Whether a direction with this `z` lies past the θ edge `c =
+/// cos(kπ/256)`: θ ≥ kπ/256 ⟺ z ≤ cos(kπ/256), for k = 1..=255.
+#[inline(always)]
+fn past_theta_edge(z: f32, c: f32) -> bool {
+    z <= c
+}
+
+/// Whether `(x, y)`, `y > 0`, lies past the φ edge `(cos, sin)` of kπ/128
+/// (k = 1..=127): the edge direction is clockwise of it.
+#[inline(always)]
+fn past_phi_edge(x: f32, y: f32, (c, s): (f32, f32)) -> bool {
+    c * y - s * x >= 0.0
+}
+
+/// Cells of `z ∈ [−1, 1]` in the θ start table: 1/512 wide, no wider
+/// than a bin's `Δz` wherever `sin θ > 0.16` (all but 1.3 % of the
 /// sphere), so the count moves by at most one from its start there.
 const Z_CELLS: usize = 1024;
 
@@ -229,12 +242,12 @@ fn count_from<T>(edges: &[T], start: u8, past: impl Fn(&T) -> bool) -> usize {
 fn encode_direction_search(d: Vec3) -> [u8; 2] {
     let d = d.try_normalize().unwrap_or(Vec3::Z);
     let l = lut();
-    let t = l.theta_edges.partition_point(|&c| d.z <= c);
+    let t = l.theta_edges.partition_point(|&c| past_theta_edge(d.z, c));
     if d.y == 0.0 {
         return [t as u8, if d.x.is_sign_positive() { 128 } else { 0 }];
     }
     let (x, y, base) = if d.y > 0.0 { (d.x, d.y, 128) } else { (-d.x, -d.y, 0) };
-    let q = l.phi_edges.partition_point(|&(c, s)| c * y - s * x >= 0.0);
+    let q = l.phi_edges.partition_point(|&e| past_phi_edge(x, y, e));
     [t as u8, (base + q) as u8]
 }
 
@@ -286,13 +299,12 @@ fn lut() -> &'static DirectionLut {
                 i if i == Z_CELLS - 1 => 1.0,
                 i => -1.0 + (i as f32 + 0.5) * (2.0 / Z_CELLS as f32),
             };
-            theta_edges.partition_point(|&c| z <= c) as u8
+            theta_edges.partition_point(|&c| past_theta_edge(z, c)) as u8
         });
         // The cell's centre pseudo-angle p is that of (p, 1 − |p|).
         let phi_start = std::array::from_fn(|j| {
             let p = 1.0 - (j as f32 + 0.5) * (2.0 / PSEUDO_CELLS as f32);
-            let (x, y) = (p, 1.0 - p.abs());
-            phi_edges.partition_point(|&(c, s)| c * y - s * x >= 0.0) as u8
+            phi_edges.partition_point(|&e| past_phi_edge(p, 1.0 - p.abs(), e)) as u8
         });
         DirectionLut {
             sin_theta: std::array::from_fn(|i| theta(i).sin()),
