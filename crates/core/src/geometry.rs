@@ -154,19 +154,17 @@ fn ulp_bumped(p: Vec3, n: Vec3) -> Vec3 {
 #[target_feature(enable = "sse2")]
 #[inline]
 fn ulp_bumped_sse2(p: Vec3, n: Vec3) -> Vec3 {
-    {
-        use std::arch::x86_64::*;
-        let pv: __m128 = Vec3A::from(p).into();
-        let nv: __m128 = Vec3A::from(n).into();
-        // Truncating conversion, as `as i32` (NaN: 0, as `as` gives).
-        let o = _mm_cvttps_epi32(_mm_mul_ps(nv, _mm_set1_ps(INT_SCALE)));
-        let o = _mm_and_si128(o, _mm_castps_si128(_mm_cmpord_ps(nv, nv)));
-        // −o where the coordinate is negative: (o ^ m) − m with m = −1.
-        let neg = _mm_castps_si128(_mm_cmplt_ps(pv, _mm_setzero_ps()));
-        let o = _mm_sub_epi32(_mm_xor_si128(o, neg), neg);
-        let moved = _mm_add_epi32(_mm_castps_si128(pv), o);
-        Vec3::from(Vec3A::from(_mm_castsi128_ps(moved)))
-    }
+    use std::arch::x86_64::*;
+    let pv: __m128 = Vec3A::from(p).into();
+    let nv: __m128 = Vec3A::from(n).into();
+    // Truncating conversion, as `as i32` (NaN: 0, as `as` gives).
+    let o = _mm_cvttps_epi32(_mm_mul_ps(nv, _mm_set1_ps(INT_SCALE)));
+    let o = _mm_and_si128(o, _mm_castps_si128(_mm_cmpord_ps(nv, nv)));
+    // −o where the coordinate is negative: (o ^ m) − m with m = −1.
+    let neg = _mm_castps_si128(_mm_cmplt_ps(pv, _mm_setzero_ps()));
+    let o = _mm_sub_epi32(_mm_xor_si128(o, neg), neg);
+    let moved = _mm_add_epi32(_mm_castps_si128(pv), o);
+    Vec3::from(Vec3A::from(_mm_castsi128_ps(moved)))
 }
 
 /// [`ulp_bumped`] one coordinate at a time (Ray Tracing Gems' listing).

@@ -770,6 +770,9 @@ impl Scene {
         }
     }
 
+    /// The body of [`Self::intersect`] and [`Self::intersect_into`],
+    /// inlined into each: `inline(always)` on `intersect` itself made the
+    /// PGO build slower (1.048×, docs/performance.md "Sessions 19–20").
     #[inline(always)]
     fn closest(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
         let hit = if self.alpha_tested {

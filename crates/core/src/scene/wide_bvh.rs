@@ -359,7 +359,6 @@ fn visit_order<P>(
             );
         }
     }
-    let mut push = |e: Entry| stack.push(e);
     if mask == 0 {
         return None;
     }
@@ -370,7 +369,7 @@ fn visit_order<P>(
     let b = take(&mut mask);
     if mask == 0 {
         let (near, far) = if a.1 <= b.1 { (a, b) } else { (b, a) };
-        push(far);
+        stack.push(far);
         return Some(near.0);
     }
     // Three or more: sort them farthest first (insertion sort: at most
@@ -392,7 +391,7 @@ fn visit_order<P>(
         insert(take(&mut mask));
     }
     for &e in &hits[..len - 1] {
-        push(e);
+        stack.push(e);
     }
     Some(hits[len - 1].0)
 }
