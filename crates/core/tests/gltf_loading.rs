@@ -663,7 +663,8 @@ fn placed_meshes_shade_like_their_copies_written_out() {
                     a.n_shading,
                     b.n_shading
                 );
-                assert!((a.uv - b.uv).length() < 1e-4, "{} vs {}", a.uv, b.uv);
+                let (ua, ub) = (placed.uv(&a), flat.uv(&b));
+                assert!((ua - ub).length() < 1e-4, "{ua} vs {ub}");
                 let back = a.p + a.n_geo * 1e-3;
                 let to_origin = o - back;
                 assert_eq!(

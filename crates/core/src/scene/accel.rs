@@ -15,6 +15,7 @@ use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder
 use std::time::Duration;
 
 use super::Bounds;
+use super::huge_pages;
 use super::placement::Placement;
 use super::tri_pack::{LANES, TriPack, lanes};
 use super::wide_bvh::{BoxRay, LANE_BITS, LeafTest, MAX_LEAF, WideBvh};
@@ -277,6 +278,10 @@ impl Accel {
             slot_pack,
             order,
         } = leaves;
+        huge_pages::advise(&packs);
+        for bvh in world.iter().chain(shared.iter().map(|m| &m.bvh)) {
+            bvh.advise_huge_pages();
+        }
         let accel = Accel {
             world,
             meshes: shared,

@@ -7,6 +7,7 @@ mod camera;
 pub mod default_scene;
 mod environment;
 mod gltf_loader;
+mod huge_pages;
 mod light;
 mod placement;
 mod shading;
@@ -289,7 +290,7 @@ impl LoadOrderAttributes {
         let all = || parts.iter().flat_map(|p| p.iter());
         LoadOrderAttributes {
             normals: all().map(|t| t.normals).collect(),
-            uvs: all().map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3])).collect(),
+            uvs: table(parts, |t| t.uvs, [Vec2::ZERO; 3]),
             materials: all().map(|t| t.material).collect(),
             tangents: table(parts, |t| t.tangents, [Vec4::ZERO; 3]),
             uvs1: table(parts, |t| t.uvs1, [Vec2::ZERO; 3]),
@@ -368,7 +369,6 @@ fn triangle_shading(
             normals,
             n_geo: ng,
             offset_scale: offset_scale(&tri),
-            uvs: attrs.uvs[orig],
             material: material_id,
             light,
         });
@@ -494,6 +494,7 @@ fn specular_object_bounds(
 
 /// Per-triangle shading data, in BVH order (index = BVH primitive slot).
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 struct TriangleShading {
     normals: [Vec3; 3],
     /// The slot's unit geometric normal and [`SurfaceHit::offset_scale`]
@@ -501,11 +502,16 @@ struct TriangleShading {
     /// root and division were a quarter of `surface_on`'s time.
     n_geo: Vec3,
     offset_scale: f32,
-    uvs: [Vec2; 3],
     material: u32,
     /// Index into the light list when emissive, else `u32::MAX`.
     light: u32,
 }
+
+// What every hit reads, in one cache line: a hit's shading data is a
+// miss to memory when the scene outgrows the cache (cornell-glass's 164k
+// triangles), so a second line was a second miss. The texture
+// coordinates, which only texture lookups read, are in `Scene::uvs0`.
+const _: () = assert!(std::mem::size_of::<TriangleShading>() == 64);
 
 /// Summary counts for `photonmap info`.
 #[derive(Clone, Debug, Default)]
@@ -560,8 +566,9 @@ pub struct Scene {
     /// Lit by the white default environment (the file has no light).
     pub default_environment: bool,
     /// Per BVH slot, each empty when no triangle has it: corner tangents
-    /// (normal maps), the second UV set, vertex colours.
+    /// (normal maps), the two UV sets, vertex colours.
     tangents: Vec<[Vec4; 3]>,
+    uvs0: Vec<[Vec2; 3]>,
     uvs1: Vec<[Vec2; 3]>,
     colors: Vec<[Vec4; 3]>,
 }
@@ -575,7 +582,6 @@ pub struct SurfaceHit {
     pub n_geo: Vec3,
     /// Unit shading normal on the same side as `n_geo`.
     pub n_shading: Vec3,
-    pub uv: Vec2,
     /// Barycentrics `(b1, b2)` of the hit on its triangle (for the other
     /// vertex attributes: second UV set, colours, tangents).
     pub bary: Vec2,
@@ -606,7 +612,6 @@ impl SurfaceHit {
             t: 0.0,
             n_geo: Vec3::Z,
             n_shading: Vec3::Z,
-            uv: Vec2::ZERO,
             bary: Vec2::ZERO,
             material: 0,
             prim: 0,
@@ -706,10 +711,16 @@ impl Scene {
         let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
         let (accel, order) = Accel::build_instanced(positions, mesh_positions, &placements);
         let (shading, mut lights) = triangle_shading(&accel, &order, &attrs, &materials, &mut stats);
+        huge_pages::advise(&shading);
         let LoadOrderAttributes {
-            tangents, uvs1, colors, ..
+            tangents,
+            uvs,
+            uvs1,
+            colors,
+            ..
         } = attrs;
         let tangents = in_slot_order(&order, tangents);
+        let uvs0 = in_slot_order(&order, uvs);
         let uvs1 = in_slot_order(&order, uvs1);
         let colors = in_slot_order(&order, colors);
         add_punctual_lights(&mut lights, punctual, &mut stats);
@@ -744,6 +755,7 @@ impl Scene {
             absorbing,
             default_environment,
             tangents,
+            uvs0,
             uvs1,
             colors,
         }
@@ -924,7 +936,6 @@ impl Scene {
             t: arrival.t,
             n_geo,
             n_shading: self.mapped_normal(s.material, prim, instance, bary, n_interp, n_geo),
-            uv: b0 * s.uvs[0] + b1 * s.uvs[1] + b2 * s.uvs[2],
             bary,
             material: s.material,
             prim,
@@ -995,7 +1006,7 @@ impl Scene {
         let t = tex?;
         let corners = match (t.tex_coord, self.uvs1.get(prim as usize)) {
             (1, Some(uv1)) => uv1,
-            _ => &self.shading[prim as usize].uvs,
+            _ => self.uvs0.get(prim as usize).unwrap_or(&[Vec2::ZERO; 3]),
         };
         let uv = t.transform.apply(interpolate(corners, bary));
         let tx = self.textures.get(t.texture)?;
@@ -1009,6 +1020,14 @@ impl Scene {
         let texels2 = uv_area2 * tx.width as f32 * tx.height as f32;
         let lod = 0.5 * (lod_scale * texels2).log2();
         Some(tx.sample_lod(uv, lod, srgb))
+    }
+
+    /// The hit's texture coordinates in its first UV set (`TEXCOORD_0`;
+    /// zero where the mesh has none), before any texture transform.
+    pub fn uv(&self, hit: &SurfaceHit) -> Vec2 {
+        self.uvs0
+            .get(hit.prim as usize)
+            .map_or(Vec2::ZERO, |c| interpolate(c, hit.bary))
     }
 
     /// `COLOR_0` at the hit (white without vertex colours).

@@ -180,6 +180,11 @@ impl Stack {
 }
 
 impl WideBvh {
+    /// See [`super::huge_pages`].
+    pub(super) fn advise_huge_pages(&self) {
+        super::huge_pages::advise(&self.nodes);
+    }
+
     pub(super) fn memory_bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<Node>()
     }
