@@ -11,6 +11,7 @@
 //! nothing changes but speed.
 
 /// The huge page size on x86-64 and most of aarch64's kernels.
+#[cfg(any(target_os = "linux", test))]
 const HUGE: usize = 2 << 20;
 
 /// Asks for `table`'s whole 2 MiB pages to be huge pages, now
@@ -39,6 +40,7 @@ pub(crate) fn advise<T>(table: &[T]) {
 
 /// The aligned huge pages that lie wholly inside `start..start + len`,
 /// as an address range; `None` when there is none.
+#[cfg(any(target_os = "linux", test))]
 fn whole_huge_pages(start: usize, len: usize) -> Option<(usize, usize)> {
     let lo = start.checked_next_multiple_of(HUGE)?;
     let hi = (start + len) / HUGE * HUGE;
