@@ -1006,7 +1006,7 @@ impl Scene {
         let t = tex?;
         let corners = match (t.tex_coord, self.uvs1.get(prim as usize)) {
             (1, Some(uv1)) => uv1,
-            _ => self.uvs0.get(prim as usize).unwrap_or(&[Vec2::ZERO; 3]),
+            _ => self.uv0_corners(prim),
         };
         let uv = t.transform.apply(interpolate(corners, bary));
         let tx = self.textures.get(t.texture)?;
@@ -1025,9 +1025,13 @@ impl Scene {
     /// The hit's texture coordinates in its first UV set (`TEXCOORD_0`;
     /// zero where the mesh has none), before any texture transform.
     pub fn uv(&self, hit: &SurfaceHit) -> Vec2 {
-        self.uvs0
-            .get(hit.prim as usize)
-            .map_or(Vec2::ZERO, |c| interpolate(c, hit.bary))
+        interpolate(self.uv0_corners(hit.prim), hit.bary)
+    }
+
+    /// Slot `prim`'s corner coordinates in the first UV set (zero where
+    /// no mesh has one): what texture lookups and [`Self::uv`] read.
+    fn uv0_corners(&self, prim: u32) -> &[Vec2; 3] {
+        self.uvs0.get(prim as usize).unwrap_or(&[Vec2::ZERO; 3])
     }
 
     /// `COLOR_0` at the hit (white without vertex colours).
