@@ -32,9 +32,15 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::f32::consts::PI;
 
-/// Photons traced per parallel work item (fixed, so results do not depend
-/// on the thread count).
-const CHUNK: usize = 4096;
+/// Photon paths traced per parallel work item. The photons do not depend
+/// on it (each path draws from its own index's stream, and the items'
+/// photons are joined in path order), so it is sized for balance: the
+/// last items to finish leave the other threads idle for up to one
+/// item's time. At 4096 two threads were busy 96–97 % of a 200 000-path
+/// trace on cornell-glass, at 1024 98–100 % (docs/performance.md,
+/// "Session 22"); a pm pass's 125 000 global paths make 122 items, work
+/// for 16 threads.
+const CHUNK: usize = 1024;
 
 /// Which map a photon walk is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
