@@ -278,10 +278,6 @@ impl Accel {
             slot_pack,
             order,
         } = leaves;
-        huge_pages::advise(&packs);
-        for bvh in world.iter().chain(shared.iter().map(|m| &m.bvh)) {
-            bvh.advise_huge_pages();
-        }
         let accel = Accel {
             world,
             meshes: shared,
@@ -292,7 +288,24 @@ impl Accel {
             pack_first,
             slot_pack,
         };
+        accel.advise_huge_pages();
         (accel, order)
+    }
+
+    /// Every BVH: the world's, the top level over placed copies, each
+    /// shared mesh's.
+    fn trees(&self) -> impl Iterator<Item = &WideBvh> {
+        self.world
+            .iter()
+            .chain(&self.top)
+            .chain(self.meshes.iter().map(|m| &m.bvh))
+    }
+
+    /// Huge pages for the tables rays read at random: every tree's nodes
+    /// and the packs (see [`huge_pages`]).
+    fn advise_huge_pages(&self) {
+        huge_pages::advise(&self.packs);
+        self.trees().for_each(WideBvh::advise_huge_pages);
     }
 
     /// Stored triangles (a shared mesh counts once).
@@ -307,12 +320,7 @@ impl Accel {
 
     /// Bytes held: nodes, triangle packs, the slot tables and instances.
     pub fn memory_bytes(&self) -> usize {
-        let trees = self
-            .world
-            .iter()
-            .chain(&self.top)
-            .chain(self.meshes.iter().map(|m| &m.bvh));
-        trees.map(WideBvh::memory_bytes).sum::<usize>()
+        self.trees().map(WideBvh::memory_bytes).sum::<usize>()
             + self.packs.capacity() * std::mem::size_of::<TriPack>()
             + (self.pack_first.capacity() + self.slot_pack.capacity() + self.top_first.capacity()) * 4
             + self.instances.capacity() * std::mem::size_of::<Instance>()

@@ -8,7 +8,9 @@
 //! memory with huge pages only where a program asks when the system's
 //! setting is `madvise`, the default of several distributions; Embree
 //! asks too. Advice only: where the kernel declines, or off Linux,
-//! nothing changes but speed.
+//! nothing changes but speed. The collapse copies the tables once at
+//! load: 0.1–0.2 s of the 1.04 M-triangle scene's 1.1 s BVH build
+//! (`make_big_scene DIR 710`, `photonmap info`, session 22).
 
 /// The huge page size on x86-64 and most of aarch64's kernels.
 #[cfg(any(target_os = "linux", test))]
