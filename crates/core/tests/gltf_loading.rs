@@ -677,3 +677,34 @@ fn placed_meshes_shade_like_their_copies_written_out() {
     }
     assert!(hits > 1000, "{hits} hits");
 }
+
+/// A stored photon's normal bytes come from the hit's shading record
+/// when the normal is the slot's own (`Scene::encoded_normal`): they must
+/// be the normal's encoding, on either side, on placed copies (encoded
+/// afresh) and written-out ones (read from the record) alike.
+#[test]
+fn photon_normal_bytes_are_the_normals_encoding_placed_or_not() {
+    use photonmap::geometry::Ray;
+    use photonmap::glam::Vec3;
+    use photonmap::photon::encode_direction;
+    let dir = tempfile::tempdir().unwrap();
+    let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
+    let mut flat = desc.clone();
+    flat.flatten_instances();
+    let mut rng = photonmap::rng::Rng::for_key(8, 0, 0);
+    for scene in [Scene::build(desc), Scene::build(flat)] {
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let o = photonmap::sampling::uniform_sphere(rng.uniform2()) * 4.0;
+            let target = Vec3::new(rng.uniform() * 4.0 - 2.0, 0.0, rng.uniform() * 2.0 - 1.0);
+            let Some(hit) = scene.intersect(&Ray::new(o, (target - o).normalize())) else {
+                continue;
+            };
+            hits += 1;
+            for n in [hit.n_geo, -hit.n_geo, hit.n_shading, -o.normalize()] {
+                assert_eq!(scene.encoded_normal(&hit, n), encode_direction(n), "{n} at {hit:?}");
+            }
+        }
+        assert!(hits > 500, "{hits} hits");
+    }
+}

@@ -35,12 +35,18 @@ pub struct PhotonPayload {
 
 impl Photon {
     pub fn new(position: Vec3, wi: Vec3, normal: Vec3, flux: Rgb) -> Photon {
+        Photon::with_normal_code(position, wi, encode_direction(normal), flux)
+    }
+
+    /// [`Photon::new`] with the normal already encoded
+    /// ([`crate::Scene::encoded_normal`]).
+    pub fn with_normal_code(position: Vec3, wi: Vec3, normal: [u8; 2], flux: Rgb) -> Photon {
         Photon {
             position: position.to_array(),
             payload: PhotonPayload {
                 flux: encode_rgbe(flux),
                 wi: encode_direction(wi),
-                normal: encode_direction(normal),
+                normal,
                 density: [0; 2],
             },
         }

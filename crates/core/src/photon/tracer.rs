@@ -27,7 +27,7 @@ use crate::sampling::{
     UNIFORM_SPHERE_PDF, concentric_disc, cosine_hemisphere, cosine_hemisphere_pdf, uniform_cone, uniform_cone_pdf,
     uniform_sphere, uniform_triangle,
 };
-use crate::scene::{Light, Scene, Sphere, shading_point, spawn_origin, spawn_ray};
+use crate::scene::{Light, Scene, Sphere, SurfaceHit, shading_point, spawn_origin, spawn_ray};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::f32::consts::PI;
@@ -378,6 +378,13 @@ fn aimed_disc_point(spheres: &[Sphere], frame: &Frame, centre: Vec3, u_pick: f32
     (q, covering as f32 / total)
 }
 
+/// The photon stored at `hit`, arriving from `wo` with `flux`, on the
+/// side of normal `n` (the hit's geometric normal, turned to `wo`).
+#[inline]
+fn photon_at(scene: &Scene, hit: &SurfaceHit, wo: Vec3, n: Vec3, flux: Rgb) -> Photon {
+    Photon::with_normal_code(hit.p, wo, scene.encoded_normal(hit, n), flux)
+}
+
 /// Traces one photon path; stored photons go to `out`.
 fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u64, out: &mut TraceOutput) {
     let tag = match kind {
@@ -411,7 +418,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         if !bsdf.is_specular_for(settings.glossy_threshold) {
             match kind {
                 MapKind::Global => {
-                    out.photons.push(Photon::new(hit.p, wo, sp.n_geo, flux));
+                    out.photons.push(photon_at(scene, &hit, wo, sp.n_geo, flux));
                     if bounce == 0 {
                         out.direct_flux += flux;
                     }
@@ -422,7 +429,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
                 }
                 MapKind::Caustic => {
                     if specular_bounces > 0 {
-                        let photon = Photon::new(hit.p, wo, sp.n_geo, flux);
+                        let photon = photon_at(scene, &hit, wo, sp.n_geo, flux);
                         out.photons.push(photon.with_emission_density(e.density));
                     } else {
                         out.caustic_misses += 1;

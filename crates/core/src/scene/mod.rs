@@ -32,6 +32,7 @@ pub use texture::{Filter, Mipmaps, Texture, WrapMode};
 use crate::Rgb;
 use crate::geometry::Cone;
 use crate::material::{AlphaMode, Bsdf, Material, ShadingParams, TextureRef};
+use crate::photon::encode_direction;
 use glam::{Vec2, Vec3, Vec4};
 
 /// Axis-aligned bounds.
@@ -371,6 +372,7 @@ fn triangle_shading(
             offset_scale: offset_scale(&tri),
             material: material_id,
             light,
+            normal_codes: [encode_direction(ng), encode_direction(-ng)],
         });
     }
     (shading, lights)
@@ -505,6 +507,12 @@ struct TriangleShading {
     material: u32,
     /// Index into the light list when emissive, else `u32::MAX`.
     light: u32,
+    /// `n_geo` and `−n_geo` as a photon records them
+    /// ([`encode_direction`]): a stored photon's normal is one of the two
+    /// (on an unplaced slot), and encoding it was ≈ 4 % of a global photon
+    /// path's instructions (docs/performance.md, "Session 23"). Fits the
+    /// line's last four bytes.
+    normal_codes: [[u8; 2]; 2],
 }
 
 // What every hit reads, in one cache line: a hit's shading data is a
@@ -974,6 +982,23 @@ impl Scene {
     /// every light's: `Scene::build` flattens emissive shared meshes.
     pub fn geometric_normal(&self, prim: u32) -> Vec3 {
         self.shading[prim as usize].n_geo
+    }
+
+    /// `encode_direction(n)` for a normal `n` at `hit`: read from the
+    /// hit's shading record when `n` is its slot's geometric normal or
+    /// that turned over (an unplaced hit's `n_geo` is the slot's own, bit
+    /// for bit), encoded otherwise. The same bytes either way.
+    pub fn encoded_normal(&self, hit: &SurfaceHit, n: Vec3) -> [u8; 2] {
+        if hit.instance == NO_INSTANCE {
+            let s = &self.shading[hit.prim as usize];
+            if n == s.n_geo {
+                return s.normal_codes[0];
+            }
+            if n == -s.n_geo {
+                return s.normal_codes[1];
+            }
+        }
+        encode_direction(n)
     }
 
     pub fn material(&self, hit: &SurfaceHit) -> &Material {
