@@ -8,7 +8,8 @@
 #     passes and seed (relMSE <= 1e-5);
 #  4. deletes one task's image, re-submits, and checks that only that
 #     range was rendered again (the other pieces untouched, their tasks
-#     logged as skipped) and the merge again equals the one-machine image;
+#     logged as skipped without loading the scene) and the merge again
+#     equals the one-machine image;
 #  5. stops the daemons.
 # Exits 0 only when all of that held. Needs root (slurmd runs jobs as their
 # user) and `slurm-wlm munge` (scripts/install-test-packages.sh installs them).
@@ -142,7 +143,9 @@ for p in "${pieces[@]}"; do
     [ "$p" = "$lost" ] && continue
     [ "$(stat -c %y "$p")" = "${before[$p]}" ] || fail "$p was rendered again although it was there"
 done
-skipped=$(grep -l "of this render: skipped" "$PARTS"/logs/render-"$LAST_ARRAY"_*.log | wc -l)
+# Skipped before loading the scene: the tasks' flags and files are the ones
+# their pieces' records name.
+skipped=$(grep -l "of this render: skipped .*the scene was not loaded" "$PARTS"/logs/render-"$LAST_ARRAY"_*.log | wc -l)
 rendered=$(grep -l "^rendered " "$PARTS"/logs/render-"$LAST_ARRAY"_*.log | wc -l)
 [ "$skipped" = 3 ] && [ "$rendered" = 1 ] || fail "re-submitted: $skipped tasks skipped, $rendered rendered (want 3 and 1)"
 grep -q "^rendered .*$(basename "$lost")" "$PARTS"/logs/render-"$LAST_ARRAY"_*.log || fail "the task that re-rendered is not the lost piece's"

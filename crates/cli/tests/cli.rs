@@ -658,3 +658,65 @@ fn merge_refuses_gaps_and_pieces_of_other_renders_naming_the_files() {
     let (ok, e) = merge(&["c.exr", "a.exr", "b.exr"], &["--passes", "4"]);
     assert!(ok, "{e}");
 }
+
+/// `--skip-existing` as a re-submitted cluster job uses it: a piece these
+/// very flags wrote over the same files is skipped before the scene loads;
+/// the same piece asked for by other flags that make the same settings
+/// (an exposure, which EXR pieces ignore) is skipped after the load's full
+/// check; a scene file changed since is rendered again.
+#[test]
+fn skip_existing_skips_a_piece_without_loading_when_its_flags_and_files_match() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for f in ["cornell-diffuse.gltf", "cornell-diffuse.bin"] {
+        std::fs::copy(scenes().join(f), d.join(f)).unwrap();
+    }
+    let scene = d.join("cornell-diffuse.gltf");
+    let out = d.join("piece.exr");
+    let render = |extra: &[&str]| {
+        let o = succeeds(
+            bin()
+                .arg("render")
+                .arg(&scene)
+                .args([
+                    "--method",
+                    "pt",
+                    "--width",
+                    "16",
+                    "--height",
+                    "12",
+                    "--pass-range",
+                    "0..2",
+                ])
+                .args(extra)
+                .arg("-o")
+                .arg(&out),
+        );
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    render(&[]);
+    let first = std::fs::read(&out).unwrap();
+    let e = render(&["--skip-existing", "--threads", "1"]);
+    assert!(
+        e.contains("of this render: skipped") && e.contains("the scene was not loaded"),
+        "{e}"
+    );
+    let e = render(&["--skip-existing", "--exposure", "1"]);
+    assert!(
+        e.contains("of this render: skipped") && !e.contains("not loaded"),
+        "another flag that leaves the settings alone: skipped by the full check, {e}"
+    );
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        first,
+        "skipping leaves the piece as it was"
+    );
+    let mut text = std::fs::read_to_string(&scene).unwrap();
+    text.push('\n');
+    std::fs::write(&scene, text).unwrap();
+    let e = render(&["--skip-existing"]);
+    assert!(
+        e.contains("rendering again") && e.contains("another render") && !e.contains("skipped"),
+        "{e}"
+    );
+}

@@ -159,6 +159,7 @@ pub fn run(args: MergeArgs) -> Result<()> {
     let record = PartRecord {
         pass_range: (lo, hi),
         passes: hi - lo,
+        flags_hash: None,
         ..pieces[0].record.clone()
     };
     part::write_part(&args.output, &image, &record).context("writing the merged image")?;

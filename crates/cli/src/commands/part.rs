@@ -31,6 +31,12 @@ pub struct PartRecord {
     pub settings_hash: String,
     /// Every setting but the seed and the pass range, and the camera.
     pub settings: String,
+    /// xxh3 of the `render` flags that wrote the piece, as parsed (less
+    /// those that cannot change a pixel): `--skip-existing` skips a piece
+    /// these very flags wrote over files of the same content without
+    /// loading the scene. `None` in a merged record and in older ones.
+    #[serde(default)]
+    pub flags_hash: Option<String>,
 }
 
 impl PartRecord {
@@ -61,7 +67,12 @@ impl PartRecord {
 }
 
 /// The record of the render `settings` describes through `camera`.
-pub fn record(scene: &str, scene_hash: &str, settings: &RenderSettings, camera: &Camera) -> PartRecord {
+pub fn record(
+    (scene, scene_hash): (&str, &str),
+    flags_hash: &str,
+    settings: &RenderSettings,
+    camera: &Camera,
+) -> PartRecord {
     let first = settings.first_pass as u64;
     let passes = match settings.budget {
         photonmap::Budget::Samples(n) => n,
@@ -76,9 +87,15 @@ pub fn record(scene: &str, scene_hash: &str, settings: &RenderSettings, camera: 
         method: format!("{:?}", settings.method),
         scene: scene.into(),
         scene_hash: scene_hash.into(),
-        settings_hash: hex(xxhash_rust::xxh3::xxh3_64(text.as_bytes())),
+        settings_hash: hash_text(&text),
         settings: text,
+        flags_hash: Some(flags_hash.into()),
     }
+}
+
+/// xxh3 of `text`, in hex.
+pub fn hash_text(text: &str) -> String {
+    hex(xxhash_rust::xxh3::xxh3_64(text.as_bytes()))
 }
 
 /// Every setting a piece's pixels depend on except the seed and the pass
@@ -178,6 +195,22 @@ pub fn already_rendered(path: &Path, expected: &PartRecord, size: (u32, u32)) ->
         )),
         Err(e) => Err(format!("{} does not read ({e})", path.display())),
     }
+}
+
+/// True when `path` holds passes `range` written by the flags of
+/// fingerprint `flags_hash` over scene content `scene_hash`, and its image
+/// reads: the same flags over the same files make the same settings, so
+/// the piece is this one without the scene being loaded to check. False
+/// for anything else — the full check ([`already_rendered`], after the
+/// load) decides then, as other flags can make the same settings.
+pub fn written_by(path: &Path, flags_hash: &str, scene_hash: &str, range: (u64, u64)) -> bool {
+    let Ok(found) = read_record(path) else {
+        return false;
+    };
+    found.flags_hash.as_deref() == Some(flags_hash)
+        && found.scene_hash == scene_hash
+        && found.pass_range == range
+        && photonmap::image_io::read_image(path).is_ok()
 }
 
 /// A fingerprint of the scene's content: the bytes of the glTF file, of
@@ -283,10 +316,11 @@ mod tests {
     fn pieces_differ_only_in_their_ranges() {
         let scene = photonmap::Scene::build(photonmap::scene::default_scene::description());
         let s = RenderSettings::for_scene(&scene, photonmap::Method::PhotonMapper);
-        let a = record("x", "h", &s, &scene.camera);
+        let a = record(("x", "h"), "f", &s, &scene.camera);
+        // Pieces of one render come from other flags (their ranges).
         let b = record(
-            "x",
-            "h",
+            ("x", "h"),
+            "f2",
             &RenderSettings {
                 first_pass: 8,
                 ..s.clone()
@@ -297,9 +331,9 @@ mod tests {
         assert_eq!((b.pass_range, b.passes), ((8, 72), 64));
         let mut other = s.clone();
         other.photon_mapper.gather_rays += 1;
-        let c = record("x", "h", &other, &scene.camera);
+        let c = record(("x", "h"), "f", &other, &scene.camera);
         assert!(a.difference(&c).unwrap().contains("other settings"));
-        let d = record("y", "h2", &s, &scene.camera);
+        let d = record(("y", "h2"), "f", &s, &scene.camera);
         assert!(a.difference(&d).unwrap().contains("scene y"));
     }
 
@@ -309,7 +343,7 @@ mod tests {
         let p = dir.path().join("part.exr");
         let scene = photonmap::Scene::build(photonmap::scene::default_scene::description());
         let s = RenderSettings::for_scene(&scene, photonmap::Method::PathTracer);
-        let rec = record("x", "h", &s, &scene.camera);
+        let rec = record(("x", "h"), "f", &s, &scene.camera);
         let img = photonmap::Image {
             width: 2,
             height: 1,
@@ -320,9 +354,17 @@ mod tests {
         assert_eq!(read_record(&p).unwrap(), rec);
         assert_eq!(already_rendered(&p, &rec, (2, 1)), Ok(true));
         assert!(already_rendered(&p, &rec, (3, 1)).is_err());
+        let range = rec.pass_range;
+        assert!(
+            written_by(&p, "f", "h", range),
+            "the flags, files and range it was written for"
+        );
+        assert!(!written_by(&p, "g", "h", range), "other flags");
+        assert!(!written_by(&p, "f", "h2", range), "other files");
+        assert!(!written_by(&p, "f", "h", (range.0 + 1, range.1 + 1)), "another range");
         let later = record(
-            "x",
-            "h",
+            ("x", "h"),
+            "f",
             &RenderSettings {
                 first_pass: 1,
                 ..s.clone()
@@ -335,6 +377,7 @@ mod tests {
                 .contains("holds passes 0..64")
         );
         std::fs::write(&p, b"truncated").unwrap();
+        assert!(!written_by(&p, "f", "h", range), "an image that does not read");
         assert!(
             already_rendered(&p, &rec, (2, 1))
                 .unwrap_err()

@@ -461,7 +461,41 @@ fn piece_record(a: &RenderArgs, settings: &RenderSettings, camera: &Camera) -> R
         .as_ref()
         .map_or("default scene".into(), |p| p.display().to_string());
     let hash = part::scene_hash(a.scene.as_deref(), &a.env)?;
-    Ok(Some(part::record(&label, &hash, settings, camera)))
+    Ok(Some(part::record((&label, &hash), &flags_hash(a), settings, camera)))
+}
+
+/// The fingerprint of `a`'s flags as parsed, with this build's version,
+/// less those that cannot change a pixel (threads; the output, which the
+/// record lies beside; `--skip-existing` itself).
+fn flags_hash(a: &RenderArgs) -> String {
+    let a = RenderArgs {
+        threads: None,
+        skip_existing: false,
+        output: PathBuf::new(),
+        ..a.clone()
+    };
+    part::hash_text(&format!("photonmap {} {a:?}", env!("CARGO_PKG_VERSION")))
+}
+
+/// `--skip-existing` before the scene loads: true when the output holds
+/// this pass range as written by these very flags over files of the same
+/// content (the files are hashed, not loaded; a large scene's load and BVH
+/// take a minute, which a re-submitted array paid for every finished piece).
+fn skip_without_loading(a: &RenderArgs) -> Result<bool> {
+    let Some(range) = a.pass_range.filter(|_| a.skip_existing) else {
+        return Ok(false);
+    };
+    let scene_hash = part::scene_hash(a.scene.as_deref(), &a.env)?;
+    if !part::written_by(&a.output, &flags_hash(a), &scene_hash, range) {
+        return Ok(false);
+    }
+    eprintln!(
+        "{} already holds passes {}..{} of this render: skipped (written by these flags over files of the same content; the scene was not loaded)",
+        a.output.display(),
+        range.0,
+        range.1
+    );
+    Ok(true)
 }
 
 /// The scene the flags name, seen through the camera they choose, and the
@@ -481,6 +515,9 @@ pub fn prepare(args: &RenderArgs) -> Result<(Scene, RenderSettings)> {
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
+    if skip_without_loading(&args)? {
+        return Ok(());
+    }
     let pool = thread_pool(args.threads)?;
     let (scene, settings) = prepare(&args)?;
     let render = ProgressiveRender::new(&scene, settings).context("invalid render settings")?;
