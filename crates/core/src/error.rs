@@ -5,12 +5,10 @@ use std::path::PathBuf;
 /// Why a scene could not be loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
-    #[error("{}: cannot read file: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The reason is in the message, and so not also a `source`: a
+    /// binary printing the error's chain would say it twice.
+    #[error("{}: cannot read file: {reason}", path.display())]
+    Io { path: PathBuf, reason: std::io::Error },
     #[error("{}: not a valid glTF 2.0 file: {reason}", path.display())]
     Parse { path: PathBuf, reason: String },
     #[error("{}: requires glTF extension(s) this renderer does not support: {names}", path.display())]

@@ -451,17 +451,14 @@ fn print_summary(a: &RenderArgs, output: &RenderOutput) {
     );
 }
 
-/// For a pass range: the record of what this render is.
-fn piece_record(a: &RenderArgs, settings: &RenderSettings, camera: &Camera) -> Result<Option<PartRecord>> {
-    if a.pass_range.is_none() {
-        return Ok(None);
-    }
+/// For a pass range: the record of what this render is, over scene
+/// content `scene_hash`.
+fn piece_record(a: &RenderArgs, scene_hash: &str, settings: &RenderSettings, camera: &Camera) -> PartRecord {
     let label = a
         .scene
         .as_ref()
         .map_or("default scene".into(), |p| p.display().to_string());
-    let hash = part::scene_hash(a.scene.as_deref(), &a.env)?;
-    Ok(Some(part::record((&label, &hash), &flags_hash(a), settings, camera)))
+    part::record((&label, scene_hash), &flags_hash(a), settings, camera)
 }
 
 /// The fingerprint of `a`'s flags as parsed, with this build's version,
@@ -478,16 +475,16 @@ fn flags_hash(a: &RenderArgs) -> String {
 }
 
 /// `--skip-existing` before the scene loads: true when the output holds
-/// this pass range as written by these very flags over files of the same
-/// content (the files are hashed, not loaded; a large scene's load and BVH
-/// take a minute, which a re-submitted array paid for every finished piece).
-fn skip_without_loading(a: &RenderArgs) -> Result<bool> {
+/// this pass range as written by these very flags over files of content
+/// `scene_hash` (the files are hashed, not loaded; a large scene's load
+/// and BVH take a minute, which a re-submitted array paid for every
+/// finished piece).
+fn skip_without_loading(a: &RenderArgs, scene_hash: &str) -> bool {
     let Some(range) = a.pass_range.filter(|_| a.skip_existing) else {
-        return Ok(false);
+        return false;
     };
-    let scene_hash = part::scene_hash(a.scene.as_deref(), &a.env)?;
-    if !part::written_by(&a.output, &flags_hash(a), &scene_hash, range) {
-        return Ok(false);
+    if !part::written_by(&a.output, &flags_hash(a), scene_hash, range) {
+        return false;
     }
     eprintln!(
         "{} already holds passes {}..{} of this render: skipped (written by these flags over files of the same content; the scene was not loaded)",
@@ -495,7 +492,7 @@ fn skip_without_loading(a: &RenderArgs) -> Result<bool> {
         range.0,
         range.1
     );
-    Ok(true)
+    true
 }
 
 /// The scene the flags name, seen through the camera they choose, and the
@@ -515,13 +512,18 @@ pub fn prepare(args: &RenderArgs) -> Result<(Scene, RenderSettings)> {
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
-    if skip_without_loading(&args)? {
+    // A pass range's record names the scene's content: hashed once, first.
+    let scene_hash = match args.pass_range {
+        Some(_) => Some(part::scene_hash(args.scene.as_deref(), &args.env)?),
+        None => None,
+    };
+    if scene_hash.as_deref().is_some_and(|h| skip_without_loading(&args, h)) {
         return Ok(());
     }
     let pool = thread_pool(args.threads)?;
     let (scene, settings) = prepare(&args)?;
     let render = ProgressiveRender::new(&scene, settings).context("invalid render settings")?;
-    let piece = piece_record(&args, render.settings(), &scene.camera)?;
+    let piece = scene_hash.map(|h| piece_record(&args, &h, render.settings(), &scene.camera));
     if let Some(record) = &piece
         && args.skip_existing
     {

@@ -43,9 +43,9 @@ pub const MIN_INSTANCED_TRIANGLES: usize = 64;
 
 /// Loads a glTF or GLB file.
 pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+    let bytes = std::fs::read(path).map_err(|reason| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        reason,
     })?;
     let base = path
         .parent()
