@@ -146,7 +146,8 @@ pub struct RenderArgs {
     pub pass_range: Option<(u64, u64)>,
     /// With --pass-range: do nothing when the output already holds this very
     /// piece (its record matches the scene's files and every setting), as a
-    /// re-submitted cluster job does for the pieces that finished.
+    /// re-submitted cluster job does for the pieces that finished; with the
+    /// same flags that wrote it, decided before the scene is loaded.
     #[arg(long, requires = "pass_range")]
     pub skip_existing: bool,
     /// pm: glossy surfaces with roughness below this are followed like
