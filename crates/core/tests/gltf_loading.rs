@@ -1,7 +1,7 @@
 //! Loader tests: every kit scene loads as its README says; malformed files
 //! give errors that name the file and the problem, never a panic.
 
-use photonmap::scene::{Filter, Light, Mipmaps, WrapMode, load_gltf};
+use photonmap::scene::{Filter, Light, Mipmaps, SceneDescription, WrapMode, load_gltf};
 use photonmap::{LoadError, Scene};
 use std::path::{Path, PathBuf};
 
@@ -623,6 +623,15 @@ fn a_mesh_placed_by_many_nodes_is_stored_once() {
     assert_eq!(scene.accel.len(), 128, "stored once");
 }
 
+/// [`placed_grid_file`] as loaded, and with every placement written out
+/// as world-space triangles.
+fn placed_grid_and_written_out(dir: &Path) -> (SceneDescription, SceneDescription) {
+    let desc = load_gltf(&placed_grid_file(dir)).unwrap();
+    let mut flat = desc.clone();
+    flat.flatten_instances();
+    (desc, flat)
+}
+
 /// The oracle for instancing: the scene with every placement written out
 /// as world-space triangles (what the loader made before instancing).
 /// Every ray finds the same surface in both — point, distance, normals
@@ -633,9 +642,7 @@ fn placed_meshes_shade_like_their_copies_written_out() {
     use photonmap::geometry::Ray;
     use photonmap::glam::Vec3;
     let dir = tempfile::tempdir().unwrap();
-    let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
-    let mut flat = desc.clone();
-    flat.flatten_instances();
+    let (desc, flat) = placed_grid_and_written_out(dir.path());
     assert_eq!((flat.triangles.len(), flat.instances.len()), (3 * 128, 0));
     let (placed, flat) = (Scene::build(desc), Scene::build(flat));
     let mut rng = photonmap::rng::Rng::for_key(3, 0, 0);
@@ -688,9 +695,7 @@ fn photon_normal_bytes_are_the_normals_encoding_placed_or_not() {
     use photonmap::glam::Vec3;
     use photonmap::photon::encode_direction;
     let dir = tempfile::tempdir().unwrap();
-    let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
-    let mut flat = desc.clone();
-    flat.flatten_instances();
+    let (desc, flat) = placed_grid_and_written_out(dir.path());
     let mut rng = photonmap::rng::Rng::for_key(8, 0, 0);
     for scene in [Scene::build(desc), Scene::build(flat)] {
         let mut hits = 0;
