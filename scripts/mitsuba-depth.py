@@ -2,7 +2,7 @@
 time of SPP samples per pixel at each `max_depth` (JIT warm-up excluded,
 as `peer.py render` excludes it). Set against `photonmap render S --method
 pt --spp SPP --max-bounces B` (B = max_depth - 1) it splits the time into
-what a sample and what each vertex costs (docs/performance.md, "Session 17").
+what a sample and what each vertex costs (docs/performance.md, "The path tracer").
 
     .peer-venv/bin/python scripts/mitsuba-depth.py tests/scenes/sds.gltf 64 2 3 5 64
 

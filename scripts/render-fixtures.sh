@@ -3,7 +3,7 @@
 # (pt, pm with --aov, a pm pass range, a custom pm camera and settings) plus
 # `info`, into OUT with the `photonmap` binary BIN. Run it with an old and a
 # new build and `cmp` the two folders to check that a refactor left the
-# images bit-identical (session 3 did: 43 files, all equal).
+# images bit-identical (43 files; scripts/same-images.sh is the quicker check).
 #   scripts/render-fixtures.sh OLD_BIN /tmp/old; scripts/render-fixtures.sh target/release/photonmap /tmp/new
 #   diff -r /tmp/old /tmp/new && echo identical
 set -euo pipefail

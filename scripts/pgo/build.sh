@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # A profile-guided (PGO) release build of the `photonmap` CLI, the binary
-# our speed figures come from (docs/performance.md, "Session 15" and
-# "Session 18"): the same images bit for bit as `cargo build --release`,
+# some of our speed figures come from (docs/performance.md, "The PGO
+# build"): the same images bit for bit as `cargo build --release`,
 # less time on the kit scenes (sds pt 0.89 of it with PGO alone, ≈ 0.87
-# with the host flag below, session 18). The compiler learns from
+# with the host flag below). The compiler learns from
 # training renders which branches are hot and lays out and inlines for
 # them.
 #
@@ -22,7 +22,7 @@
 # compiles its kernels for the host), and will not run on an older CPU.
 # Same images (Rust never contracts `a*b+c` into FMA); on this project's
 # Zen 3 VM 9.6 % fewer instructions than PGO alone on sds pt, wall time
-# 0.89-0.97 of it (docs/performance.md, "Session 18"). PGO_RUSTFLAGS=
+# 0.89-0.97 of it (docs/performance.md, "The PGO build"). PGO_RUSTFLAGS=
 # (empty) builds a portable binary.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -131,6 +131,94 @@ fn bad_input_gives_a_clear_error_and_nonzero_exit() {
     assert_clean_error(out, "--tiles 0");
 }
 
+/// An output that cannot be written is refused before the scene loads or
+/// a pass renders, naming the path: `render` (with a long time budget that
+/// would otherwise be spent), `merge`, and `bench`'s CSV and plot.
+#[test]
+fn unwritable_outputs_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing-dir/x.exr");
+    let out = bin()
+        .arg("render")
+        .args(["--time", "3600", "-o"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert_clean_error(out, "missing-dir");
+    let a_file = dir.path().join("a-file");
+    std::fs::write(&a_file, b"").unwrap();
+    let out = bin()
+        .arg("render")
+        .arg("-o")
+        .arg(a_file.join("x.png"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "is not a folder");
+    let out = bin()
+        .arg("merge")
+        .arg("whatever.exr")
+        .arg("-o")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert_clean_error(out, "missing-dir");
+    let scene = scenes().join("cornell-diffuse.gltf");
+    let reference = scenes().join("cornell-diffuse.ref.exr");
+    for flag in ["--csv", "--plot"] {
+        let out = bin()
+            .arg("bench")
+            .arg(&scene)
+            .arg("--reference")
+            .arg(&reference)
+            .args(["--budgets", "3600", flag])
+            .arg(&missing)
+            .output()
+            .unwrap();
+        assert_clean_error(out, "missing-dir");
+    }
+}
+
+/// cornell-diffuse's glTF edited by `edit`, written into `dir` as
+/// `NAME.gltf` beside a copy of its `.bin`.
+fn edited_diffuse_box(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let src = std::fs::read_to_string(scenes().join("cornell-diffuse.gltf")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&src).unwrap();
+    edit(&mut json);
+    let scene = dir.join(format!("{name}.gltf"));
+    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
+    std::fs::copy(scenes().join("cornell-diffuse.bin"), dir.join("cornell-diffuse.bin")).unwrap();
+    scene
+}
+
+/// A missing texture: a warning naming the image, and the render goes on
+/// with a placeholder; `--strict` refuses the file instead, naming it.
+#[test]
+fn a_missing_texture_warns_and_renders_unless_strict() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = edited_diffuse_box(d, "textured", |json| {
+        json["images"] = serde_json::json!([{ "uri": "gone.png" }]);
+        json["textures"] = serde_json::json!([{ "source": 0 }]);
+        json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
+    });
+    let render = |strict: bool| {
+        let mut cmd = bin();
+        cmd.arg("render")
+            .arg(&scene)
+            .args(["--spp", "1", "--width", "8", "--height", "6", "-o"]);
+        cmd.arg(d.join("out.exr"));
+        if strict {
+            cmd.arg("--strict");
+        }
+        cmd.output().unwrap()
+    };
+    let out = render(false);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("gone.png") && err.contains("checker"), "{err}");
+    assert_clean_error(render(true), "gone.png");
+}
+
 #[test]
 fn info_reports_contents() {
     let out = bin()
@@ -420,14 +508,11 @@ fn a_file_without_lights_is_lit_by_a_white_environment_unless_told_otherwise() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // cornell-diffuse with its emitter turned off.
-    let src = std::fs::read_to_string(scenes().join("cornell-diffuse.gltf")).unwrap();
-    let mut json: serde_json::Value = serde_json::from_str(&src).unwrap();
-    for m in json["materials"].as_array_mut().unwrap() {
-        m["emissiveFactor"] = serde_json::json!([0.0, 0.0, 0.0]);
-    }
-    let scene = d.join("dark.gltf");
-    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
-    std::fs::copy(scenes().join("cornell-diffuse.bin"), d.join("cornell-diffuse.bin")).unwrap();
+    let scene = edited_diffuse_box(d, "dark", |json| {
+        for m in json["materials"].as_array_mut().unwrap() {
+            m["emissiveFactor"] = serde_json::json!([0.0, 0.0, 0.0]);
+        }
+    });
 
     let (err, lit) = render_with(d, &scene, &[]);
     assert!(err.contains("no light") && err.contains("--env none"), "{err}");

@@ -87,6 +87,119 @@ fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
 }
 
+/// Build, single- and multi-threaded (kiddo's build is single-threaded).
+fn bench_build(name: &str, points: &[[f32; 3]], threads: usize, summary: &mut Vec<Row>) {
+    for t in [1, threads] {
+        let p = pool(t);
+        let r = side_by_side(&mut [
+            &mut || {
+                black_box(p.install(|| BucketKdTree::build(points)));
+            },
+            &mut || {
+                black_box(p.install(|| Kiddo::new_from_slice(points)));
+            },
+            &mut || {
+                black_box(p.install(|| KdTree::build(points)));
+            },
+        ]);
+        println!(
+            "build {t}t: ours {:.1} ms, kiddo {:.1} ms, heap-order reference {:.1} ms",
+            r[0], r[1], r[2]
+        );
+        summary.push((format!("{name}/build/{t}t"), r[0], r[1], r[2]));
+    }
+}
+
+/// k nearest neighbours for k = 20, 50, 100, 200, 1 and `threads` threads.
+fn bench_knn(name: &str, points: &[[f32; 3]], jitter: f32, threads: usize, summary: &mut Vec<Row>) {
+    let n = points.len();
+    let (ours_tree, _) = BucketKdTree::build(points);
+    let (heap_tree, _) = KdTree::build(points);
+    let kiddo_tree = Kiddo::new_from_slice(points);
+    let mem = ours_tree.memory_bytes();
+    println!(
+        "memory: ours {:.1} MB for {n} points ({:.1} B/point)",
+        mem as f64 / 1e6,
+        mem as f64 / n as f64
+    );
+    let qs = queries(points, jitter);
+    for k in [20usize, 50, 100, 200] {
+        for t in [1, threads] {
+            let p = pool(t);
+            let r = side_by_side(&mut [
+                &mut || {
+                    let s: f32 = p.install(|| {
+                        qs.par_iter()
+                            .map_init(
+                                || KnnHeap::new(k),
+                                |heap, q| {
+                                    ours_tree.nearest_k(*q, k, f32::INFINITY, heap);
+                                    heap.max_dist2()
+                                },
+                            )
+                            .sum()
+                    });
+                    black_box(s);
+                },
+                &mut || {
+                    let s: f32 = p.install(|| {
+                        qs.par_iter()
+                            .map(|q| {
+                                let r = kiddo_tree.nearest_n::<SquaredEuclidean>(q, NonZero::new(k).unwrap());
+                                r.last().map_or(0.0, |n| n.distance)
+                            })
+                            .sum()
+                    });
+                    black_box(s);
+                },
+                &mut || {
+                    let s: f32 = p.install(|| {
+                        qs.par_iter()
+                            .map_init(
+                                || KnnHeap::new(k),
+                                |heap, q| {
+                                    heap_tree.nearest_k(*q, k, f32::INFINITY, heap);
+                                    heap.max_dist2()
+                                },
+                            )
+                            .sum()
+                    });
+                    black_box(s);
+                },
+            ]);
+            let (ours, theirs) = (r[0], r[1]);
+            let qps = |ms: f64| QUERIES as f64 / (ms / 1e3) / 1e6;
+            println!(
+                "knn k={k} {t}t: ours {ours:.1} ms ({:.2} Mq/s), kiddo {theirs:.1} ms ({:.2} Mq/s), heap-order reference {:.1} ms",
+                qps(ours),
+                qps(theirs),
+                r[2]
+            );
+            summary.push((format!("{name}/knn{k}/{t}t"), ours, theirs, r[2]));
+        }
+    }
+}
+
+/// Memory of a full photon map (tree + payloads) with 10⁷ photons.
+fn photon_map_memory() {
+    // Memory of a full photon map (tree + payloads) with 10⁷ photons.
+    let pts = uniform_points(10_000_000, 3);
+    let photons: Vec<Photon> = pts
+        .iter()
+        .map(|&p| Photon::new(p.into(), Vec3::Y, Vec3::Y, Rgb::splat(1e-7)))
+        .collect();
+    drop(pts);
+    let map = PhotonMap::build(&photons, 10_000_000);
+    println!(
+        "memory: photon map of {} photons with its tree: {:.1} MB",
+        map.len(),
+        map.memory_bytes() as f64 / 1e6
+    );
+}
+
+/// One summary line: case, ours, kiddo's and the heap-order tree's ms.
+type Row = (String, f64, f64, f64);
+
 fn main() {
     let quick = std::env::var("KDTREE_BENCH_QUICK").is_ok();
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
@@ -102,108 +215,12 @@ fn main() {
     }
     let mut summary = Vec::new();
     for (name, points, jitter) in &sets {
-        let n = points.len();
-        println!("== {name}: {n} points");
-        // Build, single- and multi-threaded (kiddo's build is single-threaded).
-        for t in [1, threads] {
-            let p = pool(t);
-            let r = side_by_side(&mut [
-                &mut || {
-                    black_box(p.install(|| BucketKdTree::build(points)));
-                },
-                &mut || {
-                    black_box(p.install(|| Kiddo::new_from_slice(points)));
-                },
-                &mut || {
-                    black_box(p.install(|| KdTree::build(points)));
-                },
-            ]);
-            println!(
-                "build {t}t: ours {:.1} ms, kiddo {:.1} ms, heap-order reference {:.1} ms",
-                r[0], r[1], r[2]
-            );
-            summary.push((format!("{name}/build/{t}t"), r[0], r[1], r[2]));
-        }
-        let (ours_tree, _) = BucketKdTree::build(points);
-        let (heap_tree, _) = KdTree::build(points);
-        let kiddo_tree = Kiddo::new_from_slice(points);
-        let mem = ours_tree.memory_bytes();
-        println!(
-            "memory: ours {:.1} MB for {n} points ({:.1} B/point)",
-            mem as f64 / 1e6,
-            mem as f64 / n as f64
-        );
-        let qs = queries(points, *jitter);
-        for k in [20usize, 50, 100, 200] {
-            for t in [1, threads] {
-                let p = pool(t);
-                let r = side_by_side(&mut [
-                    &mut || {
-                        let s: f32 = p.install(|| {
-                            qs.par_iter()
-                                .map_init(
-                                    || KnnHeap::new(k),
-                                    |heap, q| {
-                                        ours_tree.nearest_k(*q, k, f32::INFINITY, heap);
-                                        heap.max_dist2()
-                                    },
-                                )
-                                .sum()
-                        });
-                        black_box(s);
-                    },
-                    &mut || {
-                        let s: f32 = p.install(|| {
-                            qs.par_iter()
-                                .map(|q| {
-                                    let r = kiddo_tree.nearest_n::<SquaredEuclidean>(q, NonZero::new(k).unwrap());
-                                    r.last().map_or(0.0, |n| n.distance)
-                                })
-                                .sum()
-                        });
-                        black_box(s);
-                    },
-                    &mut || {
-                        let s: f32 = p.install(|| {
-                            qs.par_iter()
-                                .map_init(
-                                    || KnnHeap::new(k),
-                                    |heap, q| {
-                                        heap_tree.nearest_k(*q, k, f32::INFINITY, heap);
-                                        heap.max_dist2()
-                                    },
-                                )
-                                .sum()
-                        });
-                        black_box(s);
-                    },
-                ]);
-                let (ours, theirs) = (r[0], r[1]);
-                let qps = |ms: f64| QUERIES as f64 / (ms / 1e3) / 1e6;
-                println!(
-                    "knn k={k} {t}t: ours {ours:.1} ms ({:.2} Mq/s), kiddo {theirs:.1} ms ({:.2} Mq/s), heap-order reference {:.1} ms",
-                    qps(ours),
-                    qps(theirs),
-                    r[2]
-                );
-                summary.push((format!("{name}/knn{k}/{t}t"), ours, theirs, r[2]));
-            }
-        }
+        println!("== {name}: {} points", points.len());
+        bench_build(name, points, threads, &mut summary);
+        bench_knn(name, points, *jitter, threads, &mut summary);
     }
     if !quick {
-        // Memory of a full photon map (tree + payloads) with 10⁷ photons.
-        let pts = uniform_points(10_000_000, 3);
-        let photons: Vec<Photon> = pts
-            .iter()
-            .map(|&p| Photon::new(p.into(), Vec3::Y, Vec3::Y, Rgb::splat(1e-7)))
-            .collect();
-        drop(pts);
-        let map = PhotonMap::build(&photons, 10_000_000);
-        println!(
-            "memory: photon map of {} photons with its tree: {:.1} MB",
-            map.len(),
-            map.memory_bytes() as f64 / 1e6
-        );
+        photon_map_memory();
     }
     println!();
     // `ours` is the bucketed tree the photon maps use; `heap_ms` is the

@@ -6,7 +6,7 @@
 use crate::LoadError;
 use crate::film::Image;
 use crate::integrator::{
-    Budget, Method, ProgressiveRender, RenderControl, RenderOutput, RenderSettings, SettingsError,
+    Budget, Method, Overrides, Preset, ProgressiveRender, RenderControl, RenderOutput, RenderSettings, SettingsError,
 };
 use crate::metrics::{ErrorMetrics, compare};
 use crate::scene::{EnvironmentChoice, EnvironmentError, Scene, light_scene, load_gltf};
@@ -100,10 +100,13 @@ pub fn timed_runs(
             b => b,
         })
         .collect();
+    let overrides = Overrides {
+        seed: Some(seed),
+        ..Overrides::size(reference.width, reference.height)
+    };
     let settings = RenderSettings {
-        seed,
         budget: render_budgets.last().copied().unwrap_or(Budget::Samples(1)),
-        ..RenderSettings::for_scene(&scene, method).with_size(&scene, (reference.width, reference.height))
+        ..RenderSettings::resolve(&scene, method, Preset::Final, &overrides)?
     };
     let mut runs = Vec::with_capacity(budgets.len());
     let render = ProgressiveRender::new(&scene, settings)?;

@@ -5,10 +5,26 @@
 
 use crate::Rgb;
 use crate::color::{linear_to_srgb, srgb_to_linear};
-use crate::error::ImageError;
 use crate::film::Image;
 use image::ImageFormat;
 use std::path::{Path, PathBuf};
+
+/// Why an image could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{}: {reason}", path.display())]
+    Io { path: PathBuf, reason: String },
+    #[error("{}: unsupported image format (use {accepted})", path.display())]
+    UnsupportedFormat { path: PathBuf, accepted: String },
+    #[error("{}: image is {got_w}x{got_h}, expected {want_w}x{want_h}", path.display())]
+    SizeMismatch {
+        path: PathBuf,
+        got_w: u32,
+        got_h: u32,
+        want_w: u32,
+        want_h: u32,
+    },
+}
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
     ImageError::Io {
@@ -17,19 +33,34 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
     }
 }
 
-fn format_of(path: &Path) -> Result<ImageFormat, ImageError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("exr") => Ok(ImageFormat::OpenExr),
-        Some("png") => Ok(ImageFormat::Png),
-        _ => Err(ImageError::UnsupportedFormat {
+/// What the renderer writes and reads back (images, pieces, references).
+const IMAGE_FORMATS: &[ImageFormat] = &[ImageFormat::OpenExr, ImageFormat::Png];
+
+/// Linear radiance it reads (environment maps).
+const LINEAR_FORMATS: &[ImageFormat] = &[ImageFormat::OpenExr, ImageFormat::Hdr];
+
+/// The format of `path` by its extension (any case), when it is one of
+/// `accepted`: the one place a file name decides a format.
+fn format_of(path: &Path, accepted: &'static [ImageFormat]) -> Result<ImageFormat, ImageError> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    accepted
+        .iter()
+        .copied()
+        .find(|f| f.extensions_str().iter().any(|e| e.eq_ignore_ascii_case(ext)))
+        .ok_or_else(|| ImageError::UnsupportedFormat {
             path: path.to_path_buf(),
-        }),
-    }
+            accepted: accepted
+                .iter()
+                .map(|f| format!(".{}", f.extensions_str()[0]))
+                .collect::<Vec<_>>()
+                .join(" or "),
+        })
+}
+
+/// Refuses an output path whose extension names no format
+/// [`write_image`] writes (before any work is spent on it).
+pub fn check_output_format(path: &Path) -> Result<(), ImageError> {
+    format_of(path, IMAGE_FORMATS).map(|_| ())
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -43,7 +74,7 @@ fn temp_path(path: &Path) -> PathBuf {
 /// Writes `image` to `path`, choosing the format by extension. PNG output
 /// is `linear × 2^exposure`, clamped, sRGB-encoded; EXR ignores `exposure`.
 pub fn write_image(path: &Path, image: &Image, exposure: f32) -> Result<(), ImageError> {
-    let format = format_of(path)?;
+    let format = format_of(path, IMAGE_FORMATS)?;
     let tmp = temp_path(path);
     let result = match format {
         ImageFormat::OpenExr => {
@@ -115,27 +146,10 @@ pub fn write_display_png(path: &Path, width: u32, height: u32, rgba: &[[u8; 4]])
     })
 }
 
-/// The format of a linear radiance image by extension: OpenEXR or
-/// Radiance HDR (environment maps).
-fn linear_format_of(path: &Path) -> Result<ImageFormat, ImageError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("exr") => Ok(ImageFormat::OpenExr),
-        Some("hdr") => Ok(ImageFormat::Hdr),
-        _ => Err(ImageError::UnsupportedFormat {
-            path: path.to_path_buf(),
-        }),
-    }
-}
-
 /// Width and height of a linear image (`.exr`, `.hdr`) from its header,
 /// without decoding it.
 pub fn image_dimensions(path: &Path) -> Result<(u32, u32), ImageError> {
-    let format = linear_format_of(path)?;
+    let format = format_of(path, LINEAR_FORMATS)?;
     let mut reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
     reader.set_format(format);
     reader.into_dimensions().map_err(|e| io_err(path, e))
@@ -145,7 +159,7 @@ pub fn image_dimensions(path: &Path) -> Result<(u32, u32), ImageError> {
 /// allocate up to `max_bytes` (the caller has checked them against the
 /// memory available).
 pub fn read_linear_image(path: &Path, max_bytes: u64) -> Result<Image, ImageError> {
-    let format = linear_format_of(path)?;
+    let format = format_of(path, LINEAR_FORMATS)?;
     let mut reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
     reader.set_format(format);
     let mut limits = image::Limits::default();
@@ -163,7 +177,7 @@ pub fn read_linear_image(path: &Path, max_bytes: u64) -> Result<Image, ImageErro
 
 /// Reads an EXR (linear) or PNG (sRGB-decoded to linear) image.
 pub fn read_image(path: &Path) -> Result<Image, ImageError> {
-    let format = format_of(path)?;
+    let format = format_of(path, IMAGE_FORMATS)?;
     let reader = image::ImageReader::open(path).map_err(|e| io_err(path, e))?;
     let mut reader = reader;
     reader.set_format(format);

@@ -2,8 +2,9 @@
 //!
 //! The pipeline, and where each step lives:
 //! 1. load a glTF scene into plain data — [`scene::load_gltf`] → [`SceneDescription`];
-//! 2. build the BVH and light sampler — [`Scene::build`] ([`scene::Accel`]: obvhs builds, our 8-wide BVH traverses);
-//! 3. choose the settings — [`RenderSettings`] (presets, [`RenderSettings::validate`]);
+//! 2. build the BVH and light sampler — [`Scene::build`] ([`accel::Accel`]: obvhs builds, our 8-wide BVH traverses);
+//! 3. resolve the settings — [`RenderSettings::resolve`]: a preset, the front end's
+//!    [`integrator::Overrides`] (CLI flags, viewer controls), validated once;
 //! 4. render passes — [`integrator::ProgressiveRender`], the one render loop:
 //!    per pass, for the photon mapper, trace the global and caustic photons
 //!    ([`photon::trace_photons`]) into [`photon::PhotonMap`]s (kd-tree
@@ -17,9 +18,10 @@
 //! 6. write EXR/PNG — [`image_io`]; measure error — [`metrics::compare`];
 //!    error against time — [`benchmark::timed_run`].
 
+pub mod accel;
 pub mod benchmark;
+pub mod codec;
 pub mod color;
-pub mod error;
 pub mod estimate;
 pub mod film;
 pub mod geometry;
@@ -40,9 +42,10 @@ pub type Rgb = glam::Vec3;
 pub use glam;
 
 pub use color::luminance;
-pub use error::{ImageError, LoadError};
 pub use film::{Film, Image};
+pub use image_io::ImageError;
 pub use integrator::{Budget, Method, RenderControl, RenderOutput, RenderSettings, SettingsError, render};
+pub use scene::LoadError;
 pub use scene::{Scene, SceneDescription};
 
 /// Loads a scene file and builds it for rendering; a file without lights

@@ -1,12 +1,13 @@
 //! Same seed → bit-identical image, whatever the thread count or pass split.
 
+use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Budget, Method, RenderControl, RenderSettings, Scene};
 
 fn render_with_threads(scene: &Scene, method: Method, threads: usize, budget: Budget, seed: u64) -> photonmap::Image {
     let mut settings = RenderSettings {
         seed,
         budget,
-        ..RenderSettings::for_scene(scene, method).with_size(scene, (64, 48))
+        ..RenderSettings::resolve_within(scene, method, Preset::Final, &Overrides::size(64, 48), None).expect("valid")
     };
     settings.photon_mapper.photons.global_photons = settings.photon_mapper.photons.global_photons.min(20_000);
     settings.photon_mapper.photons.caustic_photons = settings.photon_mapper.photons.caustic_photons.min(20_000);

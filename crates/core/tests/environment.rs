@@ -4,8 +4,10 @@
 //! sees only the object must render ρ·L, with every method.
 
 use photonmap::glam::{Vec2, Vec3};
-use photonmap::material::Material;
-use photonmap::scene::{Camera, Environment, SceneDescription, TriangleDesc};
+use photonmap::material::{Material, TextureRef, UvTransform};
+use photonmap::scene::{
+    Camera, Environment, EnvironmentChoice, PunctualLight, SceneDescription, TriangleDesc, has_own_light, light_scene,
+};
 use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Rgb, Scene};
 
 /// A unit icosphere subdivided `levels` times, flat-shaded (geometric and
@@ -110,7 +112,10 @@ fn sphere_pixels(scene: &Scene) -> Vec<usize> {
 fn render(scene: &Scene, method: Method, spp: u64) -> Image {
     let mut s = RenderSettings::for_scene(scene, method);
     (s.width, s.height, s.budget) = (SIZE.0, SIZE.1, Budget::Samples(spp));
-    s.photon_mapper.photons.global_photons = 2_000;
+    if method == Method::PhotonMapper {
+        // ptc traces no global map.
+        s.photon_mapper.photons.global_photons = 2_000;
+    }
     s.photon_mapper.spp_per_pass = 64;
     photonmap::render(scene, &s, &RenderControl::default())
         .unwrap()
@@ -127,6 +132,47 @@ fn worst_error(image: &Image, pixels: &[usize], expected: Rgb) -> f64 {
             ((p - expected.as_dvec3()) / expected.as_dvec3()).abs().max_element()
         })
         .fold(0.0, f64::max)
+}
+
+/// The white default environment lights what glTF viewers show lit: a
+/// file whose only emission is an emissive texture (a helmet's visor) gets
+/// it; a punctual light or a plain emissive material is the file's own
+/// light, and then no environment is added.
+#[test]
+fn only_punctual_lights_and_untextured_emitters_are_a_files_own_light() {
+    let quad = TriangleDesc {
+        positions: [Vec3::ZERO, Vec3::X, Vec3::Y],
+        ..TriangleDesc::default()
+    };
+    let glowing = |texture: bool| Material {
+        emission: Rgb::ONE,
+        emissive_texture: texture.then(|| TextureRef {
+            texture: 0,
+            tex_coord: 0,
+            transform: UvTransform::default(),
+        }),
+        ..Material::default()
+    };
+    let point = PunctualLight::Point {
+        position: Vec3::Z,
+        intensity: Rgb::ONE,
+    };
+    for (material, lights, own) in [
+        (Material::default(), vec![], false),
+        (glowing(true), vec![], false),
+        (glowing(false), vec![], true),
+        (glowing(true), vec![point], true),
+    ] {
+        let mut desc = SceneDescription {
+            triangles: vec![quad],
+            materials: vec![material],
+            lights,
+            ..SceneDescription::default()
+        };
+        assert_eq!(has_own_light(&desc), own);
+        light_scene(&mut desc, &EnvironmentChoice::Automatic).unwrap();
+        assert_eq!((desc.default_environment, desc.environment.is_some()), (!own, !own));
+    }
 }
 
 #[test]

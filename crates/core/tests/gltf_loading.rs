@@ -139,6 +139,12 @@ fn malformed_files_give_clear_errors() {
     std::fs::remove_file(d.join("cornell-diffuse.bin")).unwrap();
     let msg = error_of(&p);
     assert!(msg.contains("cornell-diffuse.bin"), "{msg}");
+}
+
+#[test]
+fn broken_references_and_accessors_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
 
     // Short buffer: the file declares more bytes than the .bin has.
     let p = broken_copy(d, "cornell-diffuse", |j| {
@@ -175,6 +181,12 @@ fn malformed_files_give_clear_errors() {
         j["accessors"][pos]["count"] = 100_000.into();
     });
     error_of(&p);
+}
+
+#[test]
+fn versions_and_extensions_are_checked_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
 
     // glTF 7.0, or a file that needs more than 2.0, is refused; 2.1 reads.
     for (version, min, refused) in [
@@ -240,10 +252,13 @@ fn missing_normals_are_computed_and_no_camera_gets_a_default() {
     });
     let scene = photonmap::load_scene(&p).unwrap();
     assert_eq!(scene.stats.triangles, 36);
-    // Default camera frames the bounds: looks down −Z at their centre.
+    // Default camera frames the bounds: looks at their centre from the
+    // three-quarter direction, outside them.
     let c = scene.camera;
-    assert!((c.forward() + photonmap::glam::Vec3::Z).length() < 1e-5);
-    assert!(c.position.z > scene.bounds.max.z);
+    let to_centre = (scene.bounds.center() - c.position).normalize();
+    assert!((c.forward() - to_centre).length() < 1e-5);
+    assert!((c.forward() + photonmap::scene::Camera::FRAMING_DIRECTION).length() < 1e-5);
+    assert!((c.position - scene.bounds.center()).length() > scene.bounds.radius());
 }
 
 /// A PNG whose header declares `w × h` pixels and has no pixel data.
@@ -272,24 +287,50 @@ fn png_header_only(w: u32, h: u32) -> Vec<u8> {
     out
 }
 
+/// A texture that is missing, not an image or too big to decode does not
+/// refuse the model (Blender and the web viewers load it): the file loads
+/// with a warning naming the image and the material's slot, and the slot
+/// reads a placeholder — a magenta and black checker for colour, a flat
+/// normal map for a normal texture, so the rest of the material renders
+/// as its factors say. `--strict` (the CLI) refuses such a file.
 #[test]
-fn bad_textures_give_clear_errors() {
+fn bad_textures_load_as_placeholders_with_a_warning_naming_the_image_and_material() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("notimage.png"), "this is not a picture").unwrap();
     std::fs::write(d.join("huge.png"), png_header_only(200_000, 200_000)).unwrap();
-    for (uri, expect) in [
-        ("missing.png", "missing.png"),
-        ("notimage.png", "notimage.png"),
-        ("huge.png", "huge.png"),
-    ] {
-        let p = broken_copy(d, "cornell-diffuse", |j| {
-            j["images"] = serde_json::json!([{ "uri": uri }]);
-            j["textures"] = serde_json::json!([{ "source": 0 }]);
-            j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
-        });
-        let msg = error_of(&p);
-        assert!(msg.contains(expect), "{uri}: {msg}");
+    for uri in ["missing.png", "notimage.png", "huge.png"] {
+        for slot in ["baseColorTexture", "normalTexture"] {
+            let p = broken_copy(d, "cornell-diffuse", |j| {
+                j["images"] = serde_json::json!([{ "uri": uri }]);
+                j["textures"] = serde_json::json!([{ "source": 0 }]);
+                let m = &mut j["materials"][0];
+                match slot {
+                    "normalTexture" => m["normalTexture"] = serde_json::json!({ "index": 0 }),
+                    _ => m["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 }),
+                }
+            });
+            let desc = load_gltf(&p).unwrap_or_else(|e| panic!("{uri} {slot}: {e}"));
+            let name = &desc.materials[0].name;
+            assert_eq!(desc.missing_textures.len(), 1, "{uri} {slot}");
+            let problem = &desc.missing_textures[0];
+            assert!(
+                problem.contains(uri) && problem.contains(slot) && problem.contains(name.as_str()),
+                "{problem}"
+            );
+            assert!(
+                desc.warnings.iter().any(|w| w.contains(problem.as_str())),
+                "{:?}",
+                desc.warnings
+            );
+            let m = &desc.materials[0];
+            let t = match slot {
+                "normalTexture" => &desc.textures[m.normal_texture.expect("a placeholder").texture],
+                _ => &desc.textures[m.base_color_texture.expect("a placeholder").texture],
+            };
+            let want = if slot == "normalTexture" { (1, 1) } else { (8, 8) };
+            assert_eq!((t.width, t.height), want, "{uri} {slot}");
+        }
     }
 }
 
@@ -691,9 +732,9 @@ fn placed_meshes_shade_like_their_copies_written_out() {
 /// afresh) and written-out ones (read from the record) alike.
 #[test]
 fn photon_normal_bytes_are_the_normals_encoding_placed_or_not() {
+    use photonmap::codec::encode_direction;
     use photonmap::geometry::Ray;
     use photonmap::glam::Vec3;
-    use photonmap::photon::encode_direction;
     let dir = tempfile::tempdir().unwrap();
     let (desc, flat) = placed_grid_and_written_out(dir.path());
     let mut rng = photonmap::rng::Rng::for_key(8, 0, 0);

@@ -5,7 +5,8 @@
 
 mod common;
 
-use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene};
+use photonmap::integrator::{Overrides, Preset};
+use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
 
 /// The kit scene and its reference at this file's render size.
 fn kit(name: &str) -> (Scene, Image) {
@@ -17,9 +18,12 @@ fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutpu
 }
 
 fn render_with(scene: &Scene, method: Method, samples: u64, caustic_photons: u64) -> photonmap::RenderOutput {
-    let mut s = RenderSettings::for_scene(scene, method);
-    (s.width, s.height, s.budget) = (64, 48, Budget::Samples(samples));
-    s.photon_mapper.photons.caustic_photons = caustic_photons;
+    let o = Overrides {
+        spp: Some(samples),
+        caustic_photons: Some(caustic_photons),
+        ..Overrides::size(64, 48)
+    };
+    let s = RenderSettings::resolve_within(scene, method, Preset::Final, &o, None).expect("valid settings");
     photonmap::render(scene, &s, &RenderControl::default()).expect("valid settings")
 }
 

@@ -182,7 +182,7 @@ impl ViewerApp {
             }
             Command::SetView(v) => s.view = v,
             Command::SetConfig(c) => s.config = *c,
-            Command::ResetConfig => s.config = s.config.defaults_for(&s.scene.scene),
+            Command::ResetConfig => s.config = s.config.defaults(),
             Command::SetDisplay(d) => s.display = d,
             Command::SetCamera(o) => s.orbit = o,
             Command::Probe(film) => {
@@ -330,8 +330,10 @@ impl ViewerApp {
             return;
         };
         let s = &mut self.state;
-        let want = s.wanted_job((self.image_area.x, self.image_area.y));
-        if s.render.job.as_ref() == Some(&want) || s.settings_problem().is_err() {
+        let Ok(want) = s.wanted_job((self.image_area.x, self.image_area.y)) else {
+            return;
+        };
+        if s.render.job.as_ref() == Some(&want) {
             return;
         }
         let generation = worker.start(Job {
@@ -410,7 +412,7 @@ impl ViewerApp {
             match ext.as_deref() {
                 Some("gltf" | "glb") => self.apply(Some(ctx), Command::OpenScene(p)),
                 Some("exr") => self.apply(Some(ctx), Command::LoadReference(p)),
-                Some("hdr") => self.apply(Some(ctx), Command::SetEnvironment(environment_map(p))),
+                Some("hdr") => self.apply(Some(ctx), Command::environment_map(p)),
                 _ => {
                     self.state.error = Some(format!(
                         "{}: not a glTF scene (.gltf, .glb), a reference (.exr) or an environment (.hdr)",
@@ -499,7 +501,7 @@ impl eframe::App for ViewerApp {
 #[derive(Clone, Debug, PartialEq)]
 struct TextureKey {
     view: crate::view::View,
-    display: crate::settings::DisplayConfig,
+    display: crate::display::DisplayConfig,
     generation: u64,
     passes: u32,
     /// The preview's size: a sharper preview replaces a smaller one.
@@ -559,14 +561,5 @@ fn environment_notice(choice: &EnvironmentChoice) -> String {
         EnvironmentChoice::Map { path, .. } => format!("Environment: {}", path.display()),
         EnvironmentChoice::Off => "Environment: none".into(),
         EnvironmentChoice::Automatic => "Environment: automatic (white for a file without lights)".into(),
-    }
-}
-
-/// An environment map at its own radiance, unturned.
-pub fn environment_map(path: PathBuf) -> EnvironmentChoice {
-    EnvironmentChoice::Map {
-        path,
-        strength: 1.0,
-        rotation_deg: 0.0,
     }
 }

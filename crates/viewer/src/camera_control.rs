@@ -1,8 +1,9 @@
 //! Interactive camera: orbit about a target, pan, zoom (dolly), fly, and
 //! back to the scene's own camera. Plain math on the core `Camera`.
 
+use photonmap::geometry::Bounds;
 use photonmap::glam::{Vec3, vec3};
-use photonmap::scene::{Bounds, Camera};
+use photonmap::scene::Camera;
 
 /// An orbit camera: looks at `target` from `distance` along the direction
 /// given by `yaw` (about +Y) and `pitch` (up from the horizon), Y up.

@@ -3,12 +3,16 @@
 //! scene, settings, camera or view goes through the same code.
 
 use crate::camera_control::OrbitCamera;
-use crate::settings::{DisplayConfig, RenderConfig};
+use crate::display::DisplayConfig;
+use crate::settings::RenderConfig;
 use crate::view::View;
 use photonmap::glam::Vec2;
 use photonmap::scene::EnvironmentChoice;
 use std::path::PathBuf;
 
+/// Panels return these instead of changing the state; one left unapplied
+/// is a lost user action, hence `must_use`.
+#[must_use = "a command does nothing until the app applies it"]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Command {
     /// Load a scene file in the background (the current one stays until it has).
@@ -33,4 +37,16 @@ pub enum Command {
     /// Probe the render pixel at this film position.
     Probe(Vec2),
     DismissError,
+}
+
+impl Command {
+    /// Lights the scene by the environment map at `path`, at its own
+    /// radiance, unturned.
+    pub fn environment_map(path: PathBuf) -> Command {
+        Command::SetEnvironment(EnvironmentChoice::Map {
+            path,
+            strength: 1.0,
+            rotation_deg: 0.0,
+        })
+    }
 }

@@ -7,13 +7,15 @@
 //! the settings, the render on screen) apart from the panels (`panels`),
 //! which draw it and return `command`s that the app applies in one place.
 //! Everything that is not drawing is plain data and pure functions, tested
-//! without a window: views and tone mapping (`view`), the orbit camera
+//! without a window: views and tone mapping (`view`, with the display
+//! settings of `display`), the orbit camera
 //! (`camera_control`), overlay projection (`overlay`), colours (`palette`)
 //! and the settings with their command line (`settings`).
 
 pub mod app;
 pub mod camera_control;
 pub mod command;
+pub mod display;
 pub mod overlay;
 pub mod palette;
 pub mod panels;

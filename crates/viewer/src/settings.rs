@@ -1,14 +1,14 @@
 //! What the user can set: render settings (a change restarts the render),
 //! display settings (a change only redraws), and the `photonmap render`
 //! command line that reproduces a view. The render settings are the core's
-//! own [`RenderSettings`], validated by the same function as the CLI's flags.
+//! own [`Overrides`], resolved and validated by the same function as the
+//! CLI's flags, and printed back as those flags.
 
 use crate::view::View;
-use photonmap::integrator::{PhotonCache, SettingsError};
+use photonmap::integrator::{Overrides, PhotonCache, Preset, SettingsError};
 use photonmap::scene::{Camera, EnvironmentChoice};
-use photonmap::{Budget, Method, RenderSettings, Scene};
+use photonmap::{Method, RenderSettings, Scene};
 use std::path::Path;
-use std::time::Duration;
 
 /// When the viewer stops refining.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,8 +22,10 @@ pub enum Limit {
 /// Settings that change the rendered image: any change restarts the render.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderConfig {
-    /// Method, photons, radii, seed… (size and budget are set per render).
-    pub render: RenderSettings,
+    pub method: Method,
+    /// Photons, radii, seed… as the user set them (size and budget are set
+    /// per render from the window and [`Self::limit`]).
+    pub overrides: Overrides,
     /// Render resolution as a fraction of the image area's pixels.
     pub resolution_scale: f32,
     pub limit: Limit,
@@ -31,45 +33,43 @@ pub struct RenderConfig {
     pub fixed_size: Option<(u32, u32)>,
 }
 
-impl RenderConfig {
-    /// The interactive preset for `scene`, photon mapper.
-    pub fn for_scene(scene: &Scene) -> RenderConfig {
+/// The viewer renders short passes, so every pass refines a visible image.
+pub const PRESET: Preset = Preset::Preview;
+
+/// The viewer's defaults: the default method, nothing overridden (what
+/// the settings left alone resolve to depends on the scene and the size,
+/// at each render).
+impl Default for RenderConfig {
+    fn default() -> RenderConfig {
         RenderConfig {
-            render: RenderSettings::preview(scene, Method::Hybrid),
+            method: Method::Hybrid,
+            overrides: Overrides::default(),
             resolution_scale: 0.5,
             limit: Limit::None,
             fixed_size: None,
         }
     }
+}
 
-    /// What "Defaults" restores on `scene`: its preset, but a fixed size
-    /// (set by loading a reference image) stays, so the image can still
-    /// be compared with the reference.
-    pub fn defaults_for(&self, scene: &Scene) -> RenderConfig {
+impl RenderConfig {
+    /// What "Defaults" restores: the defaults, but a fixed size (set by
+    /// loading a reference image) stays, so the image can still be
+    /// compared with the reference.
+    pub fn defaults(&self) -> RenderConfig {
         RenderConfig {
             fixed_size: self.fixed_size,
-            ..RenderConfig::for_scene(scene)
+            ..RenderConfig::default()
         }
     }
 
-    /// What switching to `scene` starts with: its defaults, with both
+    /// What switching scenes starts with: the defaults, with both
     /// resolution choices (fixed size and scale) kept — they belong to
     /// the window, not to the scene.
-    pub fn for_new_scene(&self, scene: &Scene) -> RenderConfig {
+    pub fn for_new_scene(&self) -> RenderConfig {
         RenderConfig {
             resolution_scale: self.resolution_scale,
-            ..self.defaults_for(scene)
+            ..self.defaults()
         }
-    }
-
-    /// Longest light path: photon bounces and path-tracer bounces alike.
-    pub fn max_depth(&self) -> u32 {
-        self.render.photon_mapper.photons.max_bounces
-    }
-
-    pub fn set_max_depth(&mut self, depth: u32) {
-        self.render.photon_mapper.photons.max_bounces = depth;
-        self.render.path_tracer.max_bounces = depth;
     }
 
     /// Render size for an image area of `area` pixels.
@@ -89,33 +89,61 @@ impl RenderConfig {
         (side(area.0 * scale), side(area.1 * scale))
     }
 
-    /// The settings of the render `view` shows at `size`: the path tracer's
-    /// view renders with it, the global-map view with the diagnostic flag.
-    pub fn render_settings(&self, view: View, size: (u32, u32)) -> RenderSettings {
-        let mut s = self.render.clone();
-        (s.width, s.height) = size;
+    /// The method `view` renders with: the path tracer's view with it, the
+    /// global-map view with the photon mapper.
+    pub fn method_for(&self, view: View) -> Method {
         match view {
-            View::PathTracer => s.method = Method::PathTracer,
-            View::GlobalMap => s.method = Method::PhotonMapper,
-            _ => {}
+            View::PathTracer => Method::PathTracer,
+            View::GlobalMap => Method::PhotonMapper,
+            _ => self.method,
         }
-        s.photon_mapper.visualize_global_map = view == View::GlobalMap;
-        let spp_per_pass = match s.method {
-            Method::PhotonMapper | Method::Hybrid => s.photon_mapper.spp_per_pass as u64,
-            Method::PathTracer => s.path_tracer.max_spp_per_pass as u64,
-        };
-        s.budget = match self.limit {
-            Limit::None => Budget::Unlimited,
-            Limit::Passes(n) => Budget::Samples(n as u64 * spp_per_pass),
-            Limit::Seconds(t) => Budget::Time(Duration::from_secs_f32(t.max(0.001))),
-        };
-        s
     }
 
-    /// The problem with these settings, if any (the CLI's own check),
-    /// given `available` bytes of memory (`None`: unknown).
-    pub fn validate_within(&self, available: Option<u64>) -> Result<(), SettingsError> {
-        self.render.validate_within(available)
+    /// What the render `view` shows at `size` overrides: the user's
+    /// settings, the size, the limit as a budget, the global-map view's
+    /// diagnostic switch.
+    pub fn overrides_for(&self, view: View, size: (u32, u32)) -> Overrides {
+        let mut o = Overrides {
+            visualize_global_map: view == View::GlobalMap,
+            ..self.overrides.clone()
+        };
+        (o.width, o.height) = (Some(size.0), Some(size.1));
+        (o.spp, o.passes, o.time, o.unlimited) = (None, None, None, false);
+        match self.limit {
+            Limit::None => o.unlimited = true,
+            Limit::Passes(n) => o.passes = Some(n as u64),
+            Limit::Seconds(t) => o.time = Some(t.max(0.001) as f64),
+        }
+        o
+    }
+
+    /// The settings of the render `view` shows at `size`, resolved as the
+    /// CLI resolves its flags, against `available` bytes of memory.
+    /// `shows_global_photons`: something on screen draws the global map,
+    /// which ptc then traces too (a view of it restarts the render; under
+    /// pm it only redraws).
+    pub fn render_settings(
+        &self,
+        scene: &Scene,
+        view: View,
+        shows_global_photons: bool,
+        size: (u32, u32),
+        available: Option<u64>,
+    ) -> Result<RenderSettings, SettingsError> {
+        let method = self.method_for(view);
+        let o = Overrides {
+            global_map_for_display: method == Method::Hybrid && shows_global_photons,
+            ..self.overrides_for(view, size)
+        };
+        RenderSettings::resolve_within(scene, method, PRESET, &o, available)
+    }
+
+    /// The values a setting left alone takes at `size` (what the panel
+    /// shows for it): the preset's defaults at that size.
+    pub fn defaults_at(&self, scene: &Scene, size: (u32, u32)) -> RenderSettings {
+        let o = Overrides::size(size.0, size.1);
+        RenderSettings::resolve_within(scene, self.method, PRESET, &o, None)
+            .unwrap_or_else(|_| RenderSettings::preset(scene, self.method, PRESET))
     }
 
     /// A `photonmap render` command line that renders this view: the same
@@ -124,70 +152,67 @@ impl RenderConfig {
     /// the automatic radii (which come from the scene's camera) are written
     /// out, so the command renders what the viewer shows.
     pub fn command_line(&self, view: &CommandLineView<'_>) -> String {
-        let s = self.render_settings(view.view, view.size);
         let mut c: Vec<String> = vec!["photonmap".into(), "render".into()];
         if let Some(p) = view.scene_path {
             c.push(shell_quote(&p.display().to_string()));
         }
-        let mut flag = |name: &str, value: String| c.extend([format!("--{name}"), value]);
-        match view.environment {
-            EnvironmentChoice::Automatic => {}
-            EnvironmentChoice::Off => flag("env", "none".into()),
-            EnvironmentChoice::Map {
-                path,
-                strength,
-                rotation_deg,
-            } => {
-                flag("env", shell_quote(&path.display().to_string()));
-                if *strength != 1.0 {
-                    flag("env-strength", format!("{strength}"));
-                }
-                if *rotation_deg != 0.0 {
-                    flag("env-rotate", format!("{rotation_deg}"));
-                }
-            }
+        c.extend(environment_flags(view.environment));
+        let method = self.method_for(view.view);
+        c.extend([
+            "--method".into(),
+            method.short_name().into(),
+            "--preset".into(),
+            "preview".into(),
+        ]);
+        let mut o = self.overrides_for(view.view, view.size);
+        if o.unlimited {
+            (o.unlimited, o.time) = (false, Some(10.0));
         }
-        flag("method", s.method.short_name().into());
-        flag("width", s.width.to_string());
-        flag("height", s.height.to_string());
-        flag("seed", s.seed.to_string());
-        match (self.limit, s.method) {
-            (Limit::Passes(n), Method::PathTracer) => flag("spp", n.to_string()),
-            (Limit::Passes(n), _) => flag("passes", n.to_string()),
-            (Limit::Seconds(t), _) => flag("time", format!("{t}")),
-            (Limit::None, _) => flag("time", "10".into()),
+        if method.uses_photons() && view.camera != view.scene_camera {
+            let auto = view.photons.map(PhotonCache::radii);
+            o.global_radius = o.global_radius.or(auto.map(|r| r.0));
+            o.caustic_radius = o.caustic_radius.or(auto.map(|r| r.1));
         }
-        if s.method.uses_photons() {
-            let pm = &s.photon_mapper;
-            flag("global-photons", pm.photons.global_photons.to_string());
-            flag("caustic-photons", pm.photons.caustic_photons.to_string());
-            flag("k-global", pm.k_global.to_string());
-            flag("k-caustic", pm.k_caustic.to_string());
-            let moved = view.camera != view.scene_camera;
-            let auto = view.photons.filter(|_| moved).map(PhotonCache::radii);
-            if let Some(r) = pm.global_radius.or(auto.map(|r| r.0)) {
-                flag("global-radius", format!("{r}"));
-            }
-            if let Some(r) = pm.caustic_radius.or(auto.map(|r| r.1)) {
-                flag("caustic-radius", format!("{r}"));
-            }
-            flag("alpha", format!("{}", pm.alpha));
-            flag("gather-rays", pm.gather_rays.to_string());
-            flag("glossy-threshold", format!("{}", pm.glossy_threshold));
-        }
-        flag("max-bounces", self.max_depth().to_string());
+        c.extend(o.to_flags());
         if view.camera != view.scene_camera {
             let p = view.camera.position;
             let t = view.camera.position + view.camera.forward();
-            flag("look-from", format!("{},{},{}", p.x, p.y, p.z));
-            flag("look-at", format!("{},{},{}", t.x, t.y, t.z));
-            flag("fov", format!("{}", view.camera.yfov.to_degrees()));
+            c.extend([
+                "--look-from".into(),
+                format!("{},{},{}", p.x, p.y, p.z),
+                "--look-at".into(),
+                format!("{},{},{}", t.x, t.y, t.z),
+                "--fov".into(),
+                format!("{}", view.camera.yfov.to_degrees()),
+            ]);
         }
         if view.exposure != 0.0 {
             c.push(format!("--exposure={}", view.exposure));
         }
         c.extend(["-o".into(), "photonmap-view.exr".into()]);
         c.join(" ")
+    }
+}
+
+/// The `--env` flags of `choice`.
+fn environment_flags(choice: &EnvironmentChoice) -> Vec<String> {
+    match choice {
+        EnvironmentChoice::Automatic => vec![],
+        EnvironmentChoice::Off => vec!["--env".into(), "none".into()],
+        EnvironmentChoice::Map {
+            path,
+            strength,
+            rotation_deg,
+        } => {
+            let mut f = vec!["--env".into(), shell_quote(&path.display().to_string())];
+            if *strength != 1.0 {
+                f.extend(["--env-strength".into(), format!("{strength}")]);
+            }
+            if *rotation_deg != 0.0 {
+                f.extend(["--env-rotate".into(), format!("{rotation_deg}")]);
+            }
+            f
+        }
     }
 }
 
@@ -213,61 +238,10 @@ fn shell_quote(s: &str) -> String {
     }
 }
 
-/// How the accumulated image is turned into display pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ToneMap {
-    /// Clamp after exposure.
-    Linear,
-    /// Reinhard's `x / (1 + x)` on luminance.
-    Reinhard,
-    /// Narkowicz's fit of the ACES filmic curve.
-    Aces,
-}
-
-impl ToneMap {
-    pub const ALL: [ToneMap; 3] = [ToneMap::Linear, ToneMap::Reinhard, ToneMap::Aces];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            ToneMap::Linear => "Linear (clamp)",
-            ToneMap::Reinhard => "Reinhard",
-            ToneMap::Aces => "ACES filmic",
-        }
-    }
-}
-
-/// Settings that only change how the image is displayed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DisplayConfig {
-    /// Exposure in stops.
-    pub exposure: f32,
-    pub tone_map: ToneMap,
-    /// Position of the split line as a fraction of the image width.
-    pub split: f32,
-    pub show_photons: bool,
-    /// Most photons drawn per map.
-    pub photon_points: usize,
-    pub photons_by_flux: bool,
-    pub probe: bool,
-}
-
-impl Default for DisplayConfig {
-    fn default() -> Self {
-        DisplayConfig {
-            exposure: 0.0,
-            tone_map: ToneMap::Linear,
-            split: 0.5,
-            show_photons: false,
-            photon_points: 5000,
-            photons_by_flux: false,
-            probe: false,
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use photonmap::Budget;
     use photonmap::glam::Vec3;
     use photonmap::scene::default_scene;
 
@@ -286,14 +260,18 @@ mod tests {
 
     #[test]
     fn defaults_keep_a_fixed_size_and_a_new_scene_keeps_the_resolution_too() {
-        let scene = Scene::build(default_scene::description());
-        let mut cfg = RenderConfig::for_scene(&scene);
-        cfg.fixed_size = Some((64, 48));
-        cfg.resolution_scale = 0.8;
-        cfg.set_max_depth(3);
-        cfg.limit = Limit::Passes(4);
-        let preset = RenderConfig::for_scene(&scene);
-        let defaults = cfg.defaults_for(&scene);
+        let cfg = RenderConfig {
+            fixed_size: Some((64, 48)),
+            resolution_scale: 0.8,
+            overrides: Overrides {
+                max_bounces: Some(3),
+                ..Overrides::default()
+            },
+            limit: Limit::Passes(4),
+            ..RenderConfig::default()
+        };
+        let preset = RenderConfig::default();
+        let defaults = cfg.defaults();
         assert_eq!(
             defaults,
             RenderConfig {
@@ -301,7 +279,7 @@ mod tests {
                 ..preset.clone()
             }
         );
-        let switched = cfg.for_new_scene(&scene);
+        let switched = cfg.for_new_scene();
         assert_eq!(
             switched,
             RenderConfig {
@@ -315,15 +293,18 @@ mod tests {
     #[test]
     fn defaults_are_the_preview_preset_and_the_command_line_says_so() {
         let scene = Scene::build(default_scene::description());
-        let cfg = RenderConfig::for_scene(&scene);
-        assert_eq!(cfg.render, RenderSettings::preview(&scene, Method::Hybrid));
+        let cfg = RenderConfig::default();
+        let (w, h) = scene.default_image_size();
+        assert_eq!(
+            cfg.render_settings(&scene, View::Beauty, false, (w, h), None),
+            Ok(photonmap::RenderSettings {
+                budget: photonmap::Budget::Unlimited,
+                ..RenderSettings::preview(&scene, Method::Hybrid)
+            })
+        );
         let cmd = cfg.command_line(&view(&scene, scene.camera, None));
         assert!(
-            cmd.starts_with("photonmap render --method ptc --width 320 --height 240 --seed 1 --time 10"),
-            "{cmd}"
-        );
-        assert!(
-            !cmd.contains("--look-from") && !cmd.contains("--global-radius"),
+            cmd.starts_with("photonmap render --method ptc --preset preview --width 320 --height 240 --time 10 -o"),
             "{cmd}"
         );
         let moved = Camera::look_at(Vec3::new(1.0, 2.0, 3.0), Vec3::ZERO, Vec3::Y, 0.7);
@@ -351,43 +332,60 @@ mod tests {
     }
 
     #[test]
+    fn the_command_line_carries_every_override() {
+        let scene = Scene::build(default_scene::description());
+        let cfg = RenderConfig {
+            method: Method::PhotonMapper,
+            overrides: Overrides {
+                alpha: Some(0.5),
+                k_global: Some(12),
+                ..Overrides::default()
+            },
+            limit: Limit::Passes(3),
+            ..RenderConfig::default()
+        };
+        let cmd = cfg.command_line(&view(&scene, scene.camera, None));
+        assert!(
+            cmd.contains("--method pm --preset preview --width 320 --height 240 --passes 3 --k-global 12")
+                && cmd.contains("--alpha 0.5"),
+            "{cmd}"
+        );
+    }
+
+    #[test]
     fn the_views_and_limits_pick_method_and_budget() {
         let scene = Scene::build(default_scene::description());
-        let mut cfg = RenderConfig::for_scene(&scene);
-        let s = cfg.render_settings(View::PathTracer, (8, 4));
+        let mut cfg = RenderConfig::default();
+        let at = |cfg: &RenderConfig, view| cfg.render_settings(&scene, view, false, (8, 4), None).expect("valid");
+        let s = at(&cfg, View::PathTracer);
         assert_eq!(
             (s.method, s.width, s.height, s.budget),
             (Method::PathTracer, 8, 4, Budget::Unlimited)
         );
-        assert!(
-            cfg.render_settings(View::GlobalMap, (8, 4))
-                .photon_mapper
-                .visualize_global_map
-        );
-        assert!(
-            !cfg.render_settings(View::Beauty, (8, 4))
-                .photon_mapper
-                .visualize_global_map
-        );
+        assert!(at(&cfg, View::GlobalMap).photon_mapper.visualize_global_map);
+        assert!(!at(&cfg, View::Beauty).photon_mapper.visualize_global_map);
         cfg.limit = Limit::Passes(3);
-        assert_eq!(cfg.render_settings(View::Beauty, (8, 4)).budget, Budget::Samples(3));
-        cfg.set_max_depth(7);
-        assert_eq!((cfg.render.path_tracer.max_bounces, cfg.max_depth()), (7, 7));
+        assert_eq!(at(&cfg, View::Beauty).budget, Budget::Samples(3));
+        cfg.overrides.max_bounces = Some(7);
+        let s = at(&cfg, View::Beauty);
+        assert_eq!((s.path_tracer.max_bounces, s.photon_mapper.photons.max_bounces), (7, 7));
     }
 
     #[test]
     fn invalid_settings_are_refused_with_the_clis_message() {
         let scene = Scene::build(default_scene::description());
-        let mut cfg = RenderConfig::for_scene(&scene);
-        assert_eq!(cfg.validate_within(None), Ok(()));
-        cfg.render.photon_mapper.alpha = 1.0;
-        assert!(cfg.validate_within(None).unwrap_err().to_string().contains("--alpha"));
+        let mut cfg = RenderConfig::default();
+        assert!(cfg.render_settings(&scene, View::Beauty, false, (8, 4), None).is_ok());
+        cfg.overrides.alpha = Some(1.0);
+        let e = cfg
+            .render_settings(&scene, View::Beauty, false, (8, 4), None)
+            .unwrap_err();
+        assert!(e.to_string().contains("--alpha"), "{e}");
     }
 
     #[test]
     fn render_size_follows_the_area_and_a_fixed_size_wins() {
-        let scene = Scene::build(default_scene::description());
-        let mut cfg = RenderConfig::for_scene(&scene);
+        let mut cfg = RenderConfig::default();
         assert_eq!(cfg.render_size((800.0, 600.0)), (400, 300));
         assert_eq!(cfg.render_size((0.0, f32::NAN)), (16, 16));
         cfg.fixed_size = Some((320, 240));

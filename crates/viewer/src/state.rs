@@ -4,14 +4,15 @@
 //! changes it, in one place (`app.rs`).
 
 use crate::camera_control::OrbitCamera;
-use crate::settings::{DisplayConfig, RenderConfig};
+use crate::display::DisplayConfig;
+use crate::settings::RenderConfig;
 use crate::view::View;
 use crate::worker::{PassUpdate, PhotonSample, RowUpdate};
 use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, PassRow, PhotonCache, PhotonPass, Probe};
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, EnvironmentChoice, default_scene};
-use photonmap::{Image, Method, RenderSettings, Scene, SettingsError};
+use photonmap::{Image, RenderSettings, Scene, SettingsError};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -264,7 +265,7 @@ pub const MAX_RECENT: usize = 8;
 impl ViewerState {
     pub fn new(scene: LoadedScene) -> ViewerState {
         ViewerState {
-            config: RenderConfig::for_scene(&scene.scene),
+            config: RenderConfig::default(),
             orbit: scene.home(),
             scene,
             display: DisplayConfig::default(),
@@ -288,15 +289,30 @@ impl ViewerState {
     }
 
     /// The problem with the render settings, if any (the CLI's own check,
-    /// against the memory read this frame).
+    /// against the memory read this frame), at the current render's size.
     pub fn settings_problem(&self) -> Result<(), SettingsError> {
-        self.config.validate_within(self.memory_available)
+        self.resolved(self.render_size()).map(|_| ())
+    }
+
+    /// The current render's size (the scene's own before the first).
+    pub fn render_size(&self) -> (u32, u32) {
+        let job = self.render.job.as_ref();
+        job.map_or(self.scene.scene.default_image_size(), |j| {
+            (j.settings.width, j.settings.height)
+        })
+    }
+
+    /// The settings the current view renders with at `size`.
+    fn resolved(&self, size: (u32, u32)) -> Result<RenderSettings, SettingsError> {
+        let shows_global = self.shows_global_photons();
+        self.config
+            .render_settings(&self.scene.scene, self.view, shows_global, size, self.memory_available)
     }
 
     /// The one way to switch scenes (a file, the default scene): the
     /// scene's own settings and camera, the resolution choices kept.
     pub fn switch_scene(&mut self, scene: LoadedScene) {
-        self.config = self.config.for_new_scene(&scene.scene);
+        self.config = self.config.for_new_scene();
         self.orbit = scene.home();
         if let Some(p) = &scene.path {
             self.recent.retain(|r| r != p);
@@ -312,21 +328,16 @@ impl ViewerState {
         self.orbit.camera()
     }
 
-    /// The render the state asks for at an image area of `area` pixels.
-    pub fn wanted_job(&self, area: (f32, f32)) -> JobKey {
-        let size = self.config.render_size(area);
-        let mut settings = self.config.render_settings(self.view, size);
-        if settings.method == Method::Hybrid {
-            // ptc traces no global map unless a photon view shows it (the
-            // view then restarts the render; under pm it only redraws).
-            settings.photon_mapper.global_map_for_display = self.shows_global_photons();
-        }
-        JobKey {
+    /// The render the state asks for at an image area of `area` pixels,
+    /// or why there is none.
+    pub fn wanted_job(&self, area: (f32, f32)) -> Result<JobKey, SettingsError> {
+        let settings = self.resolved(self.config.render_size(area))?;
+        Ok(JobKey {
             scene_id: self.scene.id(),
             camera: self.camera(),
             settings,
             radius_map: self.view == View::RadiusHeat,
-        }
+        })
     }
 
     /// True when something on screen draws the global photon map: the
@@ -339,6 +350,7 @@ impl ViewerState {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use photonmap::Method;
     use photonmap::integrator::ProgressiveRender;
 
     /// The settings' check reads the memory the frame read, not
@@ -347,8 +359,8 @@ mod tests {
     #[test]
     fn the_settings_check_uses_this_frames_memory_reading() {
         let mut state = ViewerState::new(LoadedScene::default_scene());
-        state.config.render.method = Method::PhotonMapper;
-        state.config.render.photon_mapper.photons.global_photons = 100_000_000_000;
+        state.config.method = Method::PhotonMapper;
+        state.config.overrides.global_photons = Some(100_000_000_000);
         state.memory_available = Some(1 << 30);
         assert!(
             state
@@ -415,9 +427,9 @@ mod tests {
     #[test]
     fn ptc_traces_a_global_map_only_while_a_photon_view_shows_it() {
         let mut state = ViewerState::new(LoadedScene::default_scene());
-        assert_eq!(state.config.render.method, Method::Hybrid);
+        assert_eq!(state.config.method, Method::Hybrid);
         let global_photons = |state: &ViewerState| {
-            let job = state.wanted_job((64.0, 48.0));
+            let job = state.wanted_job((64.0, 48.0)).expect("valid");
             let mut r = ProgressiveRender::new(&state.scene.scene, job.settings).expect("valid");
             let pass = r.next_pass(&|| false).expect("not stopped");
             pass.photons.expect("ptc traces photons").maps.global.len()

@@ -1,8 +1,8 @@
 //! What the image area shows, and how linear radiance becomes display
 //! pixels (exposure, tone curve, sRGB). Pure functions on plain images.
 
+use crate::display::{DisplayConfig, ToneMap};
 use crate::palette;
-use crate::settings::{DisplayConfig, ToneMap};
 use photonmap::color::linear_to_srgb;
 use photonmap::integrator::{Accumulation, Component, PassRow};
 use photonmap::{Image, Rgb, luminance};

@@ -5,8 +5,9 @@
 //! they are done ([`RowUpdate`], through a shared buffer the UI drains),
 //! so a pass of seconds is drawn row by row instead of all at once.
 //!
-//! The UI sends a [`Job`] for every change (camera, settings, scene, view
-//! mode) tagged with a new generation number; the worker checks the shared
+//! The UI posts a [`Job`] for every change (camera, settings, scene, view
+//! mode) tagged with a new generation number, into a one-job mailbox where
+//! a newer job replaces one not yet read; the worker checks the shared
 //! generation once per image row, so a pass in flight stops within a row's
 //! time and the new job starts. Results go back through a bounded channel;
 //! the UI drops any whose generation is not current. The UI thread never
@@ -22,7 +23,7 @@ use photonmap::integrator::{Pass, PassMaps, PassRow, PhotonCache, ProgressiveRen
 use photonmap::scene::Camera;
 use photonmap::{RenderSettings, Scene};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -81,10 +82,66 @@ const ROW_WAKE: Duration = Duration::from_millis(150);
 /// polling holds at most one pass of rows.
 type RowBuffer = Arc<Mutex<Vec<RowUpdate>>>;
 
-enum Command {
-    Start(Box<Job>, u64),
-    Pause(bool),
-    Shutdown,
+/// What the UI has asked of the worker and the worker has not read yet.
+/// A newer request replaces an older one (only the newest job matters),
+/// so the mailbox holds one job at most: the UI never waits to post, and
+/// nothing piles up while a long pass runs.
+#[derive(Default)]
+struct Requests {
+    job: Option<(Box<Job>, u64)>,
+    paused: Option<bool>,
+    shutdown: bool,
+}
+
+impl Requests {
+    fn is_empty(&self) -> bool {
+        self.job.is_none() && self.paused.is_none() && !self.shutdown
+    }
+}
+
+/// How long [`Mailbox::take`] waits for a request when none is posted.
+#[derive(Clone, Copy, PartialEq)]
+enum Wait {
+    No,
+    For(Duration),
+    Forever,
+}
+
+/// The UI's requests to the worker, behind a lock and a condition variable.
+#[derive(Default)]
+struct Mailbox {
+    requests: Mutex<Requests>,
+    posted: Condvar,
+}
+
+impl Mailbox {
+    fn post(&self, f: impl FnOnce(&mut Requests)) {
+        f(&mut self.requests.lock().unwrap_or_else(|e| e.into_inner()));
+        self.posted.notify_one();
+    }
+
+    /// Everything posted so far (emptying the mailbox), waiting as `wait`
+    /// says while nothing is.
+    fn take(&self, wait: Wait) -> Requests {
+        let mut r = self.requests.lock().unwrap_or_else(|e| e.into_inner());
+        match wait {
+            Wait::No => {}
+            Wait::For(d) => {
+                r = self
+                    .posted
+                    .wait_timeout_while(r, d, |r| r.is_empty())
+                    .unwrap_or_else(|e| e.into_inner())
+                    .0;
+            }
+            Wait::Forever => {
+                r = self
+                    .posted
+                    .wait_while(r, |r| r.is_empty())
+                    .unwrap_or_else(|e| e.into_inner());
+            }
+        }
+        std::mem::take(&mut *r)
+    }
 }
 
 /// A test hook: while held, the worker blocks inside its pass.
@@ -110,7 +167,7 @@ impl Hold {
 
 /// The UI's handle on the worker thread.
 pub struct Worker {
-    commands: std::sync::mpsc::Sender<Command>,
+    requests: Arc<Mailbox>,
     updates: Receiver<PassUpdate>,
     generation: Arc<AtomicU64>,
     /// Set while the worker is inside a pass (for tests and the status line).
@@ -156,7 +213,7 @@ impl Worker {
     /// Starts the worker thread. `wake` is called after each pass is sent
     /// (the UI passes `ctx.request_repaint`).
     pub fn spawn(wake: impl Fn() + Send + Sync + 'static) -> Worker {
-        let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
+        let requests = Arc::new(Mailbox::default());
         let (up_tx, up_rx) = std::sync::mpsc::sync_channel(CHANNEL_DEPTH);
         let generation = Arc::new(AtomicU64::new(0));
         let busy = Arc::new(AtomicBool::new(false));
@@ -164,7 +221,7 @@ impl Worker {
         let rows = RowBuffer::default();
         let hold = Arc::new(Hold::default());
         let state = WorkerState {
-            commands: cmd_rx,
+            requests: requests.clone(),
             updates: up_tx,
             generation: generation.clone(),
             busy: busy.clone(),
@@ -180,7 +237,7 @@ impl Worker {
             .spawn(move || state.run())
             .expect("spawning the render thread");
         Worker {
-            commands: cmd_tx,
+            requests,
             updates: up_rx,
             generation,
             busy,
@@ -194,12 +251,12 @@ impl Worker {
     /// Starts `job`, abandoning whatever is in flight. Returns its generation.
     pub fn start(&self, job: Job) -> u64 {
         let g = self.generation.fetch_add(1, Ordering::SeqCst) + 1;
-        let _ = self.commands.send(Command::Start(Box::new(job), g));
+        self.requests.post(|r| r.job = Some((Box::new(job), g)));
         g
     }
 
     pub fn set_paused(&self, paused: bool) {
-        let _ = self.commands.send(Command::Pause(paused));
+        self.requests.post(|r| r.paused = Some(paused));
     }
 
     /// Finished passes, without waiting.
@@ -235,7 +292,7 @@ impl Drop for Worker {
     fn drop(&mut self) {
         self.generation.fetch_add(1, Ordering::SeqCst);
         self.hold.set(false);
-        let _ = self.commands.send(Command::Shutdown);
+        self.requests.post(|r| r.shutdown = true);
         // Drain so a blocked send returns; then wait for the thread.
         while self.updates.try_recv().is_ok() {}
         if let Some(h) = self.handle.take() {
@@ -245,7 +302,7 @@ impl Drop for Worker {
 }
 
 struct WorkerState {
-    commands: Receiver<Command>,
+    requests: Arc<Mailbox>,
     updates: SyncSender<PassUpdate>,
     generation: Arc<AtomicU64>,
     busy: Arc<AtomicBool>,
@@ -270,10 +327,10 @@ impl WorkerState {
         let mut job: Option<(Box<Job>, u64)> = None;
         loop {
             let Some((j, g)) = job.take() else {
-                match self.commands.recv() {
-                    Ok(Command::Start(j, g)) => job = Some((j, g)),
-                    Ok(Command::Pause(p)) => self.paused = p,
-                    Ok(Command::Shutdown) | Err(_) => return,
+                match self.apply(self.requests.take(Wait::Forever)) {
+                    Some(Next::Switch(j, g)) => job = Some((j, g)),
+                    Some(Next::Shutdown) => return,
+                    _ => {}
                 }
                 continue;
             };
@@ -289,26 +346,28 @@ impl WorkerState {
         self.generation.load(Ordering::SeqCst) == g
     }
 
-    /// Handles commands between passes. Blocks while paused or `idle`
+    /// Acts on the UI's requests: a pause is taken in, a shutdown or a new
+    /// job is what to do next.
+    fn apply(&mut self, r: Requests) -> Option<Next> {
+        if r.shutdown {
+            return Some(Next::Shutdown);
+        }
+        if let Some(p) = r.paused {
+            self.paused = p;
+        }
+        r.job.map(|(j, g)| Next::Switch(j, g))
+    }
+
+    /// Handles requests between passes. Blocks while paused or `idle`
     /// (budget spent).
     fn between_passes(&mut self, idle: bool) -> Next {
         loop {
-            let cmd = if self.paused || idle {
-                match self.commands.recv() {
-                    Ok(c) => c,
-                    Err(_) => return Next::Shutdown,
-                }
-            } else {
-                match self.commands.try_recv() {
-                    Ok(c) => c,
-                    Err(TryRecvError::Empty) => return Next::Continue,
-                    Err(TryRecvError::Disconnected) => return Next::Shutdown,
-                }
-            };
-            match cmd {
-                Command::Start(j, g) => return Next::Switch(j, g),
-                Command::Pause(p) => self.paused = p,
-                Command::Shutdown => return Next::Shutdown,
+            let wait = if self.paused || idle { Wait::Forever } else { Wait::No };
+            if let Some(next) = self.apply(self.requests.take(wait)) {
+                return next;
+            }
+            if !(self.paused || idle) {
+                return Next::Continue;
             }
         }
     }
@@ -355,13 +414,9 @@ impl WorkerState {
                 other => return other,
             }
             if !self.current(g) {
-                // A newer job is on its way in the command queue.
-                match self.commands.recv_timeout(Duration::from_secs(1)) {
-                    Ok(Command::Start(j, g)) => return Next::Switch(j, g),
-                    Ok(Command::Pause(p)) => self.paused = p,
-                    Ok(Command::Shutdown) => return Next::Shutdown,
-                    Err(RecvTimeoutError::Timeout) => {}
-                    Err(RecvTimeoutError::Disconnected) => return Next::Shutdown,
+                // A newer job is on its way to the mailbox.
+                if let Some(next) = self.apply(self.requests.take(Wait::For(Duration::from_secs(1)))) {
+                    return next;
                 }
                 continue;
             }
@@ -526,17 +581,23 @@ mod tests {
     use std::time::Instant;
 
     fn job(scene: &Arc<Scene>, size: (u32, u32)) -> Job {
-        let mut config = RenderConfig::for_scene(scene);
         // The photon mapper: these tests read its global map too.
-        config.render = photonmap::RenderSettings::preview(scene, photonmap::Method::PhotonMapper);
-        let pm = &mut config.render.photon_mapper;
-        pm.photons.global_photons = 20_000;
-        pm.photons.caustic_photons = 20_000;
-        pm.gather_rays = 2;
+        let config = RenderConfig {
+            method: photonmap::Method::PhotonMapper,
+            overrides: photonmap::integrator::Overrides {
+                global_photons: Some(20_000),
+                caustic_photons: Some(20_000),
+                gather_rays: Some(2),
+                ..Default::default()
+            },
+            ..RenderConfig::default()
+        };
         Job {
             scene: scene.clone(),
             camera: scene.camera,
-            settings: config.render_settings(View::Beauty, size),
+            settings: config
+                .render_settings(scene, View::Beauty, false, size, None)
+                .expect("valid"),
             radius_map: true,
         }
     }
@@ -582,6 +643,24 @@ mod tests {
         let g3 = worker.start(j);
         let third = wait_for(&worker, g3, 1);
         assert!(third[0].pass.photons.is_none());
+    }
+
+    /// The mailbox keeps the newest job and the last pause asked for, and
+    /// hands them out once.
+    #[test]
+    fn a_newer_request_replaces_one_not_yet_read() {
+        let scene = Arc::new(Scene::build(default_scene::description()));
+        let m = Mailbox::default();
+        assert!(m.take(Wait::No).is_empty());
+        m.post(|r| r.job = Some((Box::new(job(&scene, (8, 6))), 1)));
+        m.post(|r| r.paused = Some(true));
+        m.post(|r| r.job = Some((Box::new(job(&scene, (8, 6))), 2)));
+        let r = m.take(Wait::For(Duration::from_millis(1)));
+        assert_eq!((r.job.map(|j| j.1), r.paused, r.shutdown), (Some(2), Some(true), false));
+        assert!(
+            m.take(Wait::For(Duration::from_millis(5))).is_empty(),
+            "handed out once"
+        );
     }
 
     /// A big image's full passes send their rows as they finish, all of

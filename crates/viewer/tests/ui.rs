@@ -8,9 +8,9 @@
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
+use photonmap::Method;
 use photonmap::glam::Vec2;
 use photonmap::integrator::ProgressiveRender;
-use photonmap::{Method, RenderSettings};
 use photonmap_viewer::settings::RenderConfig;
 use photonmap_viewer::view::View;
 use photonmap_viewer::worker::{PassUpdate, sample_photons};
@@ -23,16 +23,19 @@ const SIZE: (u32, u32) = (96, 72);
 /// The photon mapper's settings: these tests show its views (global map,
 /// split, probe of both maps); the default method, ptc, traces no global
 /// map.
-fn pm_config(scene: &photonmap::Scene) -> RenderConfig {
-    let mut config = RenderConfig::for_scene(scene);
-    config.render = RenderSettings::preview(scene, Method::PhotonMapper);
-    config
+fn pm_config() -> RenderConfig {
+    RenderConfig {
+        method: Method::PhotonMapper,
+        ..RenderConfig::default()
+    }
 }
 
 /// One real photon-mapper pass of the default scene at `SIZE`, with fixed
 /// timings: the same bytes on every run.
 fn injected_pass(scene: &LoadedScene, generation: u64) -> PassUpdate {
-    let settings = pm_config(&scene.scene).render_settings(View::Beauty, SIZE);
+    let settings = pm_config()
+        .render_settings(&scene.scene, View::Beauty, false, SIZE, None)
+        .expect("valid settings");
     let mut render = ProgressiveRender::new(&scene.scene, settings).expect("valid settings");
     let mut pass = render.next_pass(&|| false).expect("not stopped");
     pass.time = Duration::from_millis(500);
@@ -63,7 +66,7 @@ fn harness(render: bool) -> Harness<'static, ViewerApp> {
                 },
             );
             app.state.deterministic = true;
-            app.state.config = pm_config(&app.state.scene.scene);
+            app.state.config = pm_config();
             app
         })
 }

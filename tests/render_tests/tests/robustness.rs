@@ -4,29 +4,29 @@
 //! `#[ignore]`d (see docs/robustness.md).
 
 use photonmap::glam::{Vec2, Vec3, vec3};
-use photonmap::integrator::PhotonMapperSettings;
+use photonmap::integrator::{Overrides, PhotonMapperSettings, Preset};
 use photonmap::material::Material;
 use photonmap::metrics::compare;
 use photonmap::scene::{Camera, PunctualLight, SceneDescription, TriangleDesc, load_gltf};
-use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Rgb, Scene, render};
+use photonmap::{Image, Method, RenderControl, RenderSettings, Rgb, Scene, render};
 use std::path::PathBuf;
 
 fn scene_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes").join(name)
 }
 
+/// `method`'s final settings at `size`, `budget` samples, with at most 40 000
+/// photon paths a map per pass, resolved as the CLI resolves its flags.
 fn settings(scene: &Scene, method: Method, size: (u32, u32), budget: u64, seed: u64) -> RenderSettings {
-    let mut pm = PhotonMapperSettings::for_scene(scene);
-    pm.photons.global_photons = pm.photons.global_photons.min(40_000);
-    pm.photons.caustic_photons = pm.photons.caustic_photons.min(40_000);
-    RenderSettings {
-        width: size.0,
-        height: size.1,
-        seed,
-        budget: Budget::Samples(budget),
-        photon_mapper: pm,
-        ..RenderSettings::for_scene(scene, method)
-    }
+    let photons = PhotonMapperSettings::for_scene(scene).photons;
+    let o = Overrides {
+        seed: Some(seed),
+        spp: Some(budget),
+        global_photons: Some(photons.global_photons.min(40_000)),
+        caustic_photons: Some(photons.caustic_photons.min(40_000)),
+        ..Overrides::size(size.0, size.1)
+    };
+    RenderSettings::resolve_within(scene, method, Preset::Final, &o, None).expect("valid settings")
 }
 
 fn render_image(scene: &Scene, s: &RenderSettings) -> Image {
@@ -357,9 +357,11 @@ fn degenerate_geometry_is_dropped_counted_and_renders_clean() {
     }
 }
 
-fn render_both(desc: SceneDescription) -> [Image; 2] {
+/// The scene rendered by every method: pt, pm and ptc (the default).
+fn render_all(desc: SceneDescription) -> [Image; 3] {
     let scene = Scene::build(desc);
-    [Method::PathTracer, Method::PhotonMapper].map(|m| render_image(&scene, &settings(&scene, m, (16, 12), 2, 1)))
+    [Method::PathTracer, Method::PhotonMapper, Method::Hybrid]
+        .map(|m| render_image(&scene, &settings(&scene, m, (16, 12), 2, 1)))
 }
 
 /// Scenes with nothing to render, or nothing to see, give black images
@@ -368,11 +370,11 @@ fn render_both(desc: SceneDescription) -> [Image; 2] {
 fn degenerate_scenes_render_without_panic() {
     let cam = Some(Camera::look_at(vec3(0.0, 1.0, 3.0), Vec3::ZERO, Vec3::Y, 0.8));
     // Empty scene.
-    for img in render_both(SceneDescription::default()) {
+    for img in render_all(SceneDescription::default()) {
         assert_eq!(img.mean().element_sum(), 0.0);
     }
     // Geometry, no lights.
-    for img in render_both(SceneDescription {
+    for img in render_all(SceneDescription {
         triangles: quad(0.0, 1.0, 0, true),
         materials: vec![diffuse(0.5, 0.0)],
         camera: cam,
@@ -382,7 +384,7 @@ fn degenerate_scenes_render_without_panic() {
     }
     // Black lights of every kind.
     let black = Rgb::ZERO;
-    let _ = render_both(SceneDescription {
+    let _ = render_all(SceneDescription {
         triangles: quad(0.0, 1.0, 0, true),
         materials: vec![diffuse(0.5, 0.0)],
         lights: vec![
@@ -406,7 +408,7 @@ fn degenerate_scenes_render_without_panic() {
         ..SceneDescription::default()
     });
     // One triangle that is its own light.
-    let one = render_both(SceneDescription {
+    let one = render_all(SceneDescription {
         triangles: vec![quad(0.0, 1.0, 0, true)[0]],
         materials: vec![diffuse(0.5, 2.0)],
         camera: cam,
@@ -420,7 +422,7 @@ fn degenerate_scenes_render_without_panic() {
         t.positions = t.positions.map(|p| p + Vec3::Y * 0.6);
     }
     tris.extend(quad(0.0, 2.0, 0, true));
-    let _ = render_both(SceneDescription {
+    let _ = render_all(SceneDescription {
         triangles: tris,
         materials: vec![diffuse(0.5, 0.0), glass()],
         lights: vec![PunctualLight::Point {
@@ -431,7 +433,7 @@ fn degenerate_scenes_render_without_panic() {
         ..SceneDescription::default()
     });
     // The camera inside a closed mesh (an unlit sphere around it).
-    let _ = render_both(SceneDescription {
+    let _ = render_all(SceneDescription {
         triangles: inward_sphere(1.0, 1, 0, 0),
         materials: vec![diffuse(0.5, 0.0)],
         lights: vec![PunctualLight::Point {
@@ -513,7 +515,7 @@ fn random_scenes_render_finite() {
             camera: Some(camera),
             ..SceneDescription::default()
         };
-        let _ = render_both(desc);
+        let _ = render_all(desc);
     }
 }
 
@@ -622,7 +624,7 @@ mod generated {
         #[test]
         fn random_scenes_render_finite(desc in scene()) {
             let scene = Scene::build(desc);
-            for m in [Method::PathTracer, Method::PhotonMapper] {
+            for m in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
                 let img = render(&scene, &settings(&scene, m, (12, 9), 1, 1), &RenderControl::default())
                     .expect("valid settings")
                     .film

@@ -7,6 +7,7 @@
 //! (docs/assets.md, "pt against pm"). Heavy (minutes on 2 cores, ~1 GB): ignored in CI,
 //! `cargo test --release -p render_tests --test scale -- --ignored`.
 
+use photonmap::integrator::{Overrides, Preset};
 use photonmap::metrics::compare;
 use photonmap::scene::{EnvironmentChoice, light_scene, load_gltf};
 use photonmap::{Budget, Image, Method, RenderControl, RenderSettings, Scene, render};
@@ -16,7 +17,8 @@ fn render_at(scene: &Scene, method: Method, spp: u64, seed: u64) -> Image {
     let s = RenderSettings {
         seed,
         budget: Budget::Samples(spp),
-        ..RenderSettings::for_scene(scene, method).with_size(scene, (1920, 1080))
+        ..RenderSettings::resolve_within(scene, method, Preset::Final, &Overrides::size(1920, 1080), None)
+            .expect("valid")
     };
     let img = render(scene, &s, &RenderControl::default())
         .expect("valid settings")
@@ -64,14 +66,14 @@ fn a_million_triangles_with_every_feature_render_at_1080p_with_pt_and_pm() {
          pt-pt {pt_pt:.3e}, pm-pm {pm_pm:.3e}: pm-pt over noise alone {:.2}",
         pm_pt / noise
     );
-    // Means 0.16 % apart in session 11 (0.68 % in session 8, 2.1 % in 7).
+    // Means 0.16 % apart (0.68 % and 2.1 % with earlier estimators).
     assert!(worst < 0.01, "image means {m_pm:?} (pm) and {m_pt:?} (pt)");
-    // Within noise: 1.00× since session 11 (photon estimates weigh by the
+    // Within noise: 1.00× since photon estimates weigh by the
     // shading normal's cosine). The seeds are fixed and the images do not
     // depend on the thread count, so the ratio is deterministic; the
     // bound is what noise of the ratio itself allows (576 tiles), and it
     // fails the earlier estimators: 1.41× (short gather rays alone),
-    // 1.73× (session 8), ≈ 40× (session 7).
+    // 1.73× (discs that cross edges), ≈ 40× (the first estimator).
     assert!(
         pm_pt < 1.25 * noise,
         "tiles: pm against pt {pm_pt:.3e}, noise alone {noise:.3e}"

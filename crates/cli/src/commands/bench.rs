@@ -327,6 +327,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
         bail!("--repeat must be at least 1");
     }
     let jobs = jobs(&args)?;
+    for job in &jobs {
+        for (path, what) in [(&job.csv, "--csv"), (&job.plot, "--plot")] {
+            if let Some(p) = path {
+                super::writable_file(p, what)?;
+            }
+        }
+    }
     let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("bench-{i}"));
     if let Some(t) = args.threads {
         builder = builder.num_threads(t.max(1));

@@ -82,6 +82,15 @@ fn photon_mapping_summary(o: &mut String, scene: &Scene) -> Result<()> {
 pub fn run(args: InfoArgs) -> Result<()> {
     let mut o = String::new();
     let scene = super::load_scene(args.scene.as_deref(), &args.env)?;
+    geometry_summary(&mut o, &scene);
+    light_summary(&mut o, &scene);
+    view_summary(&mut o, &scene);
+    photon_mapping_summary(&mut o, &scene)?;
+    super::emit(&o)
+}
+
+/// Triangles, instancing, the BVH's size, materials.
+fn geometry_summary(o: &mut String, scene: &Scene) {
     let s = &scene.stats;
     outln!(o, "scene: {}", scene.name);
     outln!(o, "triangles: {}", s.triangles);
@@ -108,6 +117,11 @@ pub fn run(args: InfoArgs) -> Result<()> {
     for m in scene.materials() {
         outln!(o, "  {}: {}", m.name, material_kind(m));
     }
+}
+
+/// Lights, the environment, their power.
+fn light_summary(o: &mut String, scene: &Scene) {
+    let s = &scene.stats;
     outln!(
         o,
         "lights: {} ({} emissive triangles, {} point, {} spot, {} directional)",
@@ -138,6 +152,11 @@ pub fn run(args: InfoArgs) -> Result<()> {
         o,
         "total light power (luminance): {total:.4} (area lights {emissive_power:.4})"
     );
+}
+
+/// Bounds, cameras, image size, what the photon maps will find.
+fn view_summary(o: &mut String, scene: &Scene) {
+    let s = &scene.stats;
     let b = scene.bounds;
     if b.is_empty() {
         outln!(o, "bounds: empty");
@@ -174,6 +193,4 @@ pub fn run(args: InfoArgs) -> Result<()> {
             "yes"
         }
     );
-    photon_mapping_summary(&mut o, &scene)?;
-    super::emit(&o)
 }

@@ -142,6 +142,7 @@ pub fn run(args: MergeArgs) -> Result<()> {
             args.output.display()
         );
     }
+    super::writable_file(&args.output, "merge output")?;
     let mut pieces = args
         .inputs
         .iter()

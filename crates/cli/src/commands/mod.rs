@@ -11,14 +11,19 @@ pub mod plot;
 pub mod render;
 pub mod slurm;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use photonmap::Scene;
 use photonmap::scene::EnvironmentChoice;
 use std::path::{Path, PathBuf};
 
-/// The environment light flags of `render`, `bench` and `info`.
+/// How `render`, `bench` and `info` read the scene and light it from afar.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct EnvArgs {
+    /// Refuse a file with a missing or unreadable texture [default: render
+    /// it with a placeholder in the texture's place, and a warning naming
+    /// the image and the material].
+    #[arg(long)]
+    pub strict: bool,
     /// Environment light: an equirectangular map (.hdr or .exr, linear
     /// radiance; Mitsuba 3's `envmap` mapping, row 0 straight up, its
     /// left edge at −Z), or `none` [default: a uniform white environment
@@ -48,6 +53,40 @@ impl EnvArgs {
     }
 }
 
+/// Refuses an output file that could not be written, before any work is
+/// spent on it: its folder must exist and take a new file, and it must
+/// not be a folder itself. `what` names the output in the message.
+pub fn writable_file(path: &Path, what: &str) -> Result<()> {
+    if path.is_dir() {
+        bail!("{what} {}: is a folder, not a file", path.display());
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if dir.exists() && !dir.is_dir() {
+        bail!("{what} {}: {} is not a folder", path.display(), dir.display());
+    }
+    if !dir.is_dir() {
+        bail!("{what} {}: the folder {} does not exist", path.display(), dir.display());
+    }
+    takes_new_files(dir).with_context(|| format!("{what} {}: its folder is not writable", path.display()))
+}
+
+/// Creates `dir` if needed and checks that it takes new files.
+pub fn writable_folder(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("output folder {} cannot be created", dir.display()))?;
+    takes_new_files(dir).with_context(|| format!("output folder {} is not writable", dir.display()))
+}
+
+/// Writes and removes a probe file in `dir`.
+fn takes_new_files(dir: &Path) -> std::io::Result<()> {
+    let probe = dir.join(format!(".photonmap-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"")?;
+    std::fs::remove_file(&probe).ok();
+    Ok(())
+}
+
 /// Loads `path`, or the embedded default scene when `None`, lit as `env`
 /// says; prints the loader's warnings to stderr.
 pub fn load_scene(path: Option<&Path>, env: &EnvArgs) -> Result<Scene> {
@@ -56,6 +95,10 @@ pub fn load_scene(path: Option<&Path>, env: &EnvArgs) -> Result<Scene> {
         Some(p) => photonmap::scene::load_gltf(p).with_context(|| format!("loading scene {}", p.display()))?,
         None => photonmap::scene::default_scene::description(),
     };
+    if env.strict && !desc.missing_textures.is_empty() {
+        let label = path.map_or("default scene".into(), |p| p.display().to_string());
+        bail!("{label} (--strict): {}", desc.missing_textures.join("; "));
+    }
     photonmap::scene::light_scene(&mut desc, &env.choice())?;
     let loaded = start.elapsed();
     let scene = Scene::build(desc);

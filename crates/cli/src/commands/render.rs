@@ -4,10 +4,10 @@ use super::part::{self, PartRecord};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use photonmap::integrator::{PathTracerSettings, Preset, ProgressiveRender, time_budget};
+use photonmap::integrator::{Overrides, Preset, ProgressiveRender};
 use photonmap::scene::Camera;
 use photonmap::{Budget, Method, RenderControl, RenderOutput, RenderSettings, Scene};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -72,40 +72,15 @@ pub struct RenderArgs {
     /// Defaults for photons per pass and gather rays (flags below override them).
     #[arg(long, value_enum, default_value_t = PresetArg::Final)]
     pub preset: PresetArg,
-    /// Samples per pixel [default: 64 when --time is not given].
-    #[arg(long, conflicts_with = "time")]
-    pub spp: Option<u64>,
-    /// Render for this many seconds of wall time instead of a fixed spp.
-    #[arg(long)]
-    pub time: Option<f64>,
-    /// Image width in pixels [default: the scene's, else 640].
-    #[arg(long)]
-    pub width: Option<u32>,
-    /// Image height in pixels [default: the scene's, else 480].
-    #[arg(long)]
-    pub height: Option<u32>,
-    /// Random seed: the same seed gives the same image on any thread count.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// The render settings the flags override.
+    #[command(flatten)]
+    pub settings: Overrides,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Exposure in stops applied to PNG output (EXR stays linear).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
-    /// Most scattering events per path (pt) or per photon path (pm)
-    /// [default: 63 for pt, 64 for pm photons].
-    #[arg(long)]
-    pub max_bounces: Option<u32>,
-    /// Russian roulette starts after this many scattering events.
-    #[arg(long, default_value_t = PathTracerSettings::default().rr_start)]
-    pub rr_start: u32,
-    /// pm: photons the automatic global radius aims to gather [default: 60].
-    #[arg(long)]
-    pub k_global: Option<usize>,
-    /// pm: photons the automatic caustic radius aims to gather [default: 40].
-    #[arg(long)]
-    pub k_caustic: Option<usize>,
     /// Render through the file's camera of this name [default: its first] (`info` lists them).
     #[arg(long, value_name = "NAME", conflicts_with = "look_from")]
     pub camera: Option<String>,
@@ -118,27 +93,6 @@ pub struct RenderArgs {
     /// Vertical field of view in degrees [default: the scene camera's].
     #[arg(long)]
     pub fov: Option<f32>,
-    /// pm: number of progressive passes (instead of --spp/--time).
-    #[arg(long, conflicts_with_all = ["spp", "time"])]
-    pub passes: Option<u64>,
-    /// pm: global-map photon paths per pass [default: from the scene, see `info`].
-    #[arg(long)]
-    pub global_photons: Option<u64>,
-    /// pm: caustic-map photon paths per pass [default: from the scene; 0 without specular surfaces].
-    #[arg(long)]
-    pub caustic_photons: Option<u64>,
-    /// pm: final-gather rays per camera sample.
-    #[arg(long)]
-    pub gather_rays: Option<u32>,
-    /// pm: first-pass gather lookup radius in scene units [default: auto from photon density].
-    #[arg(long)]
-    pub global_radius: Option<f32>,
-    /// pm: first-pass caustic lookup radius in scene units [default: auto].
-    #[arg(long)]
-    pub caustic_radius: Option<f32>,
-    /// pm: radius shrink rate α of progressive photon mapping, in (0, 1).
-    #[arg(long)]
-    pub alpha: Option<f32>,
     /// Render only passes START..END (END exclusive) with their seeds and
     /// radii (the path tracer's passes are its samples), and write a record
     /// of what was rendered beside the output (OUT.exr.json) for `photonmap merge`.
@@ -150,14 +104,6 @@ pub struct RenderArgs {
     /// same flags that wrote it, decided before the scene is loaded.
     #[arg(long, requires = "pass_range")]
     pub skip_existing: bool,
-    /// pm: glossy surfaces with roughness below this are followed like
-    /// mirrors (no photons stored, no density estimate); rougher ones count as diffuse.
-    #[arg(long)]
-    pub glossy_threshold: Option<f32>,
-    /// pm: precompute irradiance at every N-th global photon for final
-    /// gathering (Christensen); 0 = full radiance estimate per gather ray.
-    #[arg(long)]
-    pub irradiance_stride: Option<u32>,
     /// pm: also write the components (emitted, direct, caustic, indirect, specular_chain) as EXR into DIR.
     #[arg(long, value_name = "DIR")]
     pub aov: Option<PathBuf>,
@@ -194,18 +140,6 @@ struct RenderArgsParser {
     args: RenderArgs,
 }
 
-fn check_output_path(p: &Path) -> Result<()> {
-    match p
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("exr" | "png") => Ok(()),
-        _ => bail!("output {}: unsupported image format (use .exr or .png)", p.display()),
-    }
-}
-
 fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
     let v: Vec<f32> = s
         .split(',')
@@ -230,9 +164,14 @@ fn parse_range(s: &str) -> Result<(u64, u64), String> {
     Ok((a, b))
 }
 
-/// Flags that only make sense together.
-fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
-    check_output_path(&a.output)?;
+/// The refusals that need no scene: flags that only make sense together,
+/// and outputs that could not be written (before any work is spent).
+pub fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
+    photonmap::image_io::check_output_format(&a.output).context("output")?;
+    super::writable_file(&a.output, "output")?;
+    if let Some(dir) = &a.aov {
+        super::writable_folder(dir).context("--aov")?;
+    }
     if a.method == MethodArg::Pt && a.aov.is_some() {
         bail!("--aov needs --method pm or ptc");
     }
@@ -245,15 +184,6 @@ fn check_flag_combinations(a: &RenderArgs) -> Result<()> {
         bail!("--fov must be between 0 and 180 degrees");
     }
     Ok(())
-}
-
-fn budget(a: &RenderArgs) -> Result<Budget> {
-    let range_passes = a.pass_range.map(|(s, e)| e - s);
-    Ok(match (range_passes.or(a.passes).or(a.spp), a.time) {
-        (_, Some(t)) => time_budget(t).map_err(|e| anyhow::anyhow!("--time: {e}"))?,
-        (Some(n), _) => Budget::Samples(n),
-        (None, None) => Budget::Samples(64),
-    })
 }
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
@@ -296,36 +226,23 @@ pub fn named_camera(scene: &Scene, name: &str) -> Result<Camera> {
     }
 }
 
-/// The render settings the flags describe: the preset, then each flag given.
+/// What the flags override, a pass range's first pass and pass count among it.
+fn overrides(a: &RenderArgs) -> Result<Overrides> {
+    let mut o = a.settings.clone();
+    if let Some((start, end)) = a.pass_range {
+        o.first_pass = Some(u32::try_from(start).context("--pass-range start is too large")?);
+        o.passes = Some(end - start);
+    }
+    Ok(o)
+}
+
+/// The render settings the flags describe, resolved once.
 fn render_settings(scene: &Scene, a: &RenderArgs) -> Result<RenderSettings> {
     let preset = match a.preset {
         PresetArg::Preview => Preset::Preview,
         PresetArg::Final => Preset::Final,
     };
-    let s = RenderSettings::preset(scene, a.method.into(), preset);
-    let size = (a.width.unwrap_or(s.width), a.height.unwrap_or(s.height));
-    let mut s = s.with_size(scene, size);
-    s.seed = a.seed;
-    s.budget = budget(a)?;
-    s.path_tracer.max_bounces = a.max_bounces.unwrap_or(s.path_tracer.max_bounces);
-    s.path_tracer.rr_start = a.rr_start;
-    let pm = &mut s.photon_mapper;
-    let or = |flag: Option<u64>, default: u64| flag.unwrap_or(default);
-    pm.photons.global_photons = or(a.global_photons, pm.photons.global_photons);
-    pm.photons.caustic_photons = or(a.caustic_photons, pm.photons.caustic_photons);
-    pm.photons.max_bounces = a.max_bounces.unwrap_or(pm.photons.max_bounces);
-    pm.gather_rays = a.gather_rays.unwrap_or(pm.gather_rays);
-    pm.global_radius = a.global_radius.or(pm.global_radius);
-    pm.caustic_radius = a.caustic_radius.or(pm.caustic_radius);
-    pm.alpha = a.alpha.unwrap_or(pm.alpha);
-    pm.glossy_threshold = a.glossy_threshold.unwrap_or(pm.glossy_threshold);
-    pm.irradiance_stride = a.irradiance_stride.unwrap_or(pm.irradiance_stride);
-    pm.k_global = a.k_global.unwrap_or(pm.k_global);
-    pm.k_caustic = a.k_caustic.unwrap_or(pm.k_caustic);
-    if let Some((start, _)) = a.pass_range {
-        s.first_pass = u32::try_from(start).context("--pass-range start is too large")?;
-    }
-    Ok(s)
+    RenderSettings::resolve(scene, a.method.into(), preset, &overrides(a)?).context("invalid render settings")
 }
 
 fn progress_bar(budget: Budget, pixels: u64) -> ProgressBar {
@@ -497,22 +414,19 @@ fn skip_without_loading(a: &RenderArgs, scene_hash: &str) -> bool {
 }
 
 /// The scene the flags name, seen through the camera they choose, and the
-/// render settings they describe, all checked: what `render` renders and
-/// what `slurm` checks before it submits anything.
+/// render settings they describe, resolved: what `render` renders and
+/// what `slurm` checks before it submits anything (after
+/// [`check_flag_combinations`]).
 pub fn prepare(args: &RenderArgs) -> Result<(Scene, RenderSettings)> {
-    check_flag_combinations(args)?;
     let mut scene = super::load_scene(args.scene.as_deref(), &args.env)?;
     // The automatic radii come from what this camera sees.
     scene.camera = camera(&scene, args)?;
     let settings = render_settings(&scene, args)?;
-    let checked = ProgressiveRender::new(&scene, settings)
-        .context("invalid render settings")?
-        .settings()
-        .clone();
-    Ok((scene, checked))
+    Ok((scene, settings))
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
+    check_flag_combinations(&args)?;
     // A pass range's record names the scene's content: hashed once, first.
     let scene_hash = match args.pass_range {
         Some(_) => Some(part::scene_hash(args.scene.as_deref(), &args.env)?),
@@ -548,4 +462,97 @@ pub fn run(args: RenderArgs) -> Result<()> {
     write_outputs(&args, &output, piece.as_ref())?;
     print_summary(&args, &output);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeSet;
+
+    /// Every override set to a value unlike its default, with the budget
+    /// given as `budget` (the three budget flags exclude each other). The
+    /// literal names every field: a new override does not compile until
+    /// it is here.
+    fn every_override(budget: (Option<u64>, Option<f64>, Option<u64>)) -> Overrides {
+        let (spp, time, passes) = budget;
+        Overrides {
+            width: Some(123),
+            height: Some(45),
+            seed: Some(9),
+            spp,
+            time,
+            passes,
+            max_bounces: Some(11),
+            rr_start: Some(3),
+            k_global: Some(17),
+            k_caustic: Some(5),
+            global_photons: Some(4321),
+            caustic_photons: Some(8765),
+            gather_rays: Some(3),
+            global_radius: Some(0.037),
+            caustic_radius: Some(0.0123),
+            alpha: Some(0.55),
+            glossy_threshold: Some(0.27),
+            irradiance_stride: Some(2),
+            first_pass: None,
+            unlimited: false,
+            visualize_global_map: false,
+            global_map_for_display: false,
+        }
+    }
+
+    const BUDGETS: [(Option<u64>, Option<f64>, Option<u64>); 3] =
+        [(Some(7), None, None), (None, Some(2.5), None), (None, None, Some(6))];
+
+    fn parse(flags: &[String]) -> RenderArgs {
+        let words = ["render"].into_iter().map(String::from).chain(flags.iter().cloned());
+        RenderArgsParser::try_parse_from(words.chain(["-o".into(), "x.exr".into()]))
+            .unwrap_or_else(|e| panic!("{flags:?}: {e}"))
+            .args
+    }
+
+    #[test]
+    fn overrides_round_trip_through_their_flags() {
+        for budget in BUDGETS {
+            let o = every_override(budget);
+            assert_eq!(parse(&o.to_flags()).settings, o);
+        }
+        assert_eq!(parse(&Overrides::default().to_flags()).settings, Overrides::default());
+    }
+
+    #[test]
+    fn every_override_flag_is_printed() {
+        let command = <Overrides as Args>::augment_args(clap::Command::new("render"));
+        let flags: BTreeSet<String> = command
+            .get_arguments()
+            .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+            .collect();
+        let printed: BTreeSet<String> = BUDGETS
+            .into_iter()
+            .flat_map(|b| every_override(b).to_flags())
+            .filter(|w| w.starts_with("--"))
+            .collect();
+        assert_eq!(printed, flags);
+    }
+
+    #[test]
+    fn resolved_settings_do_not_depend_on_the_order_of_the_flags() {
+        let scene = Scene::build(photonmap::scene::default_scene::description());
+        for budget in BUDGETS {
+            let flags = every_override(budget).to_flags();
+            let pairs: Vec<&[String]> = flags.chunks(2).collect();
+            let resolved = |order: &[&[String]]| {
+                let words: Vec<String> = order.iter().flat_map(|p| p.iter().cloned()).collect();
+                render_settings(&scene, &parse(&words)).expect("valid")
+            };
+            let forward = resolved(&pairs);
+            let reversed: Vec<&[String]> = pairs.iter().rev().copied().collect();
+            assert_eq!(resolved(&reversed), forward);
+            for k in 1..pairs.len() {
+                let mut rotated = pairs.clone();
+                rotated.rotate_left(k);
+                assert_eq!(resolved(&rotated), forward, "rotated by {k}");
+            }
+        }
+    }
 }

@@ -7,6 +7,7 @@
 
 use super::job_scripts::{self, Plan, View};
 use super::render::{self, RenderArgs};
+use super::writable_folder;
 use anyhow::{Context, Result, bail};
 use clap::parser::ValueSource;
 use clap::{ArgMatches, Args};
@@ -89,8 +90,8 @@ fn common_render_flags(matches: &ArgMatches) -> Result<Vec<String>> {
 fn check_split(a: &SlurmArgs) -> Result<u64> {
     let r = &a.render;
     for (set, flag) in [
-        (r.spp.is_some(), "--spp"),
-        (r.time.is_some(), "--time"),
+        (r.settings.spp.is_some(), "--spp"),
+        (r.settings.time.is_some(), "--time"),
         (r.pass_range.is_some(), "--pass-range"),
         (r.skip_existing, "--skip-existing"),
     ] {
@@ -101,6 +102,7 @@ fn check_split(a: &SlurmArgs) -> Result<u64> {
         }
     }
     let passes = r
+        .settings
         .passes
         .context("--passes N is needed: the render's pass count, split among the tasks")?;
     if passes == 0 {
@@ -152,15 +154,6 @@ fn file_safe(name: &str) -> String {
             }
         })
         .collect()
-}
-
-/// Creates `dir` and proves it writable now, not when the first task ends.
-fn writable_folder(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("output folder {} cannot be created", dir.display()))?;
-    let probe = dir.join(".photonmap-write-test");
-    std::fs::write(&probe, b"").with_context(|| format!("output folder {} is not writable", dir.display()))?;
-    std::fs::remove_file(&probe).ok();
-    Ok(())
 }
 
 /// The plan of the whole render, from checked arguments.
@@ -276,7 +269,12 @@ pub fn run(a: SlurmArgs, matches: &ArgMatches) -> Result<()> {
     let flags = common_render_flags(matches)?;
     // Task 0's render, checked as `render` would check it.
     let mut first = a.render.clone();
-    (first.passes, first.pass_range) = (None, Some((0, passes / a.tasks)));
+    (first.settings.passes, first.pass_range) = (None, Some((0, passes / a.tasks)));
+    // The tasks write into the output's folder: made now, as the log folder is.
+    if let Some(dir) = a.render.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        writable_folder(dir)?;
+    }
+    render::check_flag_combinations(&first)?;
     let (scene, _) = render::prepare(&first)?;
     let (plan, parts) = plan(&a, passes, &scene, flags)?;
     writable_folder(&plan.log_dir)?;

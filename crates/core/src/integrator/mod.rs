@@ -12,6 +12,7 @@ mod components;
 mod direct;
 mod hybrid;
 mod image_pass;
+mod overrides;
 mod pass_maps;
 mod path_tracer;
 mod photon_mapper;
@@ -22,9 +23,10 @@ mod settings;
 mod specular_chain;
 
 pub use components::{Accumulation, Component, ComponentFilms, Components};
+pub use overrides::Overrides;
 pub use pass_maps::{PassMaps, TracedMaps, build_pass, initial_radii, pass_seed, trace_pass_maps};
 pub use path_tracer::{PathTracerSettings, radiance as path_radiance};
-pub use photon_mapper::{PhotonMapperSettings, render_pm_pass};
+pub use photon_mapper::render_pm_pass;
 pub use probe::{MapProbe, Probe, ProbedPhoton, knn_radius_image, probe_pixel};
 pub use progressive::radius2_scale;
 pub use progressive_render::{
@@ -32,7 +34,8 @@ pub use progressive_render::{
     RenderOutput, RowSink, render,
 };
 pub use settings::{
-    ALPHA_RANGE, Budget, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, Method, Preset, RenderSettings, SettingsError, time_budget,
+    ALPHA_RANGE, Budget, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, Method, PhotonMapperSettings, Preset, RenderSettings,
+    SettingsError, time_budget,
 };
 
 use std::sync::atomic::{AtomicU64, Ordering};

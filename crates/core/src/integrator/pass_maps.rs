@@ -4,8 +4,8 @@
 //! and Christensen's irradiance precomputed at a subset of the global
 //! photons.
 
-use super::photon_mapper::PhotonMapperSettings;
 use super::progressive::radius2_scale;
+use super::settings::PhotonMapperSettings;
 use super::specular_chain::{self, ChainLimits};
 use crate::Rgb;
 use crate::estimate::{MIN_NORMAL_COS, surface_disc_estimate};
@@ -155,7 +155,7 @@ enum RadiusSummary {
     /// gathers about k photons where the map's light is — for a caustic
     /// that covers a small part of the image, not the sparse fringe around
     /// it that most of the visible surfaces see. Measured with pm at 64
-    /// passes against the references (session 8): the first caustic radius
+    /// passes against the references: the first caustic radius
     /// fell 2–8× (cornell-glass 0.087 → 0.049, sds 0.116 → 0.033,
     /// point-caustic 0.071 → 0.009) and relMSE with it (1.70e-3 → 1.03e-3,
     /// 2.66e-3 → 0.84e-3, 1.09e-3 → 1.01e-3); on the scale scene the plain

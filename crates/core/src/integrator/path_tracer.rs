@@ -410,7 +410,7 @@ fn lambertian_step(a: &ShadedHit, lane: &Lane, u: Vec2) -> LambertianStep {
 /// cornell-diffuse, whose paths are short, a batch averaged 3.2 live lanes
 /// (pt there: 577.1 M instructions with the loop always, 564.2 M with
 /// this threshold; sds unchanged; 2 instead of 4 was no faster on sds in
-/// the PGO build, session 18).
+/// the PGO build).
 const MIN_LANES: usize = 4;
 
 /// The rest of a Lambertian lane's continuation (as [`continue_path`]

@@ -24,104 +24,17 @@ use super::components::Components;
 use super::direct::{bsdf_hit_weight, environment_radiance, sample_light};
 use super::image_pass::{RowsDone, each_lane, render_image};
 use super::pass_maps::PassMaps;
+use super::settings::PhotonMapperSettings;
 use super::specular_chain::{self, ChainEnd};
 use crate::Rgb;
 use crate::estimate::{fixed_radius_estimate, surface_disc_estimate};
 use crate::geometry::Ray;
 use crate::material::Bsdf;
-use crate::photon::PhotonSettings;
 use crate::rng::Rng;
 use crate::scene::{Camera, Scene, ShadedHit};
 use crate::spatial::Neighbor;
 use std::cell::Cell;
 use std::f32::consts::PI;
-
-/// Settings of the photon mapper. Radii in world units; `None` = automatic.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PhotonMapperSettings {
-    /// Photons per pass (each pass traces a new batch).
-    pub photons: PhotonSettings,
-    /// First-pass caustic lookup radius; `None` picks it from the photon
-    /// density at the visible surfaces, weighted by that density (where
-    /// the caustic is, not its sparse fringe: `pass_maps::RadiusSummary`).
-    pub caustic_radius: Option<f32>,
-    /// First-pass global-map lookup radius (gather hits); `None` = auto.
-    pub global_radius: Option<f32>,
-    /// Photons the automatic radii aim to gather in the first pass.
-    pub k_caustic: usize,
-    /// Measure the automatic caustic radius around the caustic photons
-    /// themselves (the median distance from a photon to its k-th
-    /// neighbour) instead of around the surfaces the camera sees. For ptc:
-    /// where the caustic is seen only in a mirror, the visible surfaces'
-    /// median is the sparse fringe of the caustic and the radius came out
-    /// 3–6× too large (sds); where a small radius finds few photons, MIS
-    /// hands the paths to the path tracer.
-    pub caustic_radius_at_photons: bool,
-    pub k_global: usize,
-    /// Knaus–Zwicker α in `r²_{i+1} = r²_i (i+α)/(i+1)`.
-    pub alpha: f32,
-    /// Final-gather rays per camera sample.
-    pub gather_rays: u32,
-    /// Glossy lobes with roughness below this are followed like specular
-    /// ones (sampled, no density estimate); rougher ones are treated as
-    /// diffuse for photon storage and gathering.
-    pub glossy_threshold: f32,
-    /// Camera samples per pixel per pass.
-    pub spp_per_pass: u32,
-    /// Most specular bounces followed on camera and gather paths.
-    pub max_specular_depth: u32,
-    /// Read indirect light from irradiance precomputed at every
-    /// `irradiance_stride`-th global photon (Christensen); 0 = full
-    /// radiance estimate at every gather hit.
-    pub irradiance_stride: u32,
-    /// Show the global photon map itself: the raw radiance estimate at the
-    /// first non-specular hit replaces direct light, caustics and final
-    /// gathering (a diagnostic view; it is blotchy and biased by design).
-    pub visualize_global_map: bool,
-    /// ptc only: trace the global map as pm would, for a viewer's photon
-    /// views (points, radius heat map, probe). ptc's image never reads it,
-    /// so it costs time and nothing else; off, ptc traces caustic photons
-    /// alone.
-    pub global_map_for_display: bool,
-}
-
-impl PhotonMapperSettings {
-    /// Sample indices of pass `pass` (each pass has its own, so passes of
-    /// any range add up to the render of their union).
-    pub(crate) fn pass_samples(&self, pass: u32) -> std::ops::Range<u64> {
-        let spp = self.spp_per_pass as u64;
-        pass as u64 * spp..(pass as u64 + 1) * spp
-    }
-
-    /// The defaults for `scene`; a scene that no light can reach a
-    /// specular surface of gets no caustic photons.
-    pub fn for_scene(scene: &Scene) -> Self {
-        let mut photons = PhotonSettings::for_scene(scene);
-        // Per pass: progressive passes add up; smaller batches give more
-        // passes (the radius shrinks faster) for the same time. Caustic
-        // batches of 100k measured best over the kit scenes at 30 s
-        // (sds 2.9e-3 vs 4.0e-3 with 250k, cornell-glass equal,
-        // point-caustic 1.23e-3 vs 1.37e-3; docs/benchmarks.md).
-        photons.global_photons /= 2;
-        photons.caustic_photons /= 5;
-        PhotonMapperSettings {
-            photons,
-            caustic_radius: None,
-            global_radius: None,
-            k_caustic: 40,
-            caustic_radius_at_photons: false,
-            k_global: 60,
-            alpha: 2.0 / 3.0,
-            gather_rays: 8,
-            glossy_threshold: 0.1,
-            spp_per_pass: 1,
-            max_specular_depth: 32,
-            irradiance_stride: 4,
-            visualize_global_map: false,
-            global_map_for_display: false,
-        }
-    }
-}
 
 /// Per-thread scratch of the density estimates.
 pub(super) struct Scratch {

@@ -7,7 +7,7 @@
 //! for the caustic map) so that what is shown is what is rendered.
 
 use super::pass_maps::{PassMaps, first_diffuse_hit};
-use super::photon_mapper::PhotonMapperSettings;
+use super::settings::PhotonMapperSettings;
 use crate::Rgb;
 use crate::estimate::{MIN_NORMAL_COS, fixed_radius_estimate, surface_disc_estimate, surface_radius2};
 use crate::photon::PhotonMap;

@@ -13,8 +13,8 @@ use super::hybrid;
 use super::image_pass::{RowsDone, render_image};
 use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
 use super::path_tracer::radiance_lanes as path_radiance;
-use super::photon_mapper::{PhotonMapperSettings, Scratch, render_pm_pass};
-use super::settings::{Budget, Method, RenderSettings, SettingsError};
+use super::photon_mapper::{Scratch, render_pm_pass};
+use super::settings::{Budget, Method, PhotonMapperSettings, RenderSettings, SettingsError};
 use crate::film::Film;
 use crate::scene::{Camera, Scene};
 use glam::DVec3;
@@ -188,22 +188,11 @@ pub struct ProgressiveRender<'s> {
 }
 
 impl<'s> ProgressiveRender<'s> {
-    /// A render of `scene` seen by its own camera, after checking `settings`.
-    pub fn new(scene: &'s Scene, mut settings: RenderSettings) -> Result<Self, SettingsError> {
-        settings.validate()?;
-        if !scene.caustics_possible() {
-            // No light reaches a specular surface: a caustic map stays empty.
-            settings.photon_mapper.photons.caustic_photons = 0;
-        }
-        if settings.method == Method::Hybrid {
-            // The path tracer does all but caustics, whose photons must be
-            // classified as its paths are: by ideal specular bounces only.
-            // A global map is traced only to be looked at.
-            if !settings.photon_mapper.global_map_for_display {
-                settings.photon_mapper.photons.global_photons = 0;
-            }
-            settings.photon_mapper.glossy_threshold = 0.0;
-        }
+    /// A render of `scene` seen by its own camera, after checking
+    /// `settings` ([`RenderSettings::validate_for`]; they are used as
+    /// given, never changed).
+    pub fn new(scene: &'s Scene, settings: RenderSettings) -> Result<Self, SettingsError> {
+        settings.validate_for(scene)?;
         Ok(ProgressiveRender {
             scene,
             settings,
@@ -254,7 +243,7 @@ impl<'s> ProgressiveRender<'s> {
         self.photons.as_ref()
     }
 
-    /// The validated settings (caustic photons 0 where no caustic can form).
+    /// The settings, as validated.
     pub fn settings(&self) -> &RenderSettings {
         &self.settings
     }
@@ -285,7 +274,7 @@ impl<'s> ProgressiveRender<'s> {
     fn next_spp(&self) -> u64 {
         let pt = &self.settings.path_tracer;
         match (self.settings.method, self.settings.budget) {
-            (Method::PhotonMapper | Method::Hybrid, _) => self.settings.photon_mapper.spp_per_pass as u64,
+            (Method::PhotonMapper | Method::Hybrid, _) => self.settings.spp_per_pass(),
             (Method::PathTracer, Budget::Samples(total)) => (total - self.samples).min(pt.max_spp_per_pass as u64),
             (Method::PathTracer, Budget::Unlimited) => pt.max_spp_per_pass as u64,
             (Method::PathTracer, Budget::Time(t)) => {
@@ -348,7 +337,7 @@ impl<'s> ProgressiveRender<'s> {
                 self.path_traced_pass(spp, size, stop, rows.as_ref().map(|r| r as _))?
             }
             Method::PhotonMapper | Method::Hybrid => {
-                let spp = self.settings.photon_mapper.spp_per_pass as u64;
+                let spp = self.settings.spp_per_pass();
                 let rows = sink.map(|sink| {
                     row_reporter(sink, self.passes, spp, |r: &[Components]| {
                         PassSums::Components(r.to_vec())
@@ -442,7 +431,7 @@ impl<'s> ProgressiveRender<'s> {
         };
         Some(Pass {
             index,
-            spp: s.spp_per_pass as u64,
+            spp: self.settings.spp_per_pass(),
             size,
             sums: PassSums::Components(sums),
             time: Duration::ZERO,
@@ -665,15 +654,22 @@ pub fn render(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrator::{Overrides, Preset};
     use crate::scene::default_scene;
 
+    /// A 24×18 render of 3 samples with light photon budgets.
+    fn small_overrides() -> Overrides {
+        Overrides {
+            spp: Some(3),
+            global_photons: Some(10_000),
+            caustic_photons: Some(10_000),
+            gather_rays: Some(2),
+            ..Overrides::size(24, 18)
+        }
+    }
+
     fn small(scene: &Scene, method: Method) -> RenderSettings {
-        let mut s = RenderSettings::for_scene(scene, method);
-        (s.width, s.height, s.budget) = (24, 18, Budget::Samples(3));
-        s.photon_mapper.photons.global_photons = 10_000;
-        s.photon_mapper.photons.caustic_photons = 10_000;
-        s.photon_mapper.gather_rays = 2;
-        s
+        RenderSettings::resolve_within(scene, method, Preset::Final, &small_overrides(), None).unwrap()
     }
 
     fn bits(f: &Film) -> Vec<[u32; 3]> {
@@ -827,8 +823,11 @@ mod tests {
     fn a_global_map_for_display_leaves_the_hybrid_image_as_it_is() {
         let scene = Scene::build(default_scene::description());
         let s = small(&scene, Method::Hybrid);
-        let mut shown = s.clone();
-        shown.photon_mapper.global_map_for_display = true;
+        let o = Overrides {
+            global_map_for_display: true,
+            ..small_overrides()
+        };
+        let shown = RenderSettings::resolve_within(&scene, Method::Hybrid, Preset::Final, &o, None).unwrap();
         let mut plain = ProgressiveRender::new(&scene, s).unwrap();
         let mut with_map = ProgressiveRender::new(&scene, shown).unwrap();
         let (a, b) = (

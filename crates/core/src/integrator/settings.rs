@@ -3,7 +3,7 @@
 //! the validation that gives all of them the same limits and messages.
 
 use super::path_tracer::PathTracerSettings;
-use super::photon_mapper::PhotonMapperSettings;
+use crate::photon::PhotonSettings;
 use crate::scene::Scene;
 use std::time::Duration;
 
@@ -82,6 +82,93 @@ pub struct RenderSettings {
     pub first_pass: u32,
 }
 
+/// Settings of the photon mapper. Radii in world units; `None` = automatic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonMapperSettings {
+    /// Photons per pass (each pass traces a new batch).
+    pub photons: PhotonSettings,
+    /// First-pass caustic lookup radius; `None` picks it from the photon
+    /// density at the visible surfaces, weighted by that density (where
+    /// the caustic is, not its sparse fringe: `pass_maps::RadiusSummary`).
+    pub caustic_radius: Option<f32>,
+    /// First-pass global-map lookup radius (gather hits); `None` = auto.
+    pub global_radius: Option<f32>,
+    /// Photons the automatic radii aim to gather in the first pass.
+    pub k_caustic: usize,
+    /// Measure the automatic caustic radius around the caustic photons
+    /// themselves (the median distance from a photon to its k-th
+    /// neighbour) instead of around the surfaces the camera sees. For ptc:
+    /// where the caustic is seen only in a mirror, the visible surfaces'
+    /// median is the sparse fringe of the caustic and the radius came out
+    /// 3–6× too large (sds); where a small radius finds few photons, MIS
+    /// hands the paths to the path tracer.
+    pub caustic_radius_at_photons: bool,
+    pub k_global: usize,
+    /// Knaus–Zwicker α in `r²_{i+1} = r²_i (i+α)/(i+1)`.
+    pub alpha: f32,
+    /// Final-gather rays per camera sample.
+    pub gather_rays: u32,
+    /// Glossy lobes with roughness below this are followed like specular
+    /// ones (sampled, no density estimate); rougher ones are treated as
+    /// diffuse for photon storage and gathering.
+    pub glossy_threshold: f32,
+    /// Camera samples per pixel per pass.
+    pub spp_per_pass: u32,
+    /// Most specular bounces followed on camera and gather paths.
+    pub max_specular_depth: u32,
+    /// Read indirect light from irradiance precomputed at every
+    /// `irradiance_stride`-th global photon (Christensen); 0 = full
+    /// radiance estimate at every gather hit.
+    pub irradiance_stride: u32,
+    /// Show the global photon map itself: the raw radiance estimate at the
+    /// first non-specular hit replaces direct light, caustics and final
+    /// gathering (a diagnostic view; it is blotchy and biased by design).
+    pub visualize_global_map: bool,
+    /// ptc only: trace the global map as pm would, for a viewer's photon
+    /// views (points, radius heat map, probe). ptc's image never reads it,
+    /// so it costs time and nothing else; off, ptc traces caustic photons
+    /// alone.
+    pub global_map_for_display: bool,
+}
+
+impl PhotonMapperSettings {
+    /// Sample indices of pass `pass` (each pass has its own, so passes of
+    /// any range add up to the render of their union).
+    pub(crate) fn pass_samples(&self, pass: u32) -> std::ops::Range<u64> {
+        let spp = self.spp_per_pass as u64;
+        pass as u64 * spp..(pass as u64 + 1) * spp
+    }
+
+    /// The defaults for `scene`; a scene that no light can reach a
+    /// specular surface of gets no caustic photons.
+    pub fn for_scene(scene: &Scene) -> Self {
+        let mut photons = PhotonSettings::for_scene(scene);
+        // Per pass: progressive passes add up; smaller batches give more
+        // passes (the radius shrinks faster) for the same time. Caustic
+        // batches of 100k measured best over the kit scenes at 30 s
+        // (sds 2.9e-3 vs 4.0e-3 with 250k, cornell-glass equal,
+        // point-caustic 1.23e-3 vs 1.37e-3; docs/benchmarks.md).
+        photons.global_photons /= 2;
+        photons.caustic_photons /= 5;
+        PhotonMapperSettings {
+            photons,
+            caustic_radius: None,
+            global_radius: None,
+            k_caustic: 40,
+            caustic_radius_at_photons: false,
+            k_global: 60,
+            alpha: 2.0 / 3.0,
+            gather_rays: 8,
+            glossy_threshold: 0.1,
+            spp_per_pass: 1,
+            max_specular_depth: 32,
+            irradiance_stride: 4,
+            visualize_global_map: false,
+            global_map_for_display: false,
+        }
+    }
+}
+
 /// Largest image side, and most pixels, a render accepts.
 pub const MAX_IMAGE_SIDE: u32 = 1 << 16;
 pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
@@ -96,7 +183,7 @@ pub enum SettingsError {
     ImageSize { width: u32, height: u32 },
     #[error("the sample budget must be at least 1 sample (or pass) per pixel")]
     NoSamples,
-    #[error("the time budget must be a positive number of seconds, got {0}")]
+    #[error("the time budget (--time) must be a positive number of seconds, got {0}")]
     Time(f64),
     #[error("{setting} must be {expected}, got {got}")]
     OutOfRange {
@@ -114,6 +201,10 @@ pub enum SettingsError {
         need: u64,
         available: u64,
     },
+    #[error(
+        "settings break a rule of the method or scene (caustic photons where no caustic can form; for ptc, global photons without a photon view or a glossy threshold): make them with RenderSettings::resolve"
+    )]
+    Unresolved,
 }
 
 fn out_of_range(setting: &'static str, expected: &'static str, got: impl std::fmt::Display) -> SettingsError {
@@ -143,12 +234,25 @@ impl RenderSettings {
         Self::preset(scene, method, Preset::Final)
     }
 
-    /// The settings of `preset` for `scene`.
+    /// The settings of `preset` for `scene` at its own image size
+    /// ([`Self::resolve`] with no overrides, less the memory check).
     pub fn preset(scene: &Scene, method: Method, preset: Preset) -> RenderSettings {
-        let (width, height) = scene.default_image_size();
+        let mut s = Self::defaults(scene, method, preset, scene.default_image_size());
+        s.constrain(scene);
+        s
+    }
+
+    /// The defaults of `preset` at image size `size`, every default that
+    /// depends on the image among them. ptc's caustic batch is a fixed
+    /// number of photon paths per pixel, so photon tracing keeps its share
+    /// of a pass (about a tenth on the kit scenes) at any image size, and a
+    /// small merging radius: with MIS the path tracer covers what a small
+    /// radius misses, while a large one blurs and costs lookups
+    /// (docs/estimators.md has the measurements).
+    pub(super) fn defaults(scene: &Scene, method: Method, preset: Preset, size: (u32, u32)) -> RenderSettings {
         let mut s = RenderSettings {
-            width,
-            height,
+            width: size.0,
+            height: size.1,
             seed: 1,
             budget: Budget::Samples(64),
             method,
@@ -163,32 +267,55 @@ impl RenderSettings {
             pm.gather_rays = pm.gather_rays.div_ceil(2);
             s.path_tracer.max_spp_per_pass = 1;
         }
-        s.fit_to_image(scene);
-        s
-    }
-
-    /// These settings at image size `size`, with the defaults that depend
-    /// on it recomputed (set explicit photon counts after this).
-    pub fn with_size(mut self, scene: &Scene, size: (u32, u32)) -> RenderSettings {
-        (self.width, self.height) = size;
-        self.fit_to_image(scene);
-        self
-    }
-
-    /// The defaults that follow the image size. ptc's caustic batch is a
-    /// fixed number of photon paths per pixel, so photon tracing keeps its
-    /// share of a pass (about a tenth on the kit scenes) at any image
-    /// size, and a small merging radius: with MIS the path tracer covers
-    /// what a small radius misses, while a large one blurs and costs
-    /// lookups (docs/estimators.md has the measurements).
-    fn fit_to_image(&mut self, scene: &Scene) {
-        if self.method == Method::Hybrid && scene.caustics_possible() {
-            let pixels = self.width as f64 * self.height as f64;
-            let pm = &mut self.photon_mapper;
+        if method == Method::Hybrid && scene.caustics_possible() {
+            let pixels = size.0 as f64 * size.1 as f64;
+            let pm = &mut s.photon_mapper;
             pm.photons.caustic_photons = ((pixels * HYBRID_CAUSTIC_PATHS_PER_PIXEL) as u64).max(1000);
             pm.k_caustic = HYBRID_K_CAUSTIC;
             pm.caustic_radius_at_photons = true;
         }
+        s
+    }
+
+    /// The rules the method and the scene impose on any settings, applied
+    /// after the overrides: a scene where no light reaches a specular
+    /// surface gets no caustic photons (its map would stay empty); ptc's
+    /// path tracer does all but caustics, whose photons must be classified
+    /// as its paths are — by ideal specular bounces only — and it traces a
+    /// global map only to be looked at.
+    pub(super) fn constrain(&mut self, scene: &Scene) {
+        let pm = &mut self.photon_mapper;
+        if !scene.caustics_possible() {
+            pm.photons.caustic_photons = 0;
+        }
+        if self.method == Method::Hybrid {
+            if !pm.global_map_for_display {
+                pm.photons.global_photons = 0;
+            }
+            pm.glossy_threshold = 0.0;
+        }
+    }
+
+    /// Camera samples per pixel of one pass of a photon method (the path
+    /// tracer's passes are single samples in a pass range).
+    pub fn spp_per_pass(&self) -> u64 {
+        match self.method {
+            Method::PhotonMapper | Method::Hybrid => self.photon_mapper.spp_per_pass as u64,
+            Method::PathTracer => 1,
+        }
+    }
+
+    /// [`Self::validate`], and that the settings obey the method's and
+    /// `scene`'s rules, as [`Self::resolve`] makes them: what a render
+    /// checks before it starts (it never changes them).
+    pub fn validate_for(&self, scene: &Scene) -> Result<(), SettingsError> {
+        self.validate()?;
+        let mut constrained = self.clone();
+        constrained.constrain(scene);
+        if constrained != *self {
+            return Err(SettingsError::Unresolved);
+        }
+        Ok(())
     }
 
     /// Interactive settings (see [`Preset::Preview`]).
@@ -357,6 +484,7 @@ mod tests {
         for t in [0.0, -1.0, f64::NAN, f64::INFINITY] {
             assert!(time_budget(t).is_err(), "{t}");
         }
+        assert!(time_budget(-1.0).unwrap_err().to_string().contains("--time"));
         assert_eq!(Method::from_short_name("pm"), Some(Method::PhotonMapper));
         assert_eq!(Method::from_short_name("xx"), None);
     }

@@ -7,7 +7,5 @@ mod tracer;
 
 pub use budget::PhotonSettings;
 pub use map::PhotonMap;
-pub use record::{
-    Photon, PhotonPayload, decode_density, decode_direction, decode_rgbe, encode_density, encode_direction, encode_rgbe,
-};
+pub use record::{Photon, PhotonPayload};
 pub use tracer::{MapKind, TraceOutput, TraceSettings, caustic_emission_density, trace_photons};

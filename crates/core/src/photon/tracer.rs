@@ -38,7 +38,7 @@ use std::f32::consts::PI;
 /// last items to finish leave the other threads idle for up to one
 /// item's time. At 4096 two threads were busy 96–97 % of a 200 000-path
 /// trace on cornell-glass, at 1024 98–100 % (docs/performance.md,
-/// "Session 22"); cornell-glass's pm pass of 125 000 global paths makes
+/// "Photon tracing"); cornell-glass's pm pass of 125 000 global paths makes
 /// 122 items, work for 16 threads.
 const CHUNK: usize = 1024;
 

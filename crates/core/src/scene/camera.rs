@@ -1,7 +1,7 @@
 //! Pinhole perspective camera, glTF convention: looks down local −Z, +Y up,
 //! +X to the image right; pixel (0, 0) is the top-left one.
 
-use super::Bounds;
+use crate::geometry::Bounds;
 use crate::geometry::{Cone, Ray};
 use glam::{Mat3, Vec2, Vec3};
 
@@ -49,17 +49,25 @@ impl Camera {
         }
     }
 
-    /// Default when a file has no camera: looking down −Z at the bounds'
-    /// centre from far enough that the bounding sphere fits a 40° view.
+    /// Where the default camera looks from, seen from the bounds' centre: a
+    /// three-quarter view of a glTF model's front (+Z), 30° to its right and
+    /// 20° above, as glTF viewers frame a model. Never along an axis, so a
+    /// plane in any axis plane is seen face on enough (head-on along −Z
+    /// saw a plane in the XZ plane edge-on: nothing).
+    pub const FRAMING_DIRECTION: Vec3 = Vec3::new(0.469_846_3, 0.342_020_1, 0.813_797_7);
+
+    /// Default when a file has no camera: looking at the bounds' centre
+    /// along [`Self::FRAMING_DIRECTION`] from far enough that the bounding
+    /// sphere fits a 40° view.
     pub fn framing(bounds: &Bounds) -> Camera {
         let yfov = 40f32.to_radians();
         if bounds.is_empty() {
-            return Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, yfov);
+            return Camera::look_at(Self::FRAMING_DIRECTION * 5.0, Vec3::ZERO, Vec3::Y, yfov);
         }
         let c = bounds.center();
         let r = bounds.radius().max(1e-6);
         let dist = r / (0.5 * yfov).sin() * 1.05;
-        Camera::look_at(c + Vec3::new(0.0, 0.0, dist), c, Vec3::Y, yfov)
+        Camera::look_at(c + Self::FRAMING_DIRECTION * dist, c, Vec3::Y, yfov)
     }
 
     pub fn forward(&self) -> Vec3 {
@@ -98,6 +106,29 @@ fn sanitize_fov(yfov: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The default camera sees a model's bounding sphere whole, and a
+    /// plane through its centre in any axis plane at ≥ 20° (none edge-on).
+    #[test]
+    fn the_default_camera_frames_the_bounds_and_sees_every_axis_plane() {
+        let bounds = Bounds {
+            min: Vec3::new(-1.0, 2.0, -3.0),
+            max: Vec3::new(3.0, 2.5, 1.0),
+        };
+        let c = Camera::framing(&bounds);
+        let to_centre = bounds.center() - c.position;
+        assert!((c.forward() - to_centre.normalize()).length() < 1e-5);
+        let sphere_half_angle = (bounds.radius() / to_centre.length()).asin();
+        assert!(
+            sphere_half_angle <= 0.5 * c.yfov,
+            "{sphere_half_angle} > {}",
+            0.5 * c.yfov
+        );
+        for n in [Vec3::X, Vec3::Y, Vec3::Z] {
+            assert!(c.forward().dot(n).abs() >= 20f32.to_radians().sin() - 1e-6, "{n}");
+        }
+        assert!((Camera::FRAMING_DIRECTION.length() - 1.0).abs() < 1e-6);
+    }
 
     #[test]
     fn centre_ray_is_forward_and_corners_match_fov() {

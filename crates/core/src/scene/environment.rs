@@ -71,7 +71,8 @@ pub enum EnvironmentError {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub enum EnvironmentChoice {
     /// A uniform white environment when the file has no light of its own
-    /// (a first image is never black for want of light); else none.
+    /// ([`has_own_light`]: a first image is never black for want of
+    /// light); else none.
     #[default]
     Automatic,
     /// None, even for a file without lights (`--env none`).
@@ -94,11 +95,12 @@ pub fn light_scene(desc: &mut SceneDescription, choice: &EnvironmentChoice) -> R
     match choice {
         EnvironmentChoice::Off => desc.environment = None,
         EnvironmentChoice::Automatic => {
-            if desc.environment.is_none() && !has_lights(desc) {
+            if desc.environment.is_none() && !has_own_light(desc) {
                 desc.environment = Some(Environment::uniform(DEFAULT_ENVIRONMENT));
                 desc.default_environment = true;
                 desc.warnings.push(
-                    "the file has no light: a uniform white environment lights it (--env none turns it off)".into(),
+                    "the file has no light (emissive textures aside): a uniform white environment lights it (--env none turns it off)"
+                        .into(),
                 );
             }
         }
@@ -120,11 +122,19 @@ pub fn light_scene(desc: &mut SceneDescription, choice: &EnvironmentChoice) -> R
     Ok(())
 }
 
-/// True when the file has a light of its own: a punctual light or an
-/// emissive material on some triangle.
-fn has_lights(desc: &SceneDescription) -> bool {
-    let emissive = |t: &TriangleDesc| desc.materials.get(t.material as usize).is_some_and(|m| m.is_emissive());
-    !desc.lights.is_empty() || desc.triangles.iter().any(emissive) || desc.meshes.iter().flatten().any(emissive)
+/// True when the file has a light of its own, as glTF viewers judge it: a
+/// punctual light, or a triangle whose material emits without an emissive
+/// texture. An emissive *texture* is a glowing detail (a helmet's visor, a
+/// bottle's label), not what lights the model: a file whose only emission
+/// is textured is shown under the default environment, as every viewer
+/// shows it, instead of black but for its glowing parts.
+pub fn has_own_light(desc: &SceneDescription) -> bool {
+    let lamp = |t: &TriangleDesc| {
+        desc.materials
+            .get(t.material as usize)
+            .is_some_and(|m| m.is_emissive() && m.emissive_texture.is_none())
+    };
+    !desc.lights.is_empty() || desc.triangles.iter().any(lamp) || desc.meshes.iter().flatten().any(lamp)
 }
 
 /// Reads an equirectangular map (Radiance `.hdr` or OpenEXR, linear

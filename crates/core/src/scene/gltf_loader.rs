@@ -3,12 +3,11 @@
 //! [`SceneDescription`], following the conventions of the scene kit
 //! (`tests/scenes/README.md`).
 
+use super::LoadError;
 use super::attributes;
-use super::{
-    Camera, Filter, MeshInstance, Mipmaps, Placement, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode,
-};
+use super::{Camera, Filter, MeshInstance, Mipmaps, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
 use crate::Rgb;
-use crate::error::LoadError;
+use crate::geometry::Placement;
 use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
@@ -416,6 +415,32 @@ struct Vertices {
 /// A `KHR_texture_transform` as read: offset, rotation, scale, UV set.
 type TransformJson = ([f32; 2], f32, [f32; 2], Option<u32>);
 
+/// What a material reads from a texture, which decides the placeholder of
+/// one that cannot be read: colour shows the gap (a magenta and black
+/// checker, every renderer's sign of a missing texture); a normal map is
+/// flat and data (metallic-roughness) is white, so the rest of the
+/// material renders as its factors say.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TextureUse {
+    Colour,
+    Normal,
+    Data,
+}
+
+impl TextureUse {
+    fn placeholder(self) -> Texture {
+        match self {
+            TextureUse::Colour => {
+                let mut t = Texture::checker(8, [255, 0, 255, 255], [0, 0, 0, 255]);
+                (t.filter, t.mipmaps) = (Filter::Nearest, Mipmaps::Off);
+                t
+            }
+            TextureUse::Normal => Texture::new(1, 1, vec![[128, 128, 255, 255]]),
+            TextureUse::Data => Texture::new(1, 1, vec![[255, 255, 255, 255]]),
+        }
+    }
+}
+
 struct Loader<'a> {
     path: PathBuf,
     buffers: &'a [gltf::buffer::Data],
@@ -498,12 +523,20 @@ impl Loader<'_> {
             double_sided: m.double_sided(),
             ..Material::default()
         };
-        mat.base_color_texture = self.texture_ref(pbr.base_color_texture(), &label)?;
+        mat.base_color_texture = self.texture_ref(
+            pbr.base_color_texture(),
+            TextureUse::Colour,
+            &format!("{label} baseColorTexture"),
+        )?;
         (mat.alpha, mat.alpha_mode) = self.alpha(m, bc[3], &label);
         if let Some((map, scale)) = self.normal_texture(m, &label)? {
             (mat.normal_texture, mat.normal_scale) = (Some(map), scale);
         }
-        mat.metallic_roughness_texture = self.texture_ref(pbr.metallic_roughness_texture(), &label)?;
+        mat.metallic_roughness_texture = self.texture_ref(
+            pbr.metallic_roughness_texture(),
+            TextureUse::Data,
+            &format!("{label} metallicRoughnessTexture"),
+        )?;
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
             if t.transmission_texture().is_some() {
@@ -539,7 +572,11 @@ impl Loader<'_> {
                 .push(format!("{label}: invalid emission {:?} set to black", mat.emission));
             mat.emission = Rgb::ZERO;
         }
-        mat.emissive_texture = self.texture_ref(m.emissive_texture(), &label)?;
+        mat.emissive_texture = self.texture_ref(
+            m.emissive_texture(),
+            TextureUse::Colour,
+            &format!("{label} emissiveTexture"),
+        )?;
         if mat.transmission > 0.0 && mat.transmission < 1.0 {
             self.desc.warnings.push(format!(
                 "{label}: partial transmission {} rendered as {}",
@@ -586,14 +623,19 @@ impl Loader<'_> {
         (alpha, mode)
     }
 
-    fn texture_ref(&mut self, info: Option<gltf::texture::Info>, label: &str) -> Result<Option<TextureRef>, LoadError> {
+    fn texture_ref(
+        &mut self,
+        info: Option<gltf::texture::Info>,
+        usage: TextureUse,
+        label: &str,
+    ) -> Result<Option<TextureRef>, LoadError> {
         let Some(info) = info else {
             return Ok(None);
         };
         let transform = info
             .texture_transform()
             .map(|t| (t.offset(), t.rotation(), t.scale(), t.tex_coord()));
-        self.texture_slot(&info.texture(), info.tex_coord(), transform, label)
+        self.texture_slot(&info.texture(), info.tex_coord(), transform, usage, label)
             .map(Some)
     }
 
@@ -613,7 +655,8 @@ impl Loader<'_> {
             let tex_coord = v["texCoord"].as_u64().map(|x| x as u32);
             (pair("offset", 0.0), rotation, pair("scale", 1.0), tex_coord)
         });
-        let slot = self.texture_slot(&n.texture(), n.tex_coord(), transform, label)?;
+        let label = format!("{label} normalTexture");
+        let slot = self.texture_slot(&n.texture(), n.tex_coord(), transform, TextureUse::Normal, &label)?;
         let scale = if n.scale().is_finite() { n.scale() } else { 1.0 };
         Ok(Some((slot, scale)))
     }
@@ -625,6 +668,7 @@ impl Loader<'_> {
         tex: &gltf::Texture,
         tex_coord: u32,
         transform: Option<TransformJson>,
+        usage: TextureUse,
         label: &str,
     ) -> Result<TextureRef, LoadError> {
         let mut tex_coord = tex_coord;
@@ -646,13 +690,15 @@ impl Loader<'_> {
         }
         let index = match self.texture_map.get(&tex.index()) {
             Some(&i) => i,
-            None => {
-                let t = self.texture(tex)?;
-                self.desc.textures.push(t);
-                let i = self.desc.textures.len() - 1;
-                self.texture_map.insert(tex.index(), i);
-                i
-            }
+            None => match self.texture(tex) {
+                Ok(t) => {
+                    self.desc.textures.push(t);
+                    let i = self.desc.textures.len() - 1;
+                    self.texture_map.insert(tex.index(), i);
+                    i
+                }
+                Err(reason) => self.placeholder(usage, format!("{label}: {reason}")),
+            },
         };
         Ok(TextureRef {
             texture: index,
@@ -661,7 +707,26 @@ impl Loader<'_> {
         })
     }
 
-    fn texture(&self, tex: &gltf::Texture) -> Result<Texture, LoadError> {
+    /// A texture that could not be read, replaced so the model still loads
+    /// (as Blender and the web viewers load it): said in the warnings and in
+    /// `missing_textures` (`--strict` refuses the file for it). Not cached:
+    /// each slot gets the placeholder of its use.
+    fn placeholder(&mut self, usage: TextureUse, problem: String) -> usize {
+        let shown = match usage {
+            TextureUse::Colour => "a magenta and black checker",
+            TextureUse::Normal => "a flat normal map",
+            TextureUse::Data => "white (the material's factors alone)",
+        };
+        self.desc
+            .warnings
+            .push(format!("{problem}; rendered with {shown} in its place"));
+        self.desc.missing_textures.push(problem);
+        self.desc.textures.push(usage.placeholder());
+        self.desc.textures.len() - 1
+    }
+
+    /// The texture `tex`, or why its image cannot be used.
+    fn texture(&self, tex: &gltf::Texture) -> Result<Texture, String> {
         use gltf::image::Format;
         let image = tex.source();
         let what = match image.source() {
@@ -671,7 +736,7 @@ impl Loader<'_> {
             _ => format!("image {}", image.index()),
         };
         let data = gltf::image::Data::from_source(image.source(), self.base, self.buffers)
-            .map_err(|e| self.invalid(format!("{what}: {e}")))?;
+            .map_err(|e| format!("{what}: {e}"))?;
         let n = (data.width as usize) * (data.height as usize);
         let px = &data.pixels;
         let get8 = |i: usize| px.get(i).copied().unwrap_or(0);
@@ -987,7 +1052,7 @@ impl Loader<'_> {
     fn push_triangles(&mut self, d: &DecodedPrimitive, world: Placement) {
         self.desc.triangles.reserve(d.triangles.len());
         for k in 0..d.triangles.len() {
-            let t = world.place_triangle(&object_triangle(d, k, self.instances));
+            let t = object_triangle(d, k, self.instances).placed(&world);
             self.desc.triangles.push(t);
         }
     }

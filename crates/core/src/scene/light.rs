@@ -1,8 +1,10 @@
 //! Lights and the power-proportional light sampler.
 
-use super::{Accel, Bounds, Environment, PunctualLight, Triangle};
+use super::{Environment, PunctualLight};
 use crate::Rgb;
+use crate::accel::{Accel, Triangle};
 use crate::color::luminance;
+use crate::geometry::Bounds;
 use crate::sampling::{AliasTable, uniform_triangle};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;

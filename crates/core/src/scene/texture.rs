@@ -161,6 +161,22 @@ impl Texture {
         }
     }
 
+    /// A `cells × cells` checkerboard ([`Self::new`]'s defaults), `even`
+    /// in the top-left texel and wherever the texel's row plus column is
+    /// even, `odd` elsewhere.
+    pub fn checker(cells: u32, even: [u8; 4], odd: [u8; 4]) -> Texture {
+        let texels = (0..cells * cells)
+            .map(|i| {
+                if (i % cells + i / cells).is_multiple_of(2) {
+                    even
+                } else {
+                    odd
+                }
+            })
+            .collect();
+        Texture::new(cells, cells, texels)
+    }
+
     /// Levels 1, 2, … for a lookup as colour (`srgb`) or data.
     fn mips(&self, srgb: bool) -> &[Level] {
         let cell = if srgb { &self.colour_mips } else { &self.data_mips };
@@ -311,18 +327,9 @@ mod tests {
     /// and `minFilter` without mipmaps reads the texels.
     #[test]
     fn mipmap_levels_average_and_lookups_blend_between_them() {
-        let texels = (0..16)
-            .map(|i| {
-                if (i % 4 + i / 4) % 2 == 0 {
-                    [0, 0, 0, 255]
-                } else {
-                    [255, 255, 255, 255]
-                }
-            })
-            .collect();
         let t = Texture {
             filter: Filter::Nearest,
-            ..Texture::new(4, 4, texels)
+            ..Texture::checker(4, [0, 0, 0, 255], [255, 255, 255, 255])
         };
         let sizes: Vec<_> = (0..=t.mips(false).len())
             .map(|k| t.level(k, false))

@@ -47,17 +47,8 @@ fn quad_scene(material: Material, texture: Option<Texture>) -> Scene {
 
 /// A `cells`×`cells` checkerboard whose dark cells have alpha 0.
 fn checker(cells: u32) -> Texture {
-    let texels = (0..cells * cells)
-        .map(|i| {
-            if (i % cells + i / cells).is_multiple_of(2) {
-                [200, 200, 200, 255]
-            } else {
-                [0, 0, 0, 0]
-            }
-        })
-        .collect();
     // REPEAT, bilinear (`Texture::new`'s defaults).
-    Texture::new(cells, cells, texels)
+    Texture::checker(cells, [200, 200, 200, 255], [0, 0, 0, 0])
 }
 
 /// Fractions of rays through random points of the quad (from +z, along −z)

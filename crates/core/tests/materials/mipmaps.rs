@@ -30,7 +30,7 @@ fn checkered_floor(mipmaps: Mipmaps) -> Scene {
         .collect();
     let black = [0, 0, 0, 255];
     let white = [255, 255, 255, 255];
-    let mut checker = Texture::new(2, 2, vec![black, white, white, black]);
+    let mut checker = Texture::checker(2, black, white);
     // NEAREST magnification: up close each lookup is one texel, 0 or 1.
     (checker.mipmaps, checker.filter) = (mipmaps, Filter::Nearest);
     let material = Material {

@@ -36,7 +36,7 @@ fn file_menu(ui: &mut egui::Ui, state: &ViewerState, out: &mut Vec<Command>) {
         let p = rfd::FileDialog::new()
             .add_filter("Environment map (equirectangular)", &["hdr", "exr"])
             .pick_file();
-        out.extend(p.map(|p| Command::SetEnvironment(crate::app::environment_map(p))));
+        out.extend(p.map(Command::environment_map));
         ui.close();
     }
     if ui.button("No environment").clicked() {

@@ -3,8 +3,9 @@
 
 use super::labelled_drag;
 use crate::command::Command;
+use crate::display::{DisplayConfig, ToneMap};
 use crate::palette;
-use crate::settings::{DisplayConfig, Limit, RenderConfig, ToneMap};
+use crate::settings::{Limit, RenderConfig};
 use crate::state::ViewerState;
 use crate::view::View;
 use eframe::egui;
@@ -72,69 +73,20 @@ fn view_section(ui: &mut egui::Ui, state: &ViewerState, out: &mut Vec<Command>) 
 
 fn render_section(ui: &mut egui::Ui, state: &ViewerState, c: &mut RenderConfig) {
     let scene = &state.scene.scene;
-    let has_specular = scene.caustics_possible();
-    let r = &mut c.render;
-    ui.horizontal(|ui| {
-        ui.radio_value(&mut r.method, Method::PhotonMapper, "Photon mapper")
-            .on_hover_text("Progressive photon mapping with final gathering: fast caustics and indirect light.");
-        ui.radio_value(&mut r.method, Method::PathTracer, "Path tracer")
-            .on_hover_text("The unbiased reference path tracer: slow to converge on caustics.");
-    });
-    ui.horizontal(|ui| {
-        ui.radio_value(&mut r.method, Method::Hybrid, "PT + caustic map")
-            .on_hover_text(
-                "Path tracing for all but caustics, which come from the progressive caustic map (experimental).",
-            );
-    });
-    let pm = &mut r.photon_mapper;
-    labelled_drag(
-        ui,
-        "Global photons / pass",
-        &mut pm.photons.global_photons,
-        1_000..=20_000_000,
-        "Photons traced per pass for the global map, which lights the final-gather rays (indirect light).",
-    );
-    ui.add_enabled_ui(has_specular, |ui| {
-        labelled_drag(ui, "Caustic photons / pass", &mut pm.photons.caustic_photons, 0..=20_000_000, "Photons aimed at mirrors and glass per pass, for sharp caustics. Off when the scene has no specular surface.");
-    });
-    if !has_specular {
-        ui.weak("No mirror or glass: no caustic map");
-    }
-    labelled_drag(
-        ui,
-        "k (global)",
-        &mut pm.k_global,
-        1..=1000,
-        "How many photons the automatic global radius aims to gather at each point: more is smoother but blurrier.",
-    );
-    labelled_drag(
-        ui,
-        "k (caustic)",
-        &mut pm.k_caustic,
-        1..=1000,
-        "How many photons the automatic caustic radius aims to gather: more is smoother, fewer is sharper.",
-    );
-    let scene_radius = scene.bounds.radius();
-    radius_setting(ui, "Global radius", &mut pm.global_radius, scene_radius);
-    radius_setting(ui, "Caustic radius", &mut pm.caustic_radius, scene_radius);
-    ui.horizontal(|ui| {
-        let l = ui.label("α (radius shrink)");
-        ui.add(egui::DragValue::new(&mut pm.alpha).speed(0.005).max_decimals(3))
-            .labelled_by(l.id)
-            .on_hover_text("How fast the lookup radius shrinks from pass to pass, in (0, 1): smaller shrinks faster (less blur, more noise).");
-    });
-    ui.add(egui::Slider::new(&mut pm.gather_rays, 0..=64).text("Gather rays"))
-        .on_hover_text("Final-gather rays per pixel sample: more gives smoother indirect light per pass.");
-    ui.add(egui::Slider::new(&mut pm.glossy_threshold, 0.0..=1.0).text("Glossy threshold"))
-        .on_hover_text("Surfaces smoother than this roughness are followed like mirrors; rougher ones get photons.");
-    let mut depth = c.max_depth();
+    method_setting(ui, &mut c.method);
+    // What a setting left alone is: the defaults at this render's size.
+    let d = c.defaults_at(scene, state.render_size());
+    photon_settings(ui, scene, c.method, &d, &mut c.overrides);
+    let (pm, o) = (&d.photon_mapper, &mut c.overrides);
+    let mut depth = o.max_bounces.unwrap_or(pm.photons.max_bounces);
     ui.add(egui::Slider::new(&mut depth, 1..=128).text("Max depth"))
         .on_hover_text("Longest light path (photon bounces and path-tracer bounces).");
-    c.set_max_depth(depth);
-    labelled_drag(
+    set_if_changed(&mut o.max_bounces, depth, pm.photons.max_bounces);
+    override_drag(
         ui,
         "Seed",
-        &mut c.render.seed,
+        &mut o.seed,
+        d.seed,
         0..=u64::MAX,
         "Random seed: the same seed and settings give the same image.",
     );
@@ -152,6 +104,106 @@ fn render_section(ui: &mut egui::Ui, state: &ViewerState, c: &mut RenderConfig) 
                 c.fixed_size = None;
             }
         });
+    }
+}
+
+/// The photon maps' settings (those of pm alone greyed out under ptc and pt).
+fn photon_settings(
+    ui: &mut egui::Ui,
+    scene: &photonmap::Scene,
+    method: Method,
+    d: &photonmap::RenderSettings,
+    o: &mut photonmap::integrator::Overrides,
+) {
+    let pm = &d.photon_mapper;
+    let photon_mapper = method == Method::PhotonMapper;
+    ui.add_enabled_ui(photon_mapper, |ui| {
+        override_drag(ui, "Global photons / pass", &mut o.global_photons, pm.photons.global_photons, 1_000..=20_000_000, "Photons traced per pass for the global map, which lights the final-gather rays (indirect light). Photon mapper only.");
+    });
+    let has_specular = scene.caustics_possible();
+    ui.add_enabled_ui(has_specular && method.uses_photons(), |ui| {
+        override_drag(ui, "Caustic photons / pass", &mut o.caustic_photons, pm.photons.caustic_photons, 0..=20_000_000, "Photons aimed at mirrors and glass per pass, for sharp caustics. Off when the scene has no specular surface.");
+    });
+    if !has_specular {
+        ui.weak("No mirror or glass: no caustic map");
+    }
+    ui.add_enabled_ui(photon_mapper, |ui| {
+        override_drag(
+            ui,
+            "k (global)",
+            &mut o.k_global,
+            pm.k_global,
+            1..=1000,
+            "How many photons the automatic global radius aims to gather at each point: more is smoother but blurrier.",
+        );
+    });
+    override_drag(
+        ui,
+        "k (caustic)",
+        &mut o.k_caustic,
+        pm.k_caustic,
+        1..=1000,
+        "How many photons the automatic caustic radius aims to gather: more is smoother, fewer is sharper.",
+    );
+    let scene_radius = scene.bounds.radius();
+    radius_setting(ui, "Global radius", &mut o.global_radius, scene_radius);
+    radius_setting(ui, "Caustic radius", &mut o.caustic_radius, scene_radius);
+    let mut alpha = o.alpha.unwrap_or(pm.alpha);
+    ui.horizontal(|ui| {
+        let l = ui.label("α (radius shrink)");
+        ui.add(egui::DragValue::new(&mut alpha).speed(0.005).max_decimals(3))
+            .labelled_by(l.id)
+            .on_hover_text("How fast the lookup radius shrinks from pass to pass, in (0, 1): smaller shrinks faster (less blur, more noise).");
+    });
+    set_if_changed(&mut o.alpha, alpha, pm.alpha);
+    ui.add_enabled_ui(photon_mapper, |ui| {
+        let mut rays = o.gather_rays.unwrap_or(pm.gather_rays);
+        ui.add(egui::Slider::new(&mut rays, 0..=64).text("Gather rays"))
+            .on_hover_text("Final-gather rays per pixel sample: more gives smoother indirect light per pass.");
+        set_if_changed(&mut o.gather_rays, rays, pm.gather_rays);
+        let mut glossy = o.glossy_threshold.unwrap_or(pm.glossy_threshold);
+        ui.add(egui::Slider::new(&mut glossy, 0.0..=1.0).text("Glossy threshold"))
+            .on_hover_text(
+                "Surfaces smoother than this roughness are followed like mirrors; rougher ones get photons.",
+            );
+        set_if_changed(&mut o.glossy_threshold, glossy, pm.glossy_threshold);
+    });
+}
+
+fn method_setting(ui: &mut egui::Ui, method: &mut Method) {
+    ui.horizontal(|ui| {
+        ui.radio_value(method, Method::PhotonMapper, "Photon mapper")
+            .on_hover_text("Progressive photon mapping with final gathering: fast caustics and indirect light.");
+        ui.radio_value(method, Method::PathTracer, "Path tracer")
+            .on_hover_text("The unbiased reference path tracer: slow to converge on caustics.");
+    });
+    ui.horizontal(|ui| {
+        ui.radio_value(method, Method::Hybrid, "PT + caustic map")
+            .on_hover_text(
+                "The default: path tracing for all but caustics, which come from the progressive caustic map.",
+            );
+    });
+}
+
+/// A number widget for an override: shows the override, else the default
+/// `shown`; a change sets the override.
+fn override_drag<T: egui::emath::Numeric>(
+    ui: &mut egui::Ui,
+    label: &str,
+    value: &mut Option<T>,
+    shown: T,
+    range: std::ops::RangeInclusive<T>,
+    tip: &str,
+) {
+    let mut v = value.unwrap_or(shown);
+    labelled_drag(ui, label, &mut v, range, tip);
+    set_if_changed(value, v, shown);
+}
+
+/// Sets the override `value` to `v` when `v` differs from what it showed.
+fn set_if_changed<T: PartialEq + Copy>(value: &mut Option<T>, v: T, shown: T) {
+    if v != value.unwrap_or(shown) {
+        *value = Some(v);
     }
 }
 

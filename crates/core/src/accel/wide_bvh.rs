@@ -464,7 +464,7 @@ mod avx2 {
 /// what is stacked for later is then often in cache when popped. (The
 /// scene also asks for a hit triangle's shading data this way.)
 #[inline(always)]
-pub(super) fn prefetch<T>(x: &T, bytes: usize) {
+pub(crate) fn prefetch<T>(x: &T, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};

@@ -9,8 +9,6 @@
 
 use glam::{Affine3A, Mat3A, Mat4, Vec3, Vec3A, Vec4};
 
-use super::TriangleDesc;
-
 /// An invertible affine transform from an object's space to the world.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
@@ -81,45 +79,18 @@ impl Placement {
 
     /// A ray's origin and direction in object space; the direction is not
     /// renormalised, so distances along the ray mean the same in both.
-    pub(super) fn ray_to_object(&self, origin: Vec3A, dir: Vec3A) -> (Vec3A, Vec3A) {
+    pub(crate) fn ray_to_object(&self, origin: Vec3A, dir: Vec3A) -> (Vec3A, Vec3A) {
         (
             self.to_object.transform_point3a(origin),
             self.to_object.transform_vector3a(dir),
         )
-    }
-
-    /// An object-space triangle in world space. A mirroring placement
-    /// swaps vertices 1 and 2 (and their attributes), so the winding — the
-    /// front side — stays the outward one.
-    pub fn place_triangle(&self, t: &TriangleDesc) -> TriangleDesc {
-        let mut placed = TriangleDesc {
-            positions: t.positions.map(|p| self.point(p)),
-            normals: t.normals.map(|ns| ns.map(|n| self.normal(n))),
-            tangents: t.tangents.map(|ts| ts.map(|c| self.tangent(c))),
-            ..*t
-        };
-        if self.flip {
-            placed.positions.swap(1, 2);
-            swap_corners(&mut placed.normals);
-            swap_corners(&mut placed.uvs);
-            swap_corners(&mut placed.uvs1);
-            swap_corners(&mut placed.tangents);
-            swap_corners(&mut placed.colors);
-        }
-        placed
-    }
-}
-
-/// Corners 1 and 2 of a per-corner attribute exchanged.
-fn swap_corners<T>(corners: &mut Option<[T; 3]>) {
-    if let Some(c) = corners {
-        c.swap(1, 2);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::TriangleDesc;
     use glam::{Quat, Vec2};
 
     fn desc() -> TriangleDesc {
@@ -162,7 +133,7 @@ mod tests {
     fn a_mirrored_triangle_keeps_its_front_side() {
         let p = Placement::new(Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))).unwrap();
         assert!(p.mirrors());
-        let t = p.place_triangle(&desc());
+        let t = desc().placed(&p);
         let [a, b, c] = t.positions;
         let winding = (b - a).cross(c - a).normalize();
         for n in t.normals.unwrap() {

@@ -1,5 +1,7 @@
-//! Errors at the library's boundaries: loading scenes and images, writing images.
+//! Why a scene could not be loaded: the one error of the loader and of
+//! lighting a loaded scene, each variant naming the file.
 
+use super::EnvironmentError;
 use std::path::PathBuf;
 
 /// Why a scene could not be loaded. Every variant names the file.
@@ -17,22 +19,5 @@ pub enum LoadError {
     Invalid { path: PathBuf, reason: String },
     /// The environment map asked for could not be used (it names its file).
     #[error(transparent)]
-    Environment(#[from] crate::scene::EnvironmentError),
-}
-
-/// Why an image could not be read or written.
-#[derive(Debug, thiserror::Error)]
-pub enum ImageError {
-    #[error("{}: {reason}", path.display())]
-    Io { path: PathBuf, reason: String },
-    #[error("{}: unsupported image format (use .exr or .png)", path.display())]
-    UnsupportedFormat { path: PathBuf },
-    #[error("{}: image is {got_w}x{got_h}, expected {want_w}x{want_h}", path.display())]
-    SizeMismatch {
-        path: PathBuf,
-        got_w: u32,
-        got_h: u32,
-        want_w: u32,
-        want_h: u32,
-    },
+    Environment(#[from] EnvironmentError),
 }

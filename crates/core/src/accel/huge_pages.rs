@@ -4,13 +4,13 @@
 //! records in an order no cache can follow. On this project's VM a chain
 //! of dependent loads over 8 MB took 60 ns a load with 4 KiB pages and
 //! 20 ns with 2 MiB pages (its second-level TLB's 2048 entries map 8 MB
-//! of small pages; docs/performance.md "Session 21"). Linux backs
+//! of small pages; docs/performance.md "Memory"). Linux backs
 //! memory with huge pages only where a program asks when the system's
 //! setting is `madvise`, the default of several distributions; Embree
 //! asks too. Advice only: where the kernel declines, or off Linux,
 //! nothing changes but speed. The collapse copies the tables once at
 //! load: 0.1–0.2 s of the 1.04 M-triangle scene's 1.1 s BVH build
-//! (`make_big_scene DIR 710`, `photonmap info`, session 22).
+//! (`make_big_scene DIR 710`, `photonmap info`).
 
 /// The huge page size on x86-64 and most of aarch64's kernels.
 #[cfg(any(target_os = "linux", test))]

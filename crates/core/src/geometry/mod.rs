@@ -1,5 +1,11 @@
 //! Rays, orthonormal frames and robust ray-origin offsetting.
 
+mod bounds;
+mod placement;
+
+pub use bounds::Bounds;
+pub use placement::Placement;
+
 use glam::{Vec3, Vec3A};
 
 /// A ray `origin + t·dir` for `t` in `(0, t_max)`. `dir` need not be unit

@@ -1,7 +1,7 @@
 //! Ray-tracing acceleration: a BVH over the scene's own triangles (built
-//! by `obvhs`, flattened and traversed by [`super::wide_bvh`]), each leaf's
-//! triangles lanes of one [`TriPack`] (small leaves share one:
-//! [`share_packs`]) tested four at a time; and, for meshes that
+//! by `obvhs`, flattened and traversed by `wide_bvh`), each leaf's
+//! triangles lanes of one `TriPack` (small leaves share one:
+//! `share_packs`) tested four at a time; and, for meshes that
 //! many nodes place (instancing), one BVH per mesh in its object space
 //! under a top-level BVH over the placed copies (a two-level BVH: the
 //! mesh's triangles are stored once however often it is placed).
@@ -14,12 +14,15 @@ use glam::{Vec3, Vec3A};
 use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder::build_bvh2_from_tris};
 use std::time::Duration;
 
-use super::Bounds;
-use super::huge_pages;
-use super::placement::Placement;
-use super::tri_pack::{LANES, TriPack, lanes};
-use super::wide_bvh::{BoxRay, LANE_BITS, LeafTest, MAX_LEAF, WideBvh};
-use crate::geometry::Ray;
+pub(crate) mod huge_pages;
+mod tri_pack;
+mod wide_bvh;
+
+pub(crate) use wide_bvh::prefetch;
+
+use crate::geometry::{Bounds, Placement, Ray};
+use tri_pack::{LANES, TriPack, lanes};
+use wide_bvh::{BoxRay, LANE_BITS, LeafTest, MAX_LEAF, WideBvh};
 
 /// [`Hit::instance`] of a hit on the world's own triangles.
 pub const NO_INSTANCE: u32 = u32::MAX;
