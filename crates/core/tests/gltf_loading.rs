@@ -754,3 +754,53 @@ fn photon_normal_bytes_are_the_normals_encoding_placed_or_not() {
         assert!(hits > 500, "{hits} hits");
     }
 }
+
+/// KHR_materials_pbrSpecularGlossiness becomes metallic-roughness with a
+/// specular layer whose F0 is the specular colour: base colour = diffuse
+/// (its alpha the coverage), metallic 0, roughness = 1 − glossiness (a
+/// texture's glossiness, in its alpha, made a roughness texture), the
+/// texture's RGB the specular colour texture.
+#[test]
+fn specular_glossiness_converts_to_metallic_roughness_with_its_specular_colour() {
+    let dir = tempfile::tempdir().unwrap();
+    // Glossiness 1 in the left texel, 0 in the right.
+    image::RgbaImage::from_fn(2, 1, |x, _| image::Rgba([200, 150, 100, if x == 0 { 255 } else { 0 }]))
+        .save(dir.path().join("sg.png"))
+        .unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        j["extensionsUsed"] = serde_json::json!(["KHR_materials_pbrSpecularGlossiness"]);
+        j["extensionsRequired"] = serde_json::json!(["KHR_materials_pbrSpecularGlossiness"]);
+        j["images"] = serde_json::json!([{ "uri": "sg.png" }]);
+        j["textures"] = serde_json::json!([{ "source": 0 }]);
+        j["materials"][0]["extensions"] = serde_json::json!({"KHR_materials_pbrSpecularGlossiness": {
+            "diffuseFactor": [0.2, 0.4, 0.6, 0.5], "specularFactor": [0.9, 0.6, 0.3], "glossinessFactor": 0.8
+        }});
+        j["materials"][1]["extensions"] = serde_json::json!({"KHR_materials_pbrSpecularGlossiness": {
+            "glossinessFactor": 0.8, "specularGlossinessTexture": {"index": 0}
+        }});
+    });
+    let desc = load_gltf(&p).unwrap();
+    let close = |a: photonmap::Rgb, b: [f32; 3]| (a - photonmap::Rgb::from(b)).abs().max_element() < 1e-5;
+    let m = &desc.materials[0];
+    assert!(close(m.base_color, [0.2, 0.4, 0.6]) && m.alpha == 0.5, "{m:?}");
+    assert_eq!((m.metallic, m.specular), (0.0, 1.0));
+    assert!((m.roughness - 0.2).abs() < 1e-6);
+    // F0 = ((η−1)/(η+1))² × specular colour = the file's specular colour.
+    let r = ((m.ior - 1.0) / (m.ior + 1.0)).powi(2);
+    assert!(
+        close(m.specular_color * r, [0.9, 0.6, 0.3]),
+        "{:?}",
+        m.specular_color * r
+    );
+    assert!(m.metallic_roughness_texture.is_none() && m.specular_color_texture.is_none());
+
+    let m = &desc.materials[1];
+    assert_eq!(m.roughness, 1.0, "the texture holds the roughness");
+    let rough = &desc.textures[m.metallic_roughness_texture.expect("a roughness texture").texture];
+    let at = |u: f32| rough.sample(photonmap::glam::Vec2::new(u, 0.5), false);
+    // 1 − 0.8 × 1 and 1 − 0.8 × 0, read at the texel centres; metallic 0.
+    assert!((at(0.25).y - 0.2).abs() < 0.005 && (at(0.75).y - 1.0).abs() < 0.005);
+    assert_eq!(at(0.25).z, 0.0);
+    let spec = &desc.textures[m.specular_color_texture.expect("the specular colour").texture];
+    assert!((spec.sample(photonmap::glam::Vec2::new(0.25, 0.5), false).x - 200.0 / 255.0).abs() < 1e-3);
+}

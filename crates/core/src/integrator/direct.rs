@@ -24,7 +24,7 @@ pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_sample
         return Rgb::ZERO;
     };
     let wi_l = sp.frame.to_local(ls.wi);
-    let f = bsdf.eval(*wo_l, wi_l);
+    let f = bsdf.eval(*wo_l, wi_l) * sp.bump.factor(ls.wi);
     if !(ls.wi.dot(sp.n_geo) > 0.0
         && f.max_element() > 0.0
         && visible(scene, hit.p, sp.n_geo, hit.offset_scale, ls.p_light, ls.n_light))

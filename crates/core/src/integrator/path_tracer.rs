@@ -70,7 +70,7 @@ pub(super) fn continue_path(
     if !at.bsdf.is_transmissive() && wi.dot(at.sp.n_geo) <= 0.0 {
         return None;
     }
-    t.beta *= s.weight;
+    t.beta *= s.weight * at.sp.bump.factor(wi);
     if s.eta != 1.0 {
         // Radiance is scaled by (η_i/η_t)² crossing an interface.
         t.beta /= s.eta * s.eta;
@@ -390,7 +390,7 @@ fn lambertian_step(a: &ShadedHit, lane: &Lane, u: Vec2) -> LambertianStep {
     let (s, sampled) = Lambertian { albedo }.sample_lane(a.wo_l, u);
     let wi = a.sp.frame.to_world(s.wi);
     let t = Throughput {
-        beta: lane.t.beta * s.weight,
+        beta: lane.t.beta * s.weight * a.sp.bump.factor(wi),
         ..lane.t
     };
     LambertianStep {

@@ -116,7 +116,7 @@ fn gather(
         return None;
     }
     let n_gather = s.gather_rays as f32;
-    let w = beta * smp.weight / n_gather;
+    let w = beta * smp.weight * x.sp.bump.factor(wi) / n_gather;
     // The environment seen directly is the BSDF half of the direct-light
     // MIS, like an emitter hit; through a chain it is the caustic map's.
     let mut sky = Rgb::ZERO;

@@ -123,7 +123,7 @@ pub fn probe_pixel(
     let bsdf = scene.bsdf(&hit);
     let sp = shading_point(&hit, wo, false);
     let wo_l = sp.frame.to_local(wo);
-    let brdf = |wi: Vec3| bsdf.eval(wo_l, sp.frame.to_local(wi));
+    let brdf = |wi: Vec3| bsdf.eval(wo_l, sp.frame.to_local(wi)) * sp.bump.factor(wi);
     Some(Probe {
         point: hit.p,
         normal: sp.n_geo,

@@ -67,8 +67,8 @@ pub(crate) fn follow_to_sky(
             return Some(ChainEnd { at, beta, depth });
         }
         let s = at.bsdf.sample(at.wo_l, rng.uniform(), rng.uniform2())?;
-        beta *= s.weight / (s.eta * s.eta);
         let wi = at.sp.frame.to_world(s.wi);
+        beta *= s.weight * at.sp.bump.factor(wi) / (s.eta * s.eta);
         ray = if s.is_delta {
             at.spawn_specular(wi)
         } else {

@@ -43,6 +43,9 @@ pub struct Material {
     pub specular: f32,
     /// `KHR_materials_specular.specularColorFactor` (default white).
     pub specular_color: Rgb,
+    /// `KHR_materials_specular.specularColorTexture` (sRGB; also a
+    /// specular-glossiness material's specular colour).
+    pub specular_color_texture: Option<TextureRef>,
     /// Emitted radiance: `emissiveFactor × emissiveStrength`.
     pub emission: Rgb,
     pub emissive_texture: Option<TextureRef>,
@@ -88,6 +91,7 @@ impl Default for Material {
             ior: 1.5,
             specular: 1.0,
             specular_color: Rgb::ONE,
+            specular_color_texture: None,
             emission: Rgb::ZERO,
             emissive_texture: None,
             double_sided: false,
@@ -163,6 +167,7 @@ pub struct ShadingParams {
     pub base_color: Rgb,
     pub metallic: f32,
     pub roughness: f32,
+    pub specular_color: Rgb,
 }
 
 impl ShadingParams {
@@ -172,6 +177,7 @@ impl ShadingParams {
             base_color: m.base_color,
             metallic: m.metallic,
             roughness: m.roughness,
+            specular_color: m.specular_color,
         }
     }
 }
@@ -241,7 +247,7 @@ impl Material {
             roughness,
             self.ior,
             self.specular,
-            self.specular_color,
+            p.specular_color,
         ))
     }
 }

@@ -451,7 +451,8 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         if !bsdf.is_transmissive() && wi.dot(sp.n_geo) <= 0.0 {
             return;
         }
-        let new_flux = flux * s.weight;
+        // The light side of this vertex is `wo` (see `BumpShadowing`).
+        let new_flux = flux * s.weight * sp.bump.factor(wo);
         let old_max = flux.max_element();
         let q = (new_flux.max_element() / old_max).min(1.0);
         if q.is_nan() || q <= 0.0 || rng.uniform() >= q {

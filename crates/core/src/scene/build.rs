@@ -126,7 +126,8 @@ pub(super) fn table<T: Copy>(parts: &[&[TriangleDesc]], attr: impl Fn(&TriangleD
 /// (white vertex colour and no texture leave the parameters' bits as they
 /// are).
 pub(super) fn fixed_bsdf(m: &Material, vertex_colours: bool) -> Option<Bsdf> {
-    let textured = m.base_color_texture.is_some() || m.metallic_roughness_texture.is_some();
+    let textured =
+        m.base_color_texture.is_some() || m.metallic_roughness_texture.is_some() || m.specular_color_texture.is_some();
     (!textured && !vertex_colours).then(|| m.bsdf(ShadingParams::of(m)))
 }
 

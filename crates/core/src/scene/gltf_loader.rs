@@ -28,7 +28,14 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_texture_transform",
     // 8- and 16-bit vertex attributes (`attributes::read`).
     "KHR_mesh_quantization",
+    // Converted to metallic-roughness (`Loader::specular_glossiness`).
+    "KHR_materials_pbrSpecularGlossiness",
 ];
+
+/// The IOR a specular-glossiness material's converted specular layer
+/// gets: `((η−1)/(η+1))²` is then 0.996, so its F0 is the file's specular
+/// colour (scaled back by that factor) rather than 4 % of it.
+const SPECULAR_GLOSSINESS_IOR: f32 = 1000.0;
 
 /// Deepest node hierarchy followed (guards against cyclic `children`).
 const MAX_NODE_DEPTH: usize = 256;
@@ -335,6 +342,7 @@ fn load_document(
         default_material: None,
         instances: 0,
         texture_map: HashMap::new(),
+        roughness_from_glossiness: HashMap::new(),
         base,
         decoded: HashMap::new(),
         uses: HashMap::new(),
@@ -450,6 +458,9 @@ struct Loader<'a> {
     instances: u32,
     /// glTF texture index → our texture index.
     texture_map: HashMap<usize, usize>,
+    /// (our texture index, glossiness factor's bits) → the roughness
+    /// texture made from that texture's glossiness.
+    roughness_from_glossiness: HashMap<(usize, u32), usize>,
     base: Option<&'a Path>,
     /// Each (mesh, primitive) decoded once: a mesh under many nodes is
     /// read, checked and given tangents (MikkTSpace) once, then moved to
@@ -537,6 +548,10 @@ impl Loader<'_> {
             TextureUse::Data,
             &format!("{label} metallicRoughnessTexture"),
         )?;
+        if let Some(sg) = m.pbr_specular_glossiness() {
+            self.specular_glossiness(&sg, &mut mat, &label)?;
+            (mat.alpha, mat.alpha_mode) = self.alpha(m, sg.diffuse_factor()[3], &label);
+        }
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
             if t.transmission_texture().is_some() {
@@ -552,6 +567,13 @@ impl Loader<'_> {
             mat.specular = s.specular_factor();
             let c = s.specular_color_factor();
             mat.specular_color = Rgb::new(c[0], c[1], c[2]);
+            let slot = format!("{label} specularColorTexture");
+            mat.specular_color_texture = self.texture_ref(s.specular_color_texture(), TextureUse::Colour, &slot)?;
+            if s.specular_texture().is_some() {
+                self.desc
+                    .warnings
+                    .push(format!("{label}: specularTexture ignored (specularFactor used)"));
+            }
         }
         if let Some(v) = m.volume() {
             let c = v.attenuation_color();
@@ -593,6 +615,62 @@ impl Loader<'_> {
             mat.base_color = Rgb::splat(0.5);
         }
         Ok(mat)
+    }
+
+    /// `KHR_materials_pbrSpecularGlossiness` as metallic-roughness with a
+    /// specular layer, the conversion the Khronos notes describe (and
+    /// glTF-Transform's `metalRough` makes): base colour = diffuse,
+    /// metallic 0, roughness = 1 − glossiness, and a dielectric layer whose
+    /// F0 is the specular colour ([`SPECULAR_GLOSSINESS_IOR`], specular 1).
+    /// The texture's specular colour (RGB) is the specular colour texture,
+    /// its glossiness (alpha) becomes a roughness texture.
+    fn specular_glossiness(
+        &mut self,
+        sg: &gltf::material::PbrSpecularGlossiness,
+        mat: &mut Material,
+        label: &str,
+    ) -> Result<(), LoadError> {
+        let d = sg.diffuse_factor();
+        mat.base_color = Rgb::new(d[0], d[1], d[2]);
+        let diffuse = format!("{label} diffuseTexture");
+        mat.base_color_texture = self.texture_ref(sg.diffuse_texture(), TextureUse::Colour, &diffuse)?;
+        let glossiness = sg.glossiness_factor().clamp(0.0, 1.0);
+        (mat.metallic, mat.roughness) = (0.0, 1.0 - glossiness);
+        let r = ((SPECULAR_GLOSSINESS_IOR - 1.0) / (SPECULAR_GLOSSINESS_IOR + 1.0)).powi(2);
+        let s = sg.specular_factor();
+        (mat.specular, mat.ior) = (1.0, SPECULAR_GLOSSINESS_IOR);
+        mat.specular_color = Rgb::new(s[0], s[1], s[2]) / r;
+        mat.metallic_roughness_texture = None;
+        let slot = format!("{label} specularGlossinessTexture");
+        if let Some(t) = self.texture_ref(sg.specular_glossiness_texture(), TextureUse::Data, &slot)? {
+            // Colour: its RGB is sRGB-encoded, read as `lookup` reads
+            // colour; its alpha is linear either way.
+            mat.specular_color_texture = Some(t);
+            mat.roughness = 1.0;
+            mat.metallic_roughness_texture = Some(TextureRef {
+                texture: self.roughness_texture(t.texture, glossiness),
+                ..t
+            });
+        }
+        Ok(())
+    }
+
+    /// Our texture holding `1 − glossiness · alpha` of texture `texture` as
+    /// roughness (green; metallic, blue, 0), made once per texture and
+    /// glossiness factor.
+    fn roughness_texture(&mut self, texture: usize, glossiness: f32) -> usize {
+        let key = (texture, glossiness.to_bits());
+        if let Some(&i) = self.roughness_from_glossiness.get(&key) {
+            return i;
+        }
+        let roughness = self.desc.textures[texture].map_texels(|t| {
+            let g = glossiness * f32::from(t[3]) / 255.0;
+            [0, ((1.0 - g) * 255.0).round() as u8, 0, 255]
+        });
+        self.desc.textures.push(roughness);
+        let i = self.desc.textures.len() - 1;
+        self.roughness_from_glossiness.insert(key, i);
+        i
     }
 
     /// Coverage and `alphaMode`; a cutoff outside [0, 1] or a non-finite

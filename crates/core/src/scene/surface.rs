@@ -19,6 +19,9 @@ pub struct SurfaceHit {
     pub n_geo: Vec3,
     /// Unit shading normal on the same side as `n_geo`.
     pub n_shading: Vec3,
+    /// The interpolated vertex normal before the material's normal map:
+    /// `n_shading` itself (bit for bit) where there is no map.
+    pub n_interp: Vec3,
     /// Barycentrics `(b1, b2)` of the hit on its triangle (for the other
     /// vertex attributes: second UV set, colours, tangents).
     pub bary: Vec2,
@@ -49,6 +52,7 @@ impl SurfaceHit {
             t: 0.0,
             n_geo: Vec3::Z,
             n_shading: Vec3::Z,
+            n_interp: Vec3::Z,
             bary: Vec2::ZERO,
             material: 0,
             prim: 0,
@@ -259,6 +263,7 @@ impl Scene {
             t: arrival.t,
             n_geo,
             n_shading: self.mapped_normal(s.material, prim, instance, bary, n_interp, n_geo),
+            n_interp,
             bary,
             material: s.material,
             prim,
@@ -395,6 +400,9 @@ impl Scene {
         if let Some(mr) = self.lookup(m.metallic_roughness_texture, hit, false) {
             params.roughness *= mr.y;
             params.metallic *= mr.z;
+        }
+        if let Some(c) = self.lookup(m.specular_color_texture, hit, true) {
+            params.specular_color *= c.truncate();
         }
         m.bsdf(params)
     }

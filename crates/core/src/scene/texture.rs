@@ -161,6 +161,18 @@ impl Texture {
         }
     }
 
+    /// A texture of the same size, sampler and mipmap settings whose
+    /// texels are `f` of this one's (a texture derived on load).
+    pub fn map_texels(&self, f: impl Fn([u8; 4]) -> [u8; 4]) -> Texture {
+        let mut t = Texture::new(
+            self.width,
+            self.height,
+            self.base.texels.iter().map(|&t| f(t)).collect(),
+        );
+        (t.wrap_s, t.wrap_t, t.filter, t.mipmaps) = (self.wrap_s, self.wrap_t, self.filter, self.mipmaps);
+        t
+    }
+
     /// A `cells × cells` checkerboard ([`Self::new`]'s defaults), `even`
     /// in the top-left texel and wherever the texel's row plus column is
     /// even, `odd` elsewhere.

@@ -166,3 +166,46 @@ fn photon_estimates_on_a_normal_mapped_plane_weigh_light_by_the_shading_normal()
     let rel = ((a - b).abs() / b).max_element();
     assert!(rel < 0.02, "global map {a} vs path tracer {b}");
 }
+
+/// The largest relative difference between the 16-pixel tile means of
+/// two images of the same size, and that of their whole-image means.
+fn tile_and_mean_differences(x: &Image, y: &Image) -> (f32, f32) {
+    let (tx, ty) = (x.downsample(16), y.downsample(16));
+    let worst_tile = tx
+        .pixels
+        .iter()
+        .zip(&ty.pixels)
+        .map(|(a, b)| ((*a - *b).abs() / *b).max_element())
+        .fold(0.0, f32::max);
+    let mean = ((x.mean() - y.mean()).abs() / y.mean()).max_element() as f32;
+    (worst_tile, mean)
+}
+
+/// A floor whose normal map ripples along u with slopes up to 50°, under
+/// the uniform white environment, from a low three-quarter view: many
+/// mapped normals lean past the light's horizon and some face away from
+/// the camera. Its oracles are two independent renderers' images of the
+/// same file, which agree with each other to 0.1 %: Mitsuba 3's
+/// `normalmap` (1024 spp a half) and Blender Cycles 5.0.1 through
+/// Blender's own glTF importer (1024 spp), both made by
+/// `scripts/normal_map_scene.py`. Read without the normal map's shadowing
+/// term the floor was 8 % brighter (with a black band where mapped
+/// normals face away from the camera); every tile of 16 × 16 pixels must
+/// be within 3 % of both.
+#[test]
+fn a_steep_normal_map_reads_as_mitsuba_and_cycles_read_it() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/normal-map");
+    let scene = photonmap::load_scene(&dir.join("normal-map.gltf")).unwrap();
+    let mut s = RenderSettings::for_scene(&scene, Method::PathTracer);
+    (s.width, s.height, s.budget) = (192, 144, Budget::Samples(64));
+    let ours = photonmap::render(&scene, &s, &RenderControl::default())
+        .unwrap()
+        .film
+        .image();
+    for oracle in ["ref", "cycles"] {
+        let theirs = photonmap::image_io::read_image(&dir.join(format!("normal-map.{oracle}.exr"))).unwrap();
+        let (tile, mean) = tile_and_mean_differences(&ours, &theirs);
+        assert!(mean < 0.01, "{oracle}: means differ by {:.1} %", 100.0 * mean);
+        assert!(tile < 0.03, "{oracle}: a tile differs by {:.1} %", 100.0 * tile);
+    }
+}
