@@ -804,3 +804,17 @@ fn specular_glossiness_converts_to_metallic_roughness_with_its_specular_colour()
     let spec = &desc.textures[m.specular_color_texture.expect("the specular colour").texture];
     assert!((spec.sample(photonmap::glam::Vec2::new(0.25, 0.5), false).x - 200.0 / 255.0).abs() < 1e-3);
 }
+
+/// A file may require KHR_materials_unlit; its materials say so.
+#[test]
+fn unlit_materials_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = broken_copy(dir.path(), "cornell-diffuse", |j| {
+        j["extensionsUsed"] = serde_json::json!(["KHR_materials_unlit"]);
+        j["extensionsRequired"] = serde_json::json!(["KHR_materials_unlit"]);
+        j["materials"][1]["extensions"] = serde_json::json!({"KHR_materials_unlit": {}});
+    });
+    let desc = load_gltf(&p).unwrap();
+    let unlit: Vec<bool> = desc.materials.iter().map(|m| m.unlit).collect();
+    assert_eq!(unlit, [false, true, false, false]);
+}

@@ -265,6 +265,14 @@ fn vertex<E: PathEstimator>(
     if let Some(t) = scene.volume_transmittance(ray, hit) {
         lane.t.beta *= t;
     }
+    if let Some(c) = scene.unlit(hit) {
+        // Seen by camera paths only: from the camera or after delta lobes.
+        if lane.prev.is_none() {
+            est.add(bounce, Contribution::Emission, lane.t.beta * c);
+        }
+        lane.alive = false;
+        return false;
+    }
     if hit.light.is_some() {
         let le = scene.emitted(hit, -ray.dir);
         if le.max_element() > 0.0 {

@@ -199,7 +199,10 @@ fn camera_sample(
         let sum = if depth > 0 { &through_chain } else { &seen };
         sum.set(sum.get() + le);
     };
-    let on_hit = |at: &ShadedHit, beta: Rgb, depth| add(beta * scene.emitted(&at.hit, at.wo), depth);
+    let on_hit = |at: &ShadedHit, beta: Rgb, depth| {
+        let unlit = scene.unlit(&at.hit).unwrap_or(Rgb::ZERO);
+        add(beta * (scene.emitted(&at.hit, at.wo) + unlit), depth)
+    };
     let on_escape = |dir, beta: Rgb, depth| add(beta * environment_radiance(scene, dir, None, 1.0), depth);
     let end = specular_chain::follow_to_sky(scene, ray, rng, s.chain_limits(), on_hit, on_escape);
     (c.emitted, c.specular_chain) = (seen.get(), through_chain.get());

@@ -50,6 +50,12 @@ pub struct Material {
     pub emission: Rgb,
     pub emissive_texture: Option<TextureRef>,
     pub double_sided: bool,
+    /// `KHR_materials_unlit`: the surface shows its base colour (factor,
+    /// texture, vertex colour) to camera paths — seen directly or through
+    /// mirrors and glass — whatever lights it, reflects nothing (a black
+    /// BSDF) and lights nothing; like any surface it blocks light.
+    /// (Blender's importer makes it invisible to every other ray instead.)
+    pub unlit: bool,
     /// `baseColorFactor`'s alpha (times the base colour texture's alpha:
     /// the surface's coverage).
     pub alpha: f32,
@@ -95,6 +101,7 @@ impl Default for Material {
             emission: Rgb::ZERO,
             emissive_texture: None,
             double_sided: false,
+            unlit: false,
             alpha: 1.0,
             alpha_mode: AlphaMode::Opaque,
             normal_texture: None,
@@ -230,6 +237,9 @@ impl Material {
     /// `transmission ≥ 0.5` and ignored below; rough and partial transmission
     /// are not modelled yet (the loader warns).
     pub fn bsdf(&self, p: ShadingParams) -> Bsdf {
+        if self.unlit {
+            return Bsdf::Lambertian(Lambertian { albedo: Rgb::ZERO });
+        }
         if self.is_transmissive() {
             return Bsdf::Dielectric(Dielectric::new(self.ior));
         }

@@ -452,6 +452,7 @@ impl Scene {
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let alpha_tested = materials.iter().any(Material::is_alpha_tested);
         let absorbing = materials.iter().any(|m| m.absorption.is_some());
+        let has_unlit = materials.iter().any(|m| m.unlit);
         let fixed_bsdfs = materials.iter().map(|m| fixed_bsdf(m, !colors.is_empty())).collect();
         Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
@@ -472,6 +473,7 @@ impl Scene {
             specular_bounds,
             alpha_tested,
             absorbing,
+            has_unlit,
             default_environment,
             tangents,
             uvs0,

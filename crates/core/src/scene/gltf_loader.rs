@@ -30,6 +30,8 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_mesh_quantization",
     // Converted to metallic-roughness (`Loader::specular_glossiness`).
     "KHR_materials_pbrSpecularGlossiness",
+    // `Material::unlit`.
+    "KHR_materials_unlit",
 ];
 
 /// The IOR a specular-glossiness material's converted specular layer
@@ -532,6 +534,7 @@ impl Loader<'_> {
             metallic: pbr.metallic_factor(),
             roughness: pbr.roughness_factor(),
             double_sided: m.double_sided(),
+            unlit: m.unlit(),
             ..Material::default()
         };
         mat.base_color_texture = self.texture_ref(

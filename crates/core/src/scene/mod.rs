@@ -111,6 +111,8 @@ pub struct Scene {
     alpha_tested: bool,
     /// Some glass absorbs (`volume_transmittance`).
     absorbing: bool,
+    /// Some material is `KHR_materials_unlit` (`Scene::unlit`).
+    has_unlit: bool,
     /// Lit by the white default environment (the file has no light).
     pub default_environment: bool,
     /// Per BVH slot, each empty when no triangle has it: corner tangents

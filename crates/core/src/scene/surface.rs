@@ -430,6 +430,25 @@ impl Scene {
         }
     }
 
+    /// What an unlit surface (`KHR_materials_unlit`) at `hit` shows camera
+    /// paths: its base colour, times its texture and vertex colour; `None`
+    /// for every other surface.
+    #[inline]
+    pub fn unlit(&self, hit: &SurfaceHit) -> Option<Rgb> {
+        if !self.has_unlit {
+            return None;
+        }
+        let m = self.material(hit);
+        if !m.unlit {
+            return None;
+        }
+        let mut c = m.base_color * self.vertex_color(hit.prim, hit.bary).truncate();
+        if let Some(t) = self.lookup(m.base_color_texture, hit, true) {
+            c *= t.truncate();
+        }
+        Some(c)
+    }
+
     /// Radiance emitted from a hit towards `wo` (front face only).
     pub fn emitted(&self, hit: &SurfaceHit, wo: Vec3) -> Rgb {
         let m = self.material(hit);

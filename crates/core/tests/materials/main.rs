@@ -7,4 +7,5 @@ mod alpha;
 mod emissive_texture;
 mod mipmaps;
 mod normal_map;
+mod unlit;
 mod vertex_attributes;
