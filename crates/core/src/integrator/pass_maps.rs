@@ -140,6 +140,7 @@ pub(crate) fn first_diffuse_hit(
     rng: &mut Rng,
     s: &PhotonMapperSettings,
 ) -> Option<(SurfaceHit, Vec3)> {
+    let ray = scene.past_culled_faces(ray);
     let end = specular_chain::follow(scene, ray, rng, s.chain_limits(), |_, _, _| {})?;
     Some((end.at.hit, end.at.wo))
 }

@@ -254,8 +254,13 @@ fn vertex<E: PathEstimator>(
     // back at once by traversal's wider loads, which could not be
     // forwarded from them. The hit is written in place for the same
     // reason (see `Scene::intersect_into`).
+    let found = if bounce == 0 {
+        scene.camera_hit(&mut lane.ray, &mut at.hit)
+    } else {
+        scene.intersect_into(&lane.ray, &mut at.hit)
+    };
     let ray = &lane.ray;
-    if !scene.intersect_into(ray, &mut at.hit) {
+    if !found {
         let le = environment_radiance(scene, ray.dir, lane.prev.map(|(_, pdf)| pdf), 1.0);
         est.add(bounce, Contribution::Emission, lane.t.beta * le);
         lane.alive = false;

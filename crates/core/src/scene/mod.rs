@@ -113,6 +113,9 @@ pub struct Scene {
     absorbing: bool,
     /// Some material is `KHR_materials_unlit` (`Scene::unlit`).
     has_unlit: bool,
+    /// Some material's back faces are culled for camera rays
+    /// (`Scene::camera_hit`).
+    culls_back_faces: bool,
     /// Lit by the white default environment (the file has no light).
     pub default_environment: bool,
     /// Per BVH slot, each empty when no triangle has it: corner tangents

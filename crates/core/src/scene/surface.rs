@@ -87,6 +87,10 @@ where
     corners[0] * (1.0 - bary.x - bary.y) + corners[1] * bary.x + corners[2] * bary.y
 }
 
+/// Most back faces in a row a camera ray passes through
+/// ([`Scene::camera_hit`]).
+const MAX_CULLED_LAYERS: usize = 64;
+
 impl Scene {
     /// Closest hit along `ray`, with shading data.
     pub fn intersect(&self, ray: &crate::geometry::Ray) -> Option<SurfaceHit> {
@@ -107,6 +111,39 @@ impl Scene {
             }
             None => false,
         }
+    }
+
+    /// [`Self::intersect_into`] for a ray from the camera: the back face of
+    /// a single-sided material is not seen, as glTF viewers cull it (a
+    /// plane seen from behind, the inside of an open model); the ray goes
+    /// on behind it, `ray` left starting there. Every other ray sees both
+    /// sides of every surface, so light is transported as before.
+    pub fn camera_hit(&self, ray: &mut crate::geometry::Ray, out: &mut SurfaceHit) -> bool {
+        for _ in 0..MAX_CULLED_LAYERS {
+            if !self.intersect_into(ray, out) {
+                return false;
+            }
+            if !(self.culls_back_faces
+                && ray.dir.dot(out.n_geo) > 0.0
+                && super::build::culls_back_faces(self.material(out)))
+            {
+                return true;
+            }
+            ray.origin = super::shading::spawn_origin(out.p, out.n_geo, ray.dir, out.offset_scale);
+            ray.cone.width = ray.cone.width_at(out.t);
+            ray.t_max -= out.t;
+        }
+        false
+    }
+
+    /// [`Self::camera_hit`] for a caller that traces the ray itself: the
+    /// camera ray started behind the back faces it does not see.
+    pub fn past_culled_faces(&self, mut ray: crate::geometry::Ray) -> crate::geometry::Ray {
+        if self.culls_back_faces {
+            let mut hit = SurfaceHit::placeholder();
+            self.camera_hit(&mut ray, &mut hit);
+        }
+        ray
     }
 
     /// The body of [`Self::intersect`] and [`Self::intersect_into`],

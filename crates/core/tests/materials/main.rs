@@ -4,8 +4,9 @@
 
 mod absorption;
 mod alpha;
+mod camera_only;
 mod emissive_texture;
 mod mipmaps;
 mod normal_map;
-mod unlit;
+
 mod vertex_attributes;
