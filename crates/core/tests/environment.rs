@@ -340,3 +340,61 @@ mod files {
         assert!(e.to_string().contains("sky-16384x8192.hdr"), "{e}");
     }
 }
+
+/// The 12 triangles of the cube `[-1, 1]³`, `open` without its +z face.
+fn cube(open: bool) -> Vec<TriangleDesc> {
+    let mut tris = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0f32, 1.0] {
+            if open && axis == 2 && sign > 0.0 {
+                continue;
+            }
+            let corner = |a: f32, b: f32| {
+                let mut p = [0.0; 3];
+                (p[axis], p[(axis + 1) % 3], p[(axis + 2) % 3]) = (sign, a, b);
+                Vec3::from(p)
+            };
+            let [p00, p10, p11, p01] = [corner(-1., -1.), corner(1., -1.), corner(1., 1.), corner(-1., 1.)];
+            for positions in [[p00, p10, p11], [p00, p11, p01]] {
+                tris.push(TriangleDesc {
+                    positions,
+                    ..Default::default()
+                });
+            }
+        }
+    }
+    tris
+}
+
+/// A file without lights whose camera sits inside a closed box: the
+/// default environment cannot enter, so a point light at the camera
+/// replaces it, said in a warning, and the image is lit. With one face of
+/// the box open, the environment lights it as usual.
+#[test]
+fn a_camera_enclosed_by_the_scene_gets_a_headlight_instead_of_the_default_environment() {
+    for open in [false, true] {
+        let mut desc = SceneDescription {
+            triangles: cube(open),
+            materials: vec![Material {
+                double_sided: true,
+                metallic: 0.0,
+                ..Material::default()
+            }],
+            camera: Some(Camera::look_at(
+                Vec3::new(0.0, 0.0, 0.5),
+                Vec3::new(0.0, 0.0, -1.0),
+                Vec3::Y,
+                1.0,
+            )),
+            ..Default::default()
+        };
+        light_scene(&mut desc, &EnvironmentChoice::Automatic).unwrap();
+        let scene = Scene::build(desc);
+        let headlight = scene.warnings.iter().any(|w| w.contains("enclosed"));
+        assert_eq!(headlight, !open, "{:?}", scene.warnings);
+        assert_eq!(scene.stats.point_lights, usize::from(!open));
+        assert_eq!(scene.default_environment, open);
+        let mean = render(&scene, Method::PathTracer, 8).mean();
+        assert!(mean.min_element() > 0.1, "open {open}: mean {mean}");
+    }
+}

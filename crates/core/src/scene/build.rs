@@ -463,7 +463,7 @@ impl Scene {
         let has_unlit = materials.iter().any(|m| m.unlit);
         let culls_back_faces = materials.iter().any(culls_back_faces);
         let fixed_bsdfs = materials.iter().map(|m| fixed_bsdf(m, !colors.is_empty())).collect();
-        Scene {
+        let mut scene = Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name,
             accel,
@@ -489,6 +489,10 @@ impl Scene {
             uvs0,
             uvs1,
             colors,
+        };
+        if default_environment {
+            scene.light_an_enclosed_camera();
         }
+        scene
     }
 }

@@ -8,6 +8,7 @@ pub mod default_scene;
 mod description;
 mod environment;
 mod gltf_loader;
+mod headlight;
 mod light;
 mod load_error;
 mod shading;
