@@ -222,6 +222,14 @@ impl Material {
                 && self.metallic_roughness_texture.is_none())
     }
 
+    /// Whether camera rays pass through the back faces of this material's
+    /// triangles (`Scene::camera_hit`): single-sided (glTF's `doubleSided:
+    /// false`, the default) and not glass, whose back face is the inside of
+    /// its solid.
+    pub fn culls_back_faces(&self) -> bool {
+        !self.double_sided && !self.is_transmissive()
+    }
+
     /// Glass-like: rendered with the smooth dielectric (see `bsdf`).
     pub fn is_transmissive(&self) -> bool {
         self.transmission >= 0.5

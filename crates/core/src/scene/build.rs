@@ -131,14 +131,6 @@ pub(super) fn fixed_bsdf(m: &Material, vertex_colours: bool) -> Option<Bsdf> {
     (!textured && !vertex_colours).then(|| m.bsdf(ShadingParams::of(m)))
 }
 
-/// Whether camera rays pass through the back faces of material `m`'s
-/// triangles (`Scene::camera_hit`): a single-sided material (glTF's
-/// `doubleSided: false`, the default) that is not glass, whose back face
-/// is the inside of its solid.
-pub(super) fn culls_back_faces(m: &Material) -> bool {
-    !m.double_sided && !m.is_transmissive()
-}
-
 /// A load-order table in BVH slot order (empty stays empty).
 pub(super) fn in_slot_order<T: Copy>(order: &[u32], table: Vec<T>) -> Vec<T> {
     if table.is_empty() {
@@ -461,7 +453,7 @@ impl Scene {
         let alpha_tested = materials.iter().any(Material::is_alpha_tested);
         let absorbing = materials.iter().any(|m| m.absorption.is_some());
         let has_unlit = materials.iter().any(|m| m.unlit);
-        let culls_back_faces = materials.iter().any(culls_back_faces);
+        let culls_back_faces = materials.iter().any(Material::culls_back_faces);
         let fixed_bsdfs = materials.iter().map(|m| fixed_bsdf(m, !colors.is_empty())).collect();
         let mut scene = Scene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),

@@ -123,10 +123,7 @@ impl Scene {
             if !self.intersect_into(ray, out) {
                 return false;
             }
-            if !(self.culls_back_faces
-                && ray.dir.dot(out.n_geo) > 0.0
-                && super::build::culls_back_faces(self.material(out)))
-            {
+            if !(self.culls_back_faces && ray.dir.dot(out.n_geo) > 0.0 && self.material(out).culls_back_faces()) {
                 return true;
             }
             ray.origin = super::shading::spawn_origin(out.p, out.n_geo, ray.dir, out.offset_scale);
