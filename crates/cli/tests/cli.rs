@@ -552,6 +552,19 @@ fn a_file_without_lights_is_lit_by_a_white_environment_unless_told_otherwise() {
         .output()
         .unwrap();
     assert_clean_error(out, "missing.hdr");
+
+    // The built-in sun and sky lights it through its open front; a sun
+    // below the horizon is refused, naming the flag.
+    let (_, sky) = render_with(d, &scene, &["--env".as_ref(), "sky".as_ref()]);
+    assert!(sky.mean().min_element() > 0.0, "{}", sky.mean());
+    let out = bin()
+        .arg("render")
+        .arg(&scene)
+        .args(["--spp", "1", "--env", "sky", "--sun-elevation", "-5", "-o"])
+        .arg(d.join("x.exr"))
+        .output()
+        .unwrap();
+    assert_clean_error(out, "--sun-elevation");
 }
 
 /// cornell-diffuse with a second camera ("side"), written into `dir`.

@@ -239,6 +239,17 @@ impl ViewerApp {
                 let lit = match (&self.state.environment, self.state.scene.scene.default_environment) {
                     (_, true) => ": it has no light, so a uniform white environment lights it".to_string(),
                     (EnvironmentChoice::Map { path: env, .. }, _) => format!(", lit by {}", env.display()),
+                    (EnvironmentChoice::Sky(_), _) => ", lit by the built-in sun and sky".to_string(),
+                    _ if self
+                        .state
+                        .scene
+                        .scene
+                        .warnings
+                        .iter()
+                        .any(|w| w == photonmap::scene::ENCLOSED_CAMERA) =>
+                    {
+                        ": its camera is enclosed (a sky box?), so a light at the camera lights it".to_string()
+                    }
                     _ => String::new(),
                 };
                 self.state.notice = Some(format!("Loaded {}{lit}", path.display()));
@@ -560,6 +571,10 @@ fn environment_notice(choice: &EnvironmentChoice) -> String {
     match choice {
         EnvironmentChoice::Map { path, .. } => format!("Environment: {}", path.display()),
         EnvironmentChoice::Off => "Environment: none".into(),
+        EnvironmentChoice::Sky(sky) => format!(
+            "Environment: sun and sky (sun {}° up, azimuth {}°)",
+            sky.sun_elevation_deg, sky.sun_azimuth_deg
+        ),
         EnvironmentChoice::Automatic => "Environment: automatic (white for a file without lights)".into(),
     }
 }

@@ -213,6 +213,14 @@ fn environment_flags(choice: &EnvironmentChoice) -> Vec<String> {
             }
             f
         }
+        EnvironmentChoice::Sky(sky) => vec![
+            "--env".into(),
+            "sky".into(),
+            "--sun-elevation".into(),
+            format!("{}", sky.sun_elevation_deg),
+            "--sun-azimuth".into(),
+            format!("{}", sky.sun_azimuth_deg),
+        ],
     }
 }
 

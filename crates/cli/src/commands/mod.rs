@@ -26,10 +26,20 @@ pub struct EnvArgs {
     pub strict: bool,
     /// Environment light: an equirectangular map (.hdr or .exr, linear
     /// radiance; Mitsuba 3's `envmap` mapping, row 0 straight up, its
-    /// left edge at −Z), or `none` [default: a uniform white environment
-    /// for a file without lights, else none].
-    #[arg(long, value_name = "FILE|none")]
+    /// left edge at −Z), `sky` (a built-in sun and sky: Preetham's clear
+    /// sky, turbidity 3, and the sun as a directional light, together as
+    /// bright on a horizontal surface as the white default), or `none`
+    /// [default: a uniform white environment for a file without lights,
+    /// else none].
+    #[arg(long, value_name = "FILE|sky|none")]
     pub env: Option<PathBuf>,
+    /// `--env sky`: the sun's elevation above the horizon, degrees.
+    #[arg(long, default_value_t = 45.0, value_name = "DEG", allow_negative_numbers = true)]
+    pub sun_elevation: f32,
+    /// `--env sky`: the sun's azimuth about +Y, degrees from +Z towards +X
+    /// (0: behind a camera that looks down −Z).
+    #[arg(long, default_value_t = 30.0, value_name = "DEG", allow_negative_numbers = true)]
+    pub sun_azimuth: f32,
     /// Multiplies the environment map's radiance.
     #[arg(long, default_value_t = 1.0)]
     pub env_strength: f32,
@@ -44,6 +54,11 @@ impl EnvArgs {
         match &self.env {
             None => EnvironmentChoice::Automatic,
             Some(p) if p.as_os_str() == "none" => EnvironmentChoice::Off,
+            Some(p) if p.as_os_str() == "sky" => EnvironmentChoice::Sky(photonmap::scene::Sky {
+                sun_elevation_deg: self.sun_elevation,
+                sun_azimuth_deg: self.sun_azimuth,
+                ..Default::default()
+            }),
             Some(p) => EnvironmentChoice::Map {
                 path: p.clone(),
                 strength: self.env_strength,

@@ -246,6 +246,12 @@ pub fn scene_hash(scene: Option<&Path>, env: &super::EnvArgs) -> Result<String> 
             h.update(&strength.to_le_bytes());
             h.update(&rotation_deg.to_le_bytes());
         }
+        EnvironmentChoice::Sky(sky) => {
+            h.update(b"sky");
+            for v in [sky.sun_elevation_deg, sky.sun_azimuth_deg, sky.turbidity] {
+                h.update(&v.to_le_bytes());
+            }
+        }
     }
     Ok(hex(h.digest()))
 }

@@ -50,6 +50,8 @@ pub enum EnvironmentError {
     },
     #[error("environment strength {0} must be a finite number ≥ 0")]
     Strength(f32),
+    #[error("sun and sky: {0}")]
+    Sky(String),
     #[error("environment rotation {0}° must be finite")]
     Rotation(f32),
     #[error("environment map {}: {reason}", path.display())]
@@ -84,6 +86,16 @@ pub enum EnvironmentChoice {
         strength: f32,
         rotation_deg: f32,
     },
+    /// The built-in sun and sky (`--env sky`, `scene::sky`).
+    Sky(super::Sky),
+}
+
+/// The map's direction at coordinates `uv` before any rotation: Mitsuba
+/// 3's `envmap` mapping, row 0 (`v = 0`) straight up, `u = 0` towards −Z.
+pub(super) fn map_direction(uv: Vec2) -> Vec3 {
+    let (sin_phi, cos_phi) = (2.0 * PI * uv.x).sin_cos();
+    let (sin_theta, cos_theta) = (PI * uv.y).sin_cos();
+    Vec3::new(sin_theta * sin_phi, cos_theta, -sin_theta * cos_phi)
 }
 
 /// Radiance of the environment that lights a file without lights.
@@ -117,6 +129,12 @@ pub fn light_scene(desc: &mut SceneDescription, choice: &EnvironmentChoice) -> R
                 ));
             }
             desc.environment = Some(env);
+        }
+        EnvironmentChoice::Sky(sky) => {
+            sky.validate().map_err(EnvironmentError::Sky)?;
+            let (env, sun) = sky.build();
+            desc.environment = Some(env);
+            desc.lights.push(sun);
         }
     }
     Ok(())
@@ -263,9 +281,7 @@ impl Environment {
 
     /// The world direction at map coordinates `uv`.
     fn direction(&self, uv: Vec2) -> Vec3 {
-        let (sin_phi, cos_phi) = (2.0 * PI * uv.x).sin_cos();
-        let (sin_theta, cos_theta) = (PI * uv.y).sin_cos();
-        self.to_world * Vec3::new(sin_theta * sin_phi, cos_theta, -sin_theta * cos_phi)
+        self.to_world * map_direction(uv)
     }
 
     fn texel(&self, x: i64, y: i64) -> Rgb {

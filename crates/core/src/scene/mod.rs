@@ -12,6 +12,7 @@ mod headlight;
 mod light;
 mod load_error;
 mod shading;
+mod sky;
 mod surface;
 mod tangents;
 mod texture;
@@ -23,9 +24,11 @@ pub use environment::{
     light_scene, load_environment,
 };
 pub use gltf_loader::{load_gltf, load_gltf_slice};
+pub use headlight::ENCLOSED_CAMERA;
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub use load_error::LoadError;
 pub(crate) use shading::{ShadedHit, shading_point, spawn_origin, spawn_origin_in_lanes, spawn_ray, visible};
+pub use sky::Sky;
 pub use surface::SurfaceHit;
 pub use tangents::perturbed_normal;
 pub use texture::{Filter, Mipmaps, Texture, WrapMode};

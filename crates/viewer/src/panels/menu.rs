@@ -39,6 +39,12 @@ fn file_menu(ui: &mut egui::Ui, state: &ViewerState, out: &mut Vec<Command>) {
         out.extend(p.map(Command::environment_map));
         ui.close();
     }
+    if ui.button("Sun and sky").clicked() {
+        out.push(Command::SetEnvironment(photonmap::scene::EnvironmentChoice::Sky(
+            photonmap::scene::Sky::default(),
+        )));
+        ui.close();
+    }
     if ui.button("No environment").clicked() {
         out.push(Command::SetEnvironment(photonmap::scene::EnvironmentChoice::Off));
         ui.close();
