@@ -337,6 +337,17 @@ mod tests {
         );
         v.environment = &EnvironmentChoice::Off;
         assert!(cfg.command_line(&v).contains(" --env none "));
+        let sun = EnvironmentChoice::Sky(photonmap::scene::Sky {
+            sun_elevation_deg: 20.0,
+            sun_azimuth_deg: -45.0,
+            ..Default::default()
+        });
+        v.environment = &sun;
+        let cmd = cfg.command_line(&v);
+        assert!(
+            cmd.contains(" --env sky --sun-elevation 20 --sun-azimuth -45 "),
+            "{cmd}"
+        );
     }
 
     #[test]
