@@ -537,23 +537,9 @@ impl Loader<'_> {
             unlit: m.unlit(),
             ..Material::default()
         };
-        mat.base_color_texture = self.texture_ref(
-            pbr.base_color_texture(),
-            TextureUse::Colour,
-            &format!("{label} baseColorTexture"),
-        )?;
-        (mat.alpha, mat.alpha_mode) = self.alpha(m, bc[3], &label);
+        self.base_layer(m, &mut mat, &label)?;
         if let Some((map, scale)) = self.normal_texture(m, &label)? {
             (mat.normal_texture, mat.normal_scale) = (Some(map), scale);
-        }
-        mat.metallic_roughness_texture = self.texture_ref(
-            pbr.metallic_roughness_texture(),
-            TextureUse::Data,
-            &format!("{label} metallicRoughnessTexture"),
-        )?;
-        if let Some(sg) = m.pbr_specular_glossiness() {
-            self.specular_glossiness(&sg, &mut mat, &label)?;
-            (mat.alpha, mat.alpha_mode) = self.alpha(m, sg.diffuse_factor()[3], &label);
         }
         if let Some(t) = m.transmission() {
             mat.transmission = t.transmission_factor();
@@ -620,6 +606,35 @@ impl Loader<'_> {
         Ok(mat)
     }
 
+    /// The base layer's textures and coverage: metallic-roughness's, or
+    /// those of a specular-glossiness material, which replaces it (a file
+    /// may keep both, the former for viewers without the extension: its
+    /// textures are then not read).
+    fn base_layer(&mut self, m: &gltf::Material, mat: &mut Material, label: &str) -> Result<(), LoadError> {
+        let pbr = m.pbr_metallic_roughness();
+        let alpha = match m.pbr_specular_glossiness() {
+            Some(sg) => {
+                self.specular_glossiness(&sg, mat, label)?;
+                sg.diffuse_factor()[3]
+            }
+            None => {
+                mat.base_color_texture = self.texture_ref(
+                    pbr.base_color_texture(),
+                    TextureUse::Colour,
+                    &format!("{label} baseColorTexture"),
+                )?;
+                mat.metallic_roughness_texture = self.texture_ref(
+                    pbr.metallic_roughness_texture(),
+                    TextureUse::Data,
+                    &format!("{label} metallicRoughnessTexture"),
+                )?;
+                pbr.base_color_factor()[3]
+            }
+        };
+        (mat.alpha, mat.alpha_mode) = self.alpha(m, alpha, label);
+        Ok(())
+    }
+
     /// `KHR_materials_pbrSpecularGlossiness` as metallic-roughness with a
     /// specular layer, the conversion the Khronos notes describe (and
     /// glTF-Transform's `metalRough` makes): base colour = diffuse,
@@ -643,7 +658,6 @@ impl Loader<'_> {
         let s = sg.specular_factor();
         (mat.specular, mat.ior) = (1.0, SPECULAR_GLOSSINESS_IOR);
         mat.specular_color = Rgb::new(s[0], s[1], s[2]) / r;
-        mat.metallic_roughness_texture = None;
         let slot = format!("{label} specularGlossinessTexture");
         if let Some(t) = self.texture_ref(sg.specular_glossiness_texture(), TextureUse::Data, &slot)? {
             // Colour: its RGB is sRGB-encoded, read as `lookup` reads
