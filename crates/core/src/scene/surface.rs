@@ -427,10 +427,7 @@ impl Scene {
         }
         let m = self.material(hit);
         let mut params = ShadingParams::of(m);
-        params.base_color *= self.vertex_color(hit.prim, hit.bary).truncate();
-        if let Some(c) = self.lookup(m.base_color_texture, hit, true) {
-            params.base_color *= c.truncate();
-        }
+        params.base_color = self.base_color(m, hit);
         if let Some(mr) = self.lookup(m.metallic_roughness_texture, hit, false) {
             params.roughness *= mr.y;
             params.metallic *= mr.z;
@@ -473,14 +470,17 @@ impl Scene {
             return None;
         }
         let m = self.material(hit);
-        if !m.unlit {
-            return None;
-        }
+        m.unlit.then(|| self.base_color(m, hit))
+    }
+
+    /// Material `m`'s base colour at `hit`: its factor times the vertex
+    /// colour and the base colour texture.
+    fn base_color(&self, m: &Material, hit: &SurfaceHit) -> Rgb {
         let mut c = m.base_color * self.vertex_color(hit.prim, hit.bary).truncate();
         if let Some(t) = self.lookup(m.base_color_texture, hit, true) {
             c *= t.truncate();
         }
-        Some(c)
+        c
     }
 
     /// Radiance emitted from a hit towards `wo` (front face only).
