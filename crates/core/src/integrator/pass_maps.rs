@@ -140,8 +140,7 @@ pub(crate) fn first_diffuse_hit(
     rng: &mut Rng,
     s: &PhotonMapperSettings,
 ) -> Option<(SurfaceHit, Vec3)> {
-    let ray = scene.past_culled_faces(ray);
-    let end = specular_chain::follow(scene, ray, rng, s.chain_limits(), |_, _, _| {})?;
+    let end = specular_chain::follow(scene, ray, rng, s.camera_chain_limits(), |_, _, _| {})?;
     Some((end.at.hit, end.at.wo))
 }
 
@@ -335,11 +334,21 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCa
 }
 
 impl PhotonMapperSettings {
-    /// The specular chains these settings follow.
+    /// The specular chains these settings follow from a surface (gather
+    /// rays).
     pub(crate) fn chain_limits(&self) -> ChainLimits {
         ChainLimits {
             max_depth: self.max_specular_depth,
             glossy_threshold: self.glossy_threshold,
+            from_camera: false,
+        }
+    }
+
+    /// [`Self::chain_limits`] for a chain that starts at the camera.
+    pub(crate) fn camera_chain_limits(&self) -> ChainLimits {
+        ChainLimits {
+            from_camera: true,
+            ..self.chain_limits()
         }
     }
 }

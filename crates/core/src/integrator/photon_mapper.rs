@@ -204,8 +204,7 @@ fn camera_sample(
         add(beta * (scene.emitted(&at.hit, at.wo) + unlit), depth)
     };
     let on_escape = |dir, beta: Rgb, depth| add(beta * environment_radiance(scene, dir, None, 1.0), depth);
-    let ray = scene.past_culled_faces(ray);
-    let end = specular_chain::follow_to_sky(scene, ray, rng, s.chain_limits(), on_hit, on_escape);
+    let end = specular_chain::follow_to_sky(scene, ray, rng, s.camera_chain_limits(), on_hit, on_escape);
     (c.emitted, c.specular_chain) = (seen.get(), through_chain.get());
     if let Some(ChainEnd { at, beta, depth }) = end {
         let lit = shade_diffuse(scene, maps, s, &at, beta, Level::Primary, rng, scratch);

@@ -17,6 +17,9 @@ pub(crate) struct ChainLimits {
     pub max_depth: u32,
     /// Glossy lobes with roughness below this are followed.
     pub glossy_threshold: f32,
+    /// The chain starts at the camera: its first hit is a camera ray's,
+    /// past the back faces camera rays do not see (`Scene::camera_hit`).
+    pub from_camera: bool,
 }
 
 /// The first non-specular hit of a chain.
@@ -54,7 +57,12 @@ pub(crate) fn follow_to_sky(
 ) -> Option<ChainEnd> {
     let mut beta = Rgb::ONE;
     for depth in 0..=limits.max_depth {
-        let Some(hit) = scene.intersect(&ray) else {
+        let found = if depth == 0 && limits.from_camera {
+            scene.camera_intersect(&mut ray)
+        } else {
+            scene.intersect(&ray)
+        };
+        let Some(hit) = found else {
             on_escape(ray.dir, beta, depth);
             return None;
         };

@@ -33,11 +33,12 @@ impl Scene {
             return;
         }
         let forward = -self.camera.world_from_camera.z_axis;
-        let view = self.past_culled_faces(Ray::new(self.camera.position, forward));
+        let mut view = Ray::new(self.camera.position, forward);
+        let first = self.camera_intersect(&mut view);
         if !self.encloses(view.origin) {
             return;
         }
-        let d = self.intersect(&view).map_or(1.0, |h| h.t * view.dir.length());
+        let d = first.map_or(1.0, |h| h.t * view.dir.length());
         let headlight = PunctualLight::Point {
             position: view.origin,
             intensity: DEFAULT_ENVIRONMENT * std::f32::consts::PI * d * d,

@@ -133,14 +133,10 @@ impl Scene {
         false
     }
 
-    /// [`Self::camera_hit`] for a caller that traces the ray itself: the
-    /// camera ray started behind the back faces it does not see.
-    pub fn past_culled_faces(&self, mut ray: crate::geometry::Ray) -> crate::geometry::Ray {
-        if self.culls_back_faces {
-            let mut hit = SurfaceHit::placeholder();
-            self.camera_hit(&mut ray, &mut hit);
-        }
-        ray
+    /// [`Self::camera_hit`] returning the hit, as [`Self::intersect`] does.
+    pub fn camera_intersect(&self, ray: &mut crate::geometry::Ray) -> Option<SurfaceHit> {
+        let mut hit = SurfaceHit::placeholder();
+        self.camera_hit(ray, &mut hit).then_some(hit)
     }
 
     /// The body of [`Self::intersect`] and [`Self::intersect_into`],
