@@ -110,6 +110,22 @@ fn bench_build(name: &str, points: &[[f32; 3]], threads: usize, summary: &mut Ve
     }
 }
 
+/// The sum over `qs` of the k-th nearest distance that `nearest_k` (ours
+/// or the heap-order tree's, into a heap per thread) finds, on pool `p`.
+fn knn_sum(p: &rayon::ThreadPool, qs: &[[f32; 3]], k: usize, nearest_k: impl Fn([f32; 3], &mut KnnHeap) + Sync) -> f32 {
+    p.install(|| {
+        qs.par_iter()
+            .map_init(
+                || KnnHeap::new(k),
+                |heap, q| {
+                    nearest_k(*q, heap);
+                    heap.max_dist2()
+                },
+            )
+            .sum()
+    })
+}
+
 /// k nearest neighbours for k = 20, 50, 100, 200, 1 and `threads` threads.
 fn bench_knn(name: &str, points: &[[f32; 3]], jitter: f32, threads: usize, summary: &mut Vec<Row>) {
     let n = points.len();
@@ -128,18 +144,9 @@ fn bench_knn(name: &str, points: &[[f32; 3]], jitter: f32, threads: usize, summa
             let p = pool(t);
             let r = side_by_side(&mut [
                 &mut || {
-                    let s: f32 = p.install(|| {
-                        qs.par_iter()
-                            .map_init(
-                                || KnnHeap::new(k),
-                                |heap, q| {
-                                    ours_tree.nearest_k(*q, k, f32::INFINITY, heap);
-                                    heap.max_dist2()
-                                },
-                            )
-                            .sum()
-                    });
-                    black_box(s);
+                    black_box(knn_sum(&p, &qs, k, |q, heap| {
+                        ours_tree.nearest_k(q, k, f32::INFINITY, heap)
+                    }));
                 },
                 &mut || {
                     let s: f32 = p.install(|| {
@@ -153,18 +160,9 @@ fn bench_knn(name: &str, points: &[[f32; 3]], jitter: f32, threads: usize, summa
                     black_box(s);
                 },
                 &mut || {
-                    let s: f32 = p.install(|| {
-                        qs.par_iter()
-                            .map_init(
-                                || KnnHeap::new(k),
-                                |heap, q| {
-                                    heap_tree.nearest_k(*q, k, f32::INFINITY, heap);
-                                    heap.max_dist2()
-                                },
-                            )
-                            .sum()
-                    });
-                    black_box(s);
+                    black_box(knn_sum(&p, &qs, k, |q, heap| {
+                        heap_tree.nearest_k(q, k, f32::INFINITY, heap)
+                    }));
                 },
             ]);
             let (ours, theirs) = (r[0], r[1]);
@@ -182,7 +180,6 @@ fn bench_knn(name: &str, points: &[[f32; 3]], jitter: f32, threads: usize, summa
 
 /// Memory of a full photon map (tree + payloads) with 10⁷ photons.
 fn photon_map_memory() {
-    // Memory of a full photon map (tree + payloads) with 10⁷ photons.
     let pts = uniform_points(10_000_000, 3);
     let photons: Vec<Photon> = pts
         .iter()
