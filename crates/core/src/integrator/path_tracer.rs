@@ -64,13 +64,13 @@ pub(super) fn continue_path(
 ) -> Option<(Ray, Option<(Vec3, f32)>)> {
     let u_lobe = rng.uniform();
     let u = rng.uniform2();
-    let s = at.bsdf.sample(at.wo_l, u_lobe, u)?;
-    let wi = at.sp.frame.to_world(s.wi);
+    let s = at.sample(u_lobe, u)?;
+    let wi = s.wi;
     // Opaque reflection below the geometric surface would leak light.
     if !at.bsdf.is_transmissive() && wi.dot(at.sp.n_geo) <= 0.0 {
         return None;
     }
-    t.beta *= s.weight * at.sp.bump.factor(wi);
+    t.beta *= s.weight;
     if s.eta != 1.0 {
         // Radiance is scaled by (η_i/η_t)² crossing an interface.
         t.beta /= s.eta * s.eta;

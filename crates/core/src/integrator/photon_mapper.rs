@@ -110,13 +110,13 @@ fn gather(
     rng: &mut Rng,
     scratch: &mut Scratch,
 ) -> Option<(Rgb, Rgb)> {
-    let smp = x.bsdf.sample(x.wo_l, rng.uniform(), rng.uniform2())?;
-    let wi = x.sp.frame.to_world(smp.wi);
+    let smp = x.sample(rng.uniform(), rng.uniform2())?;
+    let wi = smp.wi;
     if wi.dot(x.sp.n_geo) <= 0.0 {
         return None;
     }
     let n_gather = s.gather_rays as f32;
-    let w = beta * smp.weight * x.sp.bump.factor(wi) / n_gather;
+    let w = beta * smp.weight / n_gather;
     // The environment seen directly is the BSDF half of the direct-light
     // MIS, like an emitter hit; through a chain it is the caustic map's.
     let mut sky = Rgb::ZERO;

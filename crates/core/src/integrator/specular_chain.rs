@@ -74,9 +74,9 @@ pub(crate) fn follow_to_sky(
         if !at.bsdf.is_specular_for(limits.glossy_threshold) {
             return Some(ChainEnd { at, beta, depth });
         }
-        let s = at.bsdf.sample(at.wo_l, rng.uniform(), rng.uniform2())?;
-        let wi = at.sp.frame.to_world(s.wi);
-        beta *= s.weight * at.sp.bump.factor(wi) / (s.eta * s.eta);
+        let s = at.sample(rng.uniform(), rng.uniform2())?;
+        let wi = s.wi;
+        beta *= s.weight / (s.eta * s.eta);
         ray = if s.is_delta {
             at.spawn_specular(wi)
         } else {

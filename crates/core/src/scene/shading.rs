@@ -239,6 +239,20 @@ impl ShadedHit {
         }
     }
 
+    /// A BSDF sample at this hit in world space: `wi` in world coordinates,
+    /// the weight with the normal map's shadowing of `wi`
+    /// ([`BumpShadowing`]), as [`Self::eval`] carries it.
+    #[inline(always)]
+    pub fn sample(&self, u_lobe: f32, u: glam::Vec2) -> Option<crate::material::BsdfSample> {
+        let s = self.bsdf.sample(self.wo_l, u_lobe, u)?;
+        let wi = self.sp.frame.to_world(s.wi);
+        Some(crate::material::BsdfSample {
+            wi,
+            weight: s.weight * self.sp.bump.factor(wi),
+            ..s
+        })
+    }
+
     /// `f(wo, wi)` for a world direction `wi` (with the normal map's
     /// shadowing of `wi`).
     pub fn eval(&self, wi: Vec3) -> crate::Rgb {
