@@ -13,7 +13,7 @@ pub mod slurm;
 
 use anyhow::{Context, Result, bail};
 use photonmap::Scene;
-use photonmap::scene::EnvironmentChoice;
+use photonmap::scene::{EnvironmentChoice, Sky};
 use std::path::{Path, PathBuf};
 
 /// How `render`, `bench` and `info` read the scene and light it from afar.
@@ -34,11 +34,11 @@ pub struct EnvArgs {
     #[arg(long, value_name = "FILE|sky|none")]
     pub env: Option<PathBuf>,
     /// `--env sky`: the sun's elevation above the horizon, degrees.
-    #[arg(long, default_value_t = 45.0, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, default_value_t = Sky::default().sun_elevation_deg, value_name = "DEG", allow_negative_numbers = true)]
     pub sun_elevation: f32,
     /// `--env sky`: the sun's azimuth about +Y, degrees from +Z towards +X
     /// (0: behind a camera that looks down −Z).
-    #[arg(long, default_value_t = 30.0, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, default_value_t = Sky::default().sun_azimuth_deg, value_name = "DEG", allow_negative_numbers = true)]
     pub sun_azimuth: f32,
     /// Multiplies the environment map's radiance.
     #[arg(long, default_value_t = 1.0)]
@@ -54,7 +54,7 @@ impl EnvArgs {
         match &self.env {
             None => EnvironmentChoice::Automatic,
             Some(p) if p.as_os_str() == "none" => EnvironmentChoice::Off,
-            Some(p) if p.as_os_str() == "sky" => EnvironmentChoice::Sky(photonmap::scene::Sky {
+            Some(p) if p.as_os_str() == "sky" => EnvironmentChoice::Sky(Sky {
                 sun_elevation_deg: self.sun_elevation,
                 sun_azimuth_deg: self.sun_azimuth,
                 ..Default::default()
