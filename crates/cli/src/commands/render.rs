@@ -40,6 +40,10 @@ pub enum MethodArg {
     /// photons MIS-weighted against the path tracer's own caustic paths
     /// (docs/estimators.md).
     Ptc,
+    /// ptc with light-vertex connections: every diffuse or glossy camera
+    /// vertex also connects to where a light path first landed, for light
+    /// that reaches a room through a small bright patch.
+    Ptlc,
 }
 
 impl From<MethodArg> for Method {
@@ -48,6 +52,7 @@ impl From<MethodArg> for Method {
             MethodArg::Pt => Method::PathTracer,
             MethodArg::Pm => Method::PhotonMapper,
             MethodArg::Ptc => Method::Hybrid,
+            MethodArg::Ptlc => Method::Connected,
         }
     }
 }
@@ -488,6 +493,8 @@ mod tests {
             k_caustic: Some(5),
             global_photons: Some(4321),
             caustic_photons: Some(8765),
+            light_paths: Some(999),
+            guide_paths: Some(777),
             gather_rays: Some(3),
             global_radius: Some(0.037),
             caustic_radius: Some(0.0123),

@@ -4,10 +4,12 @@
 //! an emitter a BSDF-sampled ray hits. The path tracer and the photon
 //! mapper's direct light both use these, so the two weights always match.
 
+use super::connections::power3;
+use super::guiding::{Guide, mixture_pdf};
 use crate::Rgb;
 use crate::rng::Rng;
 use crate::sampling::power_heuristic;
-use crate::scene::{Light, Scene, ShadedHit, SurfaceHit, visible};
+use crate::scene::{Light, LightSample, Scene, ShadedHit, SurfaceHit, visible};
 use glam::Vec3;
 
 /// One light sample at `hit`, times the path throughput `beta`, weighted against `bsdf_samples` BSDF samples
@@ -15,6 +17,23 @@ use glam::Vec3;
 /// gathering, the multi-sample power heuristic). Light must arrive on the
 /// geometric side of `wo` (reflection only).
 pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_samples: f32, rng: &mut Rng) -> Rgb {
+    sample_light_against(scene, at, beta, (bsdf_samples, None), rng, |_| 0.0)
+}
+
+/// [`sample_light`] weighted against a guided continuation (`guide`: its
+/// density is the BSDF's mixed with the guide's, `guiding.rs`) and a
+/// third technique: `competitor` gives its density for the sample, in the
+/// sample's measure and relative to the BSDF's
+/// (`integrator/connections.rs`); 0 leaves the two-way weight, bit for
+/// bit.
+pub(crate) fn sample_light_against(
+    scene: &Scene,
+    at: &ShadedHit,
+    beta: Rgb,
+    (bsdf_samples, guide): (f32, Option<&Guide>),
+    rng: &mut Rng,
+    competitor: impl Fn(&LightSample) -> f32,
+) -> Rgb {
     let ShadedHit {
         hit, bsdf, sp, wo_l, ..
     } = at;
@@ -31,10 +50,13 @@ pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_sample
     {
         return Rgb::ZERO;
     }
-    let w = if ls.is_delta {
-        1.0
-    } else {
-        power_heuristic(ls.pdf, bsdf_samples * bsdf.pdf(*wo_l, wi_l))
+    let third = competitor(&ls);
+    let p_bsdf = || bsdf_samples * mixture_pdf(bsdf.pdf(*wo_l, wi_l), guide, wi_l);
+    let w = match (ls.is_delta, third > 0.0) {
+        (true, false) => 1.0,
+        (false, false) => power_heuristic(ls.pdf, p_bsdf()),
+        (true, true) => power3(ls.pdf, 0.0, third),
+        (false, true) => power3(ls.pdf, p_bsdf(), third),
     };
     beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf)
 }
@@ -48,6 +70,19 @@ pub(crate) fn light_pdf(scene: &Scene, p: Vec3, hit: &SurfaceHit) -> f32 {
     match &scene.lights[l as usize] {
         Light::Triangle { area, .. } => scene.light_sampler.pdf_triangle(l as usize, *area, p, hit.p, hit.n_geo),
         _ => 0.0,
+    }
+}
+
+/// The density with which a light sample from `p` picks the point `x0`
+/// (normal `n0`) on light `light`: solid angle at `p` for area lights and
+/// the environment (`x0` then a point towards it), the light's choice
+/// alone for delta lights.
+pub(crate) fn nee_density(scene: &Scene, light: usize, x0: Vec3, n0: Vec3, p: Vec3) -> f32 {
+    let sampler = &scene.light_sampler;
+    match &scene.lights[light] {
+        Light::Triangle { area, .. } => sampler.pdf_triangle(light, *area, p, x0, n0),
+        Light::Environment => (x0 - p).try_normalize().map_or(0.0, |d| sampler.environment_pdf(d)),
+        _ => sampler.pmf(light),
     }
 }
 

@@ -32,6 +32,9 @@
 //! with glossy threshold 0), so photons and camera paths classify alike.
 
 use super::components::{Component, Components};
+use super::connections::{ConnectionMis, Connections};
+use super::direct::environment_radiance;
+use super::guiding::{Guide, GuideMap, mixture_pdf};
 use super::image_pass::LANES;
 use super::pass_maps::PassMaps;
 use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_paths};
@@ -42,7 +45,7 @@ use crate::estimate::fixed_radius_estimate;
 use crate::geometry::Ray;
 use crate::photon::{PhotonPayload, caustic_emission_density};
 use crate::rng::Rng;
-use crate::scene::{Scene, ShadedHit, SurfaceHit};
+use crate::scene::{LightSample, Scene, ShadedHit, SurfaceHit};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -92,15 +95,16 @@ impl<'a> Merging<'a> {
         Merging { maps, area }
     }
 
-    /// The MIS-weighted caustic estimate at the camera vertex `at`.
-    fn estimate(&self, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch) -> Rgb {
+    /// The MIS-weighted caustic estimate at the camera vertex `at`, whose
+    /// continuation is guided by `guide` (if any).
+    fn estimate(&self, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch, guide: Option<&Guide>) -> Rgb {
         if self.area == 0.0 {
             return Rgb::ZERO;
         }
         let n = at.sp.n_geo;
         let weighted = |wi: Vec3, photon: &PhotonPayload| {
             let wi_l = at.sp.frame.to_local(wi);
-            let pdf = at.bsdf.pdf(at.wo_l, wi_l);
+            let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), guide, wi_l);
             let r = merge_ratio(photon.emission_density(), wi.dot(n).abs(), pdf, self.area);
             at.eval_photon(wi) * merge_weight(r)
         };
@@ -162,11 +166,22 @@ impl Split {
 
 /// ptc's estimator on the path tracer's loop: contributions sorted by
 /// component, caustic photons merged at non-specular vertices, emitters
-/// reached through a specular chain weighed against them.
+/// reached through a specular chain weighed against them; for ptlc also
+/// light-vertex connections (`connections.rs`) at non-specular vertices,
+/// light samples and emitters weighed against them.
 struct CausticMerging<'a> {
     c: Components,
     split: Split,
     merging: Merging<'a>,
+    connecting: Option<Connecting<'a>>,
+    guides: Option<&'a GuideMap>,
+}
+
+/// ptlc's connections and the path's side of their weights.
+struct Connecting<'a> {
+    scene: &'a Scene,
+    connections: Connections<'a>,
+    mis: ConnectionMis,
 }
 
 impl PathEstimator for CausticMerging<'_> {
@@ -182,11 +197,49 @@ impl PathEstimator for CausticMerging<'_> {
         // asks for emitters on surfaces only.
         match self.split.caustic_from() {
             Some(from) => self.merging.continue_weight(scene, hit, dir, from),
-            None => light_sampling_weight(scene, hit, prev),
+            None => self
+                .connecting
+                .as_ref()
+                .and_then(|k| k.mis.emitter_weight(scene, hit, prev))
+                .unwrap_or_else(|| light_sampling_weight(scene, hit, prev)),
         }
     }
 
-    fn at_vertex(&mut self, bounce: u32, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch) {
+    fn environment(&self, scene: &Scene, dir: Vec3, prev: Option<(Vec3, f32)>) -> Rgb {
+        let weighted = self
+            .connecting
+            .as_ref()
+            .and_then(|k| k.mis.environment_weight(scene, dir, prev));
+        match (weighted, scene.light_sampler.environment()) {
+            (Some(w), Some(env)) => env.radiance(dir) * w,
+            _ => environment_radiance(scene, dir, prev.map(|(_, pdf)| pdf), 1.0),
+        }
+    }
+
+    fn light_sample_competitor(&self, scene: &Scene, at: &ShadedHit, ls: &LightSample) -> f32 {
+        self.connecting
+            .as_ref()
+            .map_or(0.0, |k| k.mis.light_sample_competitor(&k.connections, scene, at, ls))
+    }
+
+    fn guide(&self, bounce: u32, at: &ShadedHit, scratch: &mut Scratch) -> Option<Guide> {
+        self.guides?.guide(bounce, at, &mut scratch.heap)
+    }
+
+    fn at_vertex(
+        &mut self,
+        bounce: u32,
+        at: &ShadedHit,
+        beta: Rgb,
+        scratch: &mut Scratch,
+        rng: &mut Rng,
+        guide: Option<&Guide>,
+    ) {
+        if let Some(k) = &mut self.connecting {
+            k.mis.at_vertex(&k.connections, at);
+            let l = beta * k.connections.connect(k.scene, at, (bounce, guide), rng);
+            self.add(bounce, Contribution::Connection, l);
+        }
         let specular = at.bsdf.is_delta();
         if bounce == 0 {
             self.split.first_specular = specular;
@@ -194,13 +247,16 @@ impl PathEstimator for CausticMerging<'_> {
         if specular {
             self.split.specular_since = true;
         } else {
-            let l = self.merging.estimate(at, beta, scratch);
+            let l = self.merging.estimate(at, beta, scratch, guide);
             self.add(bounce, Contribution::Caustic, l);
             self.split.specular_since = false;
         }
     }
 
     fn continued(&mut self, at: &ShadedHit, next: &Ray, mis: Option<(Vec3, f32)>) {
+        if let Some(k) = &mut self.connecting {
+            k.mis.continued(mis);
+        }
         if let Some((_, pdf)) = mis {
             let cos = next.dir.dot(at.sp.n_geo).abs();
             self.split.diffuse_behind = Some(DiffuseVertex { pdf, cos });
@@ -212,16 +268,23 @@ impl PathEstimator for CausticMerging<'_> {
 /// lane).
 pub(super) fn radiance(
     scene: &Scene,
-    maps: &PassMaps,
+    (maps, guides): (&PassMaps, Option<&GuideMap>),
     pt: &PathTracerSettings,
     rays: [Option<Ray>; LANES],
     rngs: &mut [Rng; LANES],
     scratch: &mut Scratch,
 ) -> [Components; LANES] {
+    let connections = (maps.light_vertices.paths > 0).then(|| Connections::new(&maps.light_vertices, pt.max_bounces));
     let mut ests: [CausticMerging; LANES] = std::array::from_fn(|_| CausticMerging {
         c: Components::default(),
         split: Split::default(),
         merging: Merging::new(maps),
+        connecting: connections.map(|connections| Connecting {
+            scene,
+            connections,
+            mis: ConnectionMis::default(),
+        }),
+        guides,
     });
     trace_paths(scene, rays, pt, rngs, &mut ests, scratch);
     ests.map(|mut est| {

@@ -9,7 +9,9 @@
 //! (`direct.rs`) and specular-chain following (`specular_chain.rs`).
 
 mod components;
+mod connections;
 mod direct;
+mod guiding;
 mod hybrid;
 mod image_pass;
 mod overrides;

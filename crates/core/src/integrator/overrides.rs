@@ -57,6 +57,14 @@ pub struct Overrides {
     /// for ptc, the image size; 0 without specular surfaces].
     #[arg(long)]
     pub caustic_photons: Option<u64>,
+    /// ptlc: light paths traced per pass for light-vertex connections
+    /// [default: one per image pixel].
+    #[arg(long)]
+    pub light_paths: Option<u64>,
+    /// ptc, ptlc: photon paths traced once for the indirect map that
+    /// guides camera paths; 0 = no guiding [default: 0].
+    #[arg(long)]
+    pub guide_paths: Option<u64>,
     /// pm: final-gather rays per camera sample [default: 8; preview 4].
     #[arg(long)]
     pub gather_rays: Option<u32>,
@@ -119,6 +127,8 @@ impl Overrides {
             k_caustic,
             global_photons,
             caustic_photons,
+            light_paths,
+            guide_paths,
             gather_rays,
             global_radius,
             caustic_radius,
@@ -148,6 +158,8 @@ impl Overrides {
         flag("k-caustic", text(k_caustic));
         flag("global-photons", text(global_photons));
         flag("caustic-photons", text(caustic_photons));
+        flag("light-paths", text(light_paths));
+        flag("guide-paths", text(guide_paths));
         flag("gather-rays", text(gather_rays));
         flag("global-radius", text(global_radius));
         flag("caustic-radius", text(caustic_radius));
@@ -180,6 +192,8 @@ impl Overrides {
         set(&mut pm.photons.max_bounces, self.max_bounces);
         set(&mut pm.photons.global_photons, self.global_photons);
         set(&mut pm.photons.caustic_photons, self.caustic_photons);
+        set(&mut pm.photons.light_vertex_paths, self.light_paths);
+        set(&mut pm.photons.guide_paths, self.guide_paths);
         set(&mut pm.gather_rays, self.gather_rays);
         set(&mut pm.k_global, self.k_global);
         set(&mut pm.k_caustic, self.k_caustic);
@@ -248,7 +262,7 @@ mod tests {
     #[test]
     fn no_overrides_resolve_to_the_preset() {
         let scene = scene();
-        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+        for method in Method::ALL {
             for preset in [Preset::Preview, Preset::Final] {
                 let s = RenderSettings::resolve_within(&scene, method, preset, &Overrides::default(), None);
                 assert_eq!(

@@ -10,7 +10,7 @@ use super::specular_chain::{self, ChainLimits};
 use crate::Rgb;
 use crate::estimate::{MIN_NORMAL_COS, surface_disc_estimate};
 use crate::geometry::Ray;
-use crate::photon::{MapKind, PhotonMap, TraceSettings, trace_photons};
+use crate::photon::{LightVertices, MapKind, PhotonMap, TraceSettings, trace_light_vertices, trace_photons};
 use crate::rng::{Rng, mix64};
 use crate::scene::{Scene, SurfaceHit};
 use crate::spatial::{BucketKdTree, KnnHeap, Neighbor};
@@ -66,12 +66,14 @@ pub struct PassMaps {
     pub(crate) irradiance: Option<IrradianceCache>,
     pub traced_global: u64,
     pub traced_caustic: u64,
+    /// ptlc's light vertices (none for the other methods).
+    pub light_vertices: LightVertices,
 }
 
 impl PassMaps {
-    /// Bytes held by the two maps.
+    /// Bytes held by the two maps and the light vertices.
     pub fn memory_bytes(&self) -> usize {
-        self.global.memory_bytes() + self.caustic.memory_bytes()
+        self.global.memory_bytes() + self.caustic.memory_bytes() + self.light_vertices.memory_bytes()
     }
 
     /// Irradiance arriving at `p` (normal `n`) from the global map with the
@@ -99,6 +101,7 @@ pub struct TracedMaps {
     traced_caustic: u64,
     /// Global photons stored after a non-specular bounce.
     indirect_photons: u64,
+    light_vertices: LightVertices,
 }
 
 impl TracedMaps {
@@ -129,6 +132,7 @@ pub fn trace_pass_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64, pass:
         traced_global: g.emitted,
         traced_caustic: c.emitted,
         indirect_photons: g.indirect_photons,
+        light_vertices: trace_light_vertices(scene, s.photons.light_vertex_paths, seed),
     }
 }
 
@@ -268,6 +272,7 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
         caustic,
         traced_global,
         traced_caustic,
+        light_vertices,
         ..
     } = traced;
     let scale = radius2_scale(pass, s.alpha).sqrt();
@@ -283,6 +288,7 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
         irradiance,
         traced_global,
         traced_caustic,
+        light_vertices,
     }
 }
 
@@ -397,6 +403,7 @@ mod tests {
             irradiance: None,
             traced_global: count as u64,
             traced_caustic: 0,
+            light_vertices: LightVertices::default(),
         };
         let maps = PassMaps {
             irradiance: (stride > 0)

@@ -9,9 +9,10 @@
 //! all drive it; a new method plugs in at [`ProgressiveRender::render_pass`].
 
 use super::components::{Accumulation, ComponentFilms, Components};
+use super::guiding::GuideMap;
 use super::hybrid;
 use super::image_pass::{RowsDone, render_image};
-use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
+use super::pass_maps::{PassMaps, build_pass, initial_radii, pass_seed, trace_pass_maps};
 use super::path_tracer::radiance_lanes as path_radiance;
 use super::photon_mapper::{Scratch, render_pm_pass};
 use super::settings::{Budget, Method, PhotonMapperSettings, RenderSettings, SettingsError};
@@ -133,6 +134,9 @@ pub struct PhotonCache {
     /// [`ProgressiveRender::retain_first_pass`]); traced again if needed.
     pass0: Option<Arc<PassMaps>>,
     gathering_skipped: bool,
+    /// The indirect photons that guide camera paths, traced once
+    /// (`guiding.rs`; none unless `guide_paths` > 0).
+    guides: Option<Arc<GuideMap>>,
 }
 
 impl PhotonCache {
@@ -274,7 +278,7 @@ impl<'s> ProgressiveRender<'s> {
     fn next_spp(&self) -> u64 {
         let pt = &self.settings.path_tracer;
         match (self.settings.method, self.settings.budget) {
-            (Method::PhotonMapper | Method::Hybrid, _) => self.settings.spp_per_pass(),
+            (Method::PhotonMapper | Method::Hybrid | Method::Connected, _) => self.settings.spp_per_pass(),
             (Method::PathTracer, Budget::Samples(total)) => (total - self.samples).min(pt.max_spp_per_pass as u64),
             (Method::PathTracer, Budget::Unlimited) => pt.max_spp_per_pass as u64,
             (Method::PathTracer, Budget::Time(t)) => {
@@ -336,7 +340,7 @@ impl<'s> ProgressiveRender<'s> {
                     sink.map(|sink| row_reporter(sink, self.passes, spp, |r: &[DVec3]| PassSums::Radiance(r.to_vec())));
                 self.path_traced_pass(spp, size, stop, rows.as_ref().map(|r| r as _))?
             }
-            Method::PhotonMapper | Method::Hybrid => {
+            Method::PhotonMapper | Method::Hybrid | Method::Connected => {
                 let spp = self.settings.spp_per_pass();
                 let rows = sink.map(|sink| {
                     row_reporter(sink, self.passes, spp, |r: &[Components]| {
@@ -402,8 +406,9 @@ impl<'s> ProgressiveRender<'s> {
         }
         let seed = self.settings.seed;
         let sums = match self.settings.method {
-            Method::Hybrid => {
+            Method::Hybrid | Method::Connected => {
                 let (scene, pt) = (self.scene, &self.settings.path_tracer);
+                let guides = self.photons.as_ref().and_then(|c| c.guides.clone());
                 // The path tracer's streams: without photons to merge,
                 // ptc renders the path tracer's image (tests/hybrid.rs).
                 render_image(
@@ -414,7 +419,7 @@ impl<'s> ProgressiveRender<'s> {
                     stop,
                     rows,
                     Scratch::new,
-                    |scratch, rays, rngs| hybrid::radiance(scene, &maps, pt, rays, rngs, scratch),
+                    |scratch, rays, rngs| hybrid::radiance(scene, (&maps, guides.as_deref()), pt, rays, rngs, scratch),
                 )?
             }
             _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop, rows)?,
@@ -456,11 +461,21 @@ impl<'s> ProgressiveRender<'s> {
             // half of its direct light (light sampling alone is noisy for
             // light from every direction): keep them.
             let gathering_skipped = traced.no_indirect_light() && scene.light_sampler.environment().is_none();
+            let guides = (pm.photons.guide_paths > 0).then(|| {
+                let seed = pass_seed(s.seed, u32::MAX);
+                Arc::new(GuideMap::trace(
+                    scene,
+                    pm.photons.guide_paths,
+                    pm.photons.max_bounces,
+                    seed,
+                ))
+            });
             PhotonCache {
                 key: CacheKey::new(scene, s),
                 radii,
                 pass0: Some(Arc::new(build_pass(pm, traced, 0, radii))),
                 gathering_skipped,
+                guides,
             }
         })
     }
@@ -687,7 +702,7 @@ mod tests {
     fn finished_rows_are_the_pass_row_by_row() {
         use std::sync::Mutex;
         let scene = Scene::build(default_scene::description());
-        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+        for method in Method::ALL {
             let got = Arc::new(Mutex::new(Vec::<PassRow>::new()));
             let sink = got.clone();
             let sink: RowSink = Arc::new(move |r| sink.lock().unwrap().push(r));
@@ -758,7 +773,7 @@ mod tests {
     #[test]
     fn disjoint_pass_ranges_merge_into_the_whole_render() {
         let scene = Scene::build(default_scene::description());
-        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+        for method in Method::ALL {
             let range = |first: u32, n: u64| {
                 let s = RenderSettings {
                     first_pass: first,
@@ -782,7 +797,7 @@ mod tests {
     #[test]
     fn each_checkpoint_is_the_render_its_budget_alone_would_make() {
         let scene = Scene::build(default_scene::description());
-        for method in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+        for method in Method::ALL {
             let mut s = small(&scene, method);
             s.path_tracer.max_spp_per_pass = 2;
             let budgets = [Budget::Samples(1), Budget::Samples(3), Budget::Samples(6)];

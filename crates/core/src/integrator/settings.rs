@@ -17,6 +17,10 @@ pub enum Method {
     /// Path tracing with a progressive caustic photon map
     /// (`integrator/hybrid.rs`): unbiased except for caustics.
     Hybrid,
+    /// ptc with light-vertex connections (`integrator/connections.rs`):
+    /// each non-specular camera vertex also connects to a light path's
+    /// first hit, all three techniques MIS-weighted.
+    Connected,
 }
 
 impl Method {
@@ -26,19 +30,31 @@ impl Method {
             Method::PathTracer => "pt",
             Method::PhotonMapper => "pm",
             Method::Hybrid => "ptc",
+            Method::Connected => "ptlc",
         }
     }
 
+    /// Every method, the reference first.
+    pub const ALL: [Method; 4] = [
+        Method::PathTracer,
+        Method::PhotonMapper,
+        Method::Hybrid,
+        Method::Connected,
+    ];
+
     /// True for the methods that trace photons each pass.
     pub fn uses_photons(self) -> bool {
-        matches!(self, Method::PhotonMapper | Method::Hybrid)
+        self != Method::PathTracer
+    }
+
+    /// True for the path tracer with caustic merging, ptc and ptlc.
+    pub fn merges_caustics(self) -> bool {
+        matches!(self, Method::Hybrid | Method::Connected)
     }
 
     /// The method of a short name.
     pub fn from_short_name(name: &str) -> Option<Method> {
-        [Method::PathTracer, Method::PhotonMapper, Method::Hybrid]
-            .into_iter()
-            .find(|m| m.short_name() == name)
+        Method::ALL.into_iter().find(|m| m.short_name() == name)
     }
 }
 
@@ -219,6 +235,10 @@ fn out_of_range(setting: &'static str, expected: &'static str, got: impl std::fm
 /// 320×240: the best of 6k–100k on cornell-glass at 30 s).
 pub const HYBRID_CAUSTIC_PATHS_PER_PIXEL: f64 = 1.0 / 6.0;
 
+/// ptlc's light paths per pass per image pixel (the light-vertex pool
+/// of one pass; SmallVCM traces one light path per pixel).
+pub const LIGHT_PATHS_PER_PIXEL: f64 = 1.0;
+
 /// ptc's first-pass caustic radius gathers this many photons around each
 /// caustic photon (4 measured best of 4, 16, 48 on sds and cornell-glass
 /// at 30 s; docs/estimators.md).
@@ -267,7 +287,11 @@ impl RenderSettings {
             pm.gather_rays = pm.gather_rays.div_ceil(2);
             s.path_tracer.max_spp_per_pass = 1;
         }
-        if method == Method::Hybrid && scene.caustics_possible() {
+        if method == Method::Connected {
+            let pixels = size.0 as f64 * size.1 as f64;
+            s.photon_mapper.photons.light_vertex_paths = ((pixels * LIGHT_PATHS_PER_PIXEL) as u64).max(1000);
+        }
+        if method.merges_caustics() && scene.caustics_possible() {
             let pixels = size.0 as f64 * size.1 as f64;
             let pm = &mut s.photon_mapper;
             pm.photons.caustic_photons = ((pixels * HYBRID_CAUSTIC_PATHS_PER_PIXEL) as u64).max(1000);
@@ -288,7 +312,13 @@ impl RenderSettings {
         if !scene.caustics_possible() {
             pm.photons.caustic_photons = 0;
         }
-        if self.method == Method::Hybrid {
+        if self.method != Method::Connected {
+            pm.photons.light_vertex_paths = 0;
+        }
+        if !self.method.merges_caustics() {
+            pm.photons.guide_paths = 0;
+        }
+        if self.method.merges_caustics() {
             if !pm.global_map_for_display {
                 pm.photons.global_photons = 0;
             }
@@ -300,7 +330,7 @@ impl RenderSettings {
     /// tracer's passes are single samples in a pass range).
     pub fn spp_per_pass(&self) -> u64 {
         match self.method {
-            Method::PhotonMapper | Method::Hybrid => self.photon_mapper.spp_per_pass as u64,
+            Method::PhotonMapper | Method::Hybrid | Method::Connected => self.photon_mapper.spp_per_pass as u64,
             Method::PathTracer => 1,
         }
     }

@@ -10,6 +10,12 @@ pub struct PhotonSettings {
     /// Photon paths for the caustic map (`L S+ D`), aimed at the specular
     /// objects; 0 when the scene cannot have caustics.
     pub caustic_photons: u64,
+    /// Light paths traced to their first hit for light-vertex connections
+    /// (`--method ptlc`); 0 for the other methods.
+    pub light_vertex_paths: u64,
+    /// Photon paths traced once per render for the indirect map that
+    /// guides camera paths (`integrator/guiding.rs`); 0: no guiding.
+    pub guide_paths: u64,
     /// Most bounces per photon path.
     pub max_bounces: u32,
 }
@@ -24,19 +30,25 @@ impl PhotonSettings {
         PhotonSettings {
             global_photons: global,
             caustic_photons: caustic,
+            light_vertex_paths: 0,
+            guide_paths: 0,
             max_bounces: 64,
         }
     }
 
     /// Rough peak memory of one pass's photon maps (bytes): about four
     /// stored photons per emitted path (a closed room), each 24 B as traced
-    /// plus 22 B in the map and 12 B of build scratch. Used to refuse
-    /// budgets that cannot fit before tracing starts.
+    /// plus 22 B in the map and 12 B of build scratch, and at most one
+    /// light vertex per light path. Used to refuse budgets that cannot fit
+    /// before tracing starts.
     pub fn memory_estimate(&self) -> u64 {
         const STORED_PER_PATH: u64 = 4;
         const BYTES_PER_PHOTON: u64 = 24 + 22 + 12;
+        let vertex = std::mem::size_of::<super::LightVertex>() as u64;
         self.global_photons
             .saturating_add(self.caustic_photons)
             .saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON)
+            .saturating_add(self.light_vertex_paths.saturating_mul(vertex))
+            .saturating_add(self.guide_paths.saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON))
     }
 }

@@ -1,11 +1,13 @@
 //! Photons: the compact record, tracing (pass 1) and the maps.
 
 mod budget;
+mod light_vertex;
 mod map;
 mod record;
 mod tracer;
 
 pub use budget::PhotonSettings;
+pub use light_vertex::{LightVertex, LightVertices, light_vertex_density, trace_light_vertices};
 pub use map::PhotonMap;
 pub use record::{Photon, PhotonPayload};
 pub use tracer::{MapKind, TraceOutput, TraceSettings, caustic_emission_density, trace_photons};

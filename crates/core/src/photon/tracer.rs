@@ -47,6 +47,10 @@ const CHUNK: usize = 1024;
 pub enum MapKind {
     Global,
     Caustic,
+    /// The global map's photons that arrived from another non-specular
+    /// surface (`L [S|D]* D S* D`): where indirect light comes from, for
+    /// guiding camera paths (`integrator/guiding.rs`).
+    Indirect,
 }
 
 /// Settings for tracing one map.
@@ -80,12 +84,12 @@ pub struct TraceOutput {
 
 /// One emitted photon: origin, direction and flux (already divided by N).
 #[derive(Clone, Copy, Debug)]
-struct Emission {
-    origin: Vec3,
+pub(super) struct Emission {
+    pub origin: Vec3,
     /// Normal to offset the origin along (zero for punctual lights).
-    n: Vec3,
-    dir: Vec3,
-    flux: Rgb,
+    pub n: Vec3,
+    pub dir: Vec3,
+    pub flux: Rgb,
     /// `p(x₀) p(ω₀) / cos θ₀` including the light's pmf (∞ for delta
     /// lights): what [`caustic_emission_density`] computes for the path.
     density: f32,
@@ -192,7 +196,8 @@ pub fn caustic_emission_density(scene: &Scene, light: usize, x: Vec3, n: Vec3, d
     }
 }
 
-fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<Emission> {
+/// A photon from a light chosen by power, with the light's index.
+pub(super) fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<(usize, Emission)> {
     let (li, pmf, _) = scene.light_sampler.choose(rng.uniform())?;
     let e = EmitFrom {
         scene,
@@ -200,7 +205,7 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
         pmf,
         aim: kind == MapKind::Caustic,
     };
-    match scene.lights[li] {
+    let emission = match scene.lights[li] {
         Light::Triangle {
             prim,
             le,
@@ -217,7 +222,8 @@ fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) -> Option<E
         } => e.spot(position, direction, intensity, (cos_inner, cos_outer), rng),
         Light::Directional { direction, irradiance } => e.directional(direction, irradiance, rng),
         Light::Environment => e.environment(rng),
-    }
+    };
+    emission.map(|em| (li, em))
 }
 
 /// Emission from one chosen light: `scale` = 1 / (paths · light pmf);
@@ -390,9 +396,10 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
     let tag = match kind {
         MapKind::Global => 0x009a_0ba1,
         MapKind::Caustic => 0x0ca0_571c,
+        MapKind::Indirect => 0x91de_0ba1,
     };
     let mut rng = Rng::for_key(settings.seed ^ tag, index, 0);
-    let Some(e) = emit(scene, kind, settings.emitted, &mut rng) else {
+    let Some((_, e)) = emit(scene, kind, settings.emitted, &mut rng) else {
         return;
     };
     let origin = if e.n == Vec3::ZERO {
@@ -417,6 +424,13 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         if !bsdf.is_specular_for(settings.glossy_threshold) {
             match kind {
+                MapKind::Indirect => {
+                    if diffuse_bounces > 0 {
+                        out.photons.push(photon_at(scene, &hit, wo, sp.n_geo, flux));
+                        out.indirect_photons += 1;
+                    }
+                    diffuse_bounces += 1;
+                }
                 MapKind::Global => {
                     out.photons.push(photon_at(scene, &hit, wo, sp.n_geo, flux));
                     if bounce == 0 {
@@ -568,7 +582,7 @@ mod tests {
             for i in 0..2000 {
                 let mut rng = Rng::for_key(11, i, 0);
                 let (light, _, _) = scene.light_sampler.choose(rng.clone().uniform()).unwrap();
-                let Some(e) = emit(&scene, MapKind::Caustic, 1000, &mut rng) else {
+                let Some((_, e)) = emit(&scene, MapKind::Caustic, 1000, &mut rng) else {
                     continue;
                 };
                 let q = caustic_emission_density(&scene, light, e.origin, e.n, e.dir);

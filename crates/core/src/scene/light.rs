@@ -190,6 +190,11 @@ impl LightSampler {
         self.environment.as_ref().map(|(_, e)| e)
     }
 
+    /// The environment's index in the light list, if the scene has one.
+    pub fn environment_index(&self) -> Option<usize> {
+        self.environment.as_ref().map(|(i, _)| *i)
+    }
+
     /// Solid-angle density with which `sample_li` picks direction `d` on
     /// the environment (light choice included), for MIS of escaped rays.
     pub fn environment_pdf(&self, d: Vec3) -> f32 {

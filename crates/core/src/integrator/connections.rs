@@ -1,0 +1,200 @@
+//! Light-vertex connections (`--method ptlc`): at every non-specular
+//! camera vertex `x`, one shadow ray to a light vertex `y` picked
+//! uniformly from the pass's pool (a light path's first non-specular hit,
+//! `photon::LightVertex`) — the light-vertex cache of Davidovič et al.
+//! 2014, kept to the light path's first vertex. Where a room is lit
+//! through a small bright patch (a lamp shade open at the bottom, a sunlit
+//! spot on the floor), the path tracer finds the patch only by BSDF
+//! sampling; the light vertices lie on it in proportion to its light, so
+//! every vertex of the room connects to it.
+//!
+//! A path `x₀ y x … camera` with `x` and `y` non-specular has three
+//! techniques that share the camera prefix up to `x`, so their densities'
+//! ratios are local (as ptc's merging, `hybrid.rs`):
+//!
+//! * the path tracer's light sample at `y`: `p_A(x→y) · p_light(x₀)`,
+//! * its BSDF sample at `y` hitting the emitter: `p_A(x→y) · p_σ(y→x₀)`
+//!   (none for delta lights),
+//! * the connection at `x`: `c · e(x₀→y)`,
+//!
+//! with `p_A(x→y) = p_σ(x→y) |cos θ_y| / d²` the path tracer's density of
+//! reaching `y` from `x`, `e` the light path's density of arriving at `y`
+//! ([`light_vertex_density`], in the light sample's measure) and
+//! `c = N_L / V` for one pick from `V` vertices of `N_L` light paths (the
+//! expected number of connections per unit of that density). They are
+//! combined by the power heuristic, as the path tracer's own two are. The
+//! weights need no density from the rest of the path, so the path tracer
+//! keeps its loop: it only adds the third density to its two weights at
+//! `y` ([`ConnectionMis`]). With an empty pool `c` is 0 and the path
+//! tracer's weights are its own, bit for bit.
+
+use super::direct::{light_pdf, nee_density};
+use super::guiding::{Guide, mixture_pdf};
+use crate::Rgb;
+use crate::photon::{LightVertices, light_vertex_density};
+use crate::rng::Rng;
+use crate::scene::{LightSample, Scene, ShadedHit, SurfaceHit, visible};
+use glam::Vec3;
+
+/// The power heuristic (β = 2) of technique `a` against `b` and `c`.
+pub(super) fn power3(a: f32, b: f32, c: f32) -> f32 {
+    let (a2, b2, c2) = (a * a, b * b, c * c);
+    if a2.is_infinite() {
+        return 1.0;
+    }
+    let sum = a2 + b2 + c2;
+    if sum.is_infinite() || sum <= 0.0 || sum.is_nan() {
+        return 0.0;
+    }
+    a2 / sum
+}
+
+/// A pass's connection technique: its pool and `c`.
+#[derive(Clone, Copy)]
+pub(super) struct Connections<'a> {
+    pool: &'a LightVertices,
+    /// `c = N_L / V` (0 for an empty pool: no technique).
+    c: f32,
+    /// Connections are made at camera vertices before this bounce, so that
+    /// the path tracer's light sample at `y` exists for every path they make.
+    last_bounce: u32,
+}
+
+impl<'a> Connections<'a> {
+    pub fn new(pool: &'a LightVertices, max_bounces: u32) -> Self {
+        let c = if pool.is_empty() {
+            0.0
+        } else {
+            pool.paths as f32 / pool.vertices.len() as f32
+        };
+        Connections {
+            pool,
+            c,
+            last_bounce: max_bounces.saturating_sub(1),
+        }
+    }
+
+    /// `c / p_A(x→y)` for the vertex `y` (geometric normal `n_y`) reached
+    /// by a BSDF sample of density `pdf` from `x`; `None` when no
+    /// connection could have made the path.
+    fn scale_at(&self, y: Vec3, n_y: Vec3, from: Option<(Vec3, f32)>) -> Option<f32> {
+        let (x, pdf) = from?;
+        let d = y - x;
+        let dist2 = d.length_squared();
+        let p_a = pdf * d.dot(n_y).abs() / (dist2 * dist2.sqrt());
+        (self.c > 0.0 && p_a > 0.0 && p_a.is_finite()).then(|| self.c / p_a)
+    }
+
+    /// One connection from the camera vertex `at` (its `bounce`, and the
+    /// guide its continuation samples with), MIS weighted, per unit of the
+    /// path's throughput.
+    pub fn connect(&self, scene: &Scene, at: &ShadedHit, (bounce, guide): (u32, Option<&Guide>), rng: &mut Rng) -> Rgb {
+        let u = rng.uniform();
+        let n = self.pool.vertices.len();
+        if n == 0 || bounce >= self.last_bounce || at.bsdf.is_delta() {
+            return Rgb::ZERO;
+        }
+        let v = &self.pool.vertices[((u * n as f32) as usize).min(n - 1)];
+        let d = v.hit.p - at.hit.p;
+        let dist2 = d.length_squared();
+        let Some(dir) = d.try_normalize() else {
+            return Rgb::ZERO;
+        };
+        // Reflection only, as the light sample.
+        if dir.dot(at.sp.n_geo) <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let dir_l = at.sp.frame.to_local(dir);
+        let f_x = at.eval(dir) * dir_l.z.abs();
+        if f_x.max_element() <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let y = ShadedHit::new(scene, v.hit, -dir);
+        // The light must arrive on the side of `y` that `x` sees.
+        if v.wi.dot(y.sp.n_geo) <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let f_y = y.eval_photon(v.wi);
+        let scale = at.hit.offset_scale.max(v.hit.offset_scale);
+        if f_y.max_element() <= 0.0 || !visible(scene, at.hit.p, at.sp.n_geo, scale, v.hit.p, y.sp.n_geo) {
+            return Rgb::ZERO;
+        }
+        let cos_y = dir.dot(v.hit.n_geo).abs();
+        let p_a = mixture_pdf(at.bsdf.pdf(at.wo_l, dir_l), guide, dir_l) * cos_y / dist2;
+        let light = v.light as usize;
+        let p_light = nee_density(scene, light, v.x0, v.n0, v.hit.p);
+        let p_hit = if scene.lights[light].is_delta() {
+            0.0
+        } else {
+            y.bsdf.pdf(y.wo_l, y.sp.frame.to_local(v.wi))
+        };
+        let w = power3(self.c * v.density, p_a * p_light, p_a * p_hit);
+        f_x * f_y * v.flux * (cos_y / dist2 * w * n as f32)
+    }
+}
+
+/// The path tracer's side of the connections, per camera path: what its
+/// light samples and emitter hits at a vertex `y` need to weigh
+/// themselves against the connection from the vertex before it.
+#[derive(Clone, Copy, Default)]
+pub(super) struct ConnectionMis {
+    /// The last vertex the path continued from by a non-delta BSDF sample
+    /// (point, density); `None` from the camera and after delta lobes.
+    from: Option<(Vec3, f32)>,
+    /// At the path's current vertex `y` (after [`Self::at_vertex`]):
+    /// `c / p_A(x→y)` and `y`'s geometric normal, when a connection from
+    /// the vertex before could reach it.
+    here: Option<(f32, Vec3)>,
+}
+
+impl ConnectionMis {
+    /// The connection's density, in the light sample's measure and
+    /// relative to `p_A(x→y)`, of the path the light sample `ls` at `at`
+    /// makes; 0 when none could make it.
+    pub fn light_sample_competitor(&self, c: &Connections, scene: &Scene, at: &ShadedHit, ls: &LightSample) -> f32 {
+        if at.bsdf.is_delta() {
+            return 0.0;
+        }
+        match c.scale_at(at.hit.p, at.hit.n_geo, self.from) {
+            Some(scale) => {
+                scale * light_vertex_density(scene, ls.light, ls.p_light, ls.n_light, at.hit.p, at.hit.n_geo)
+            }
+            None => 0.0,
+        }
+    }
+
+    /// The weight of the emitter at `hit` reached by a BSDF sample from
+    /// `prev` (the vertex `y`: point, density), against the light sample
+    /// at `y` and the connection to `y`; `None` when the connection cannot
+    /// make this path (the path tracer's own weight holds).
+    pub fn emitter_weight(&self, scene: &Scene, hit: &SurfaceHit, prev: Option<(Vec3, f32)>) -> Option<f32> {
+        let (y, pdf) = prev?;
+        let (scale, n_y) = self.here?;
+        let light = hit.light? as usize;
+        let e = light_vertex_density(scene, light, hit.p, scene.geometric_normal(hit.prim), y, n_y);
+        (e > 0.0).then(|| power3(pdf, light_pdf(scene, y, hit), scale * e))
+    }
+
+    /// [`Self::emitter_weight`] for the environment along `dir`.
+    pub fn environment_weight(&self, scene: &Scene, dir: Vec3, prev: Option<(Vec3, f32)>) -> Option<f32> {
+        let (y, pdf) = prev?;
+        let (scale, n_y) = self.here?;
+        let light = scene.light_sampler.environment_index()?;
+        let e = light_vertex_density(scene, light, y + dir, Vec3::ZERO, y, n_y);
+        (e > 0.0).then(|| power3(pdf, scene.light_sampler.environment_pdf(dir), scale * e))
+    }
+
+    /// At the path's vertex `at`, after its light sample.
+    pub fn at_vertex(&mut self, c: &Connections, at: &ShadedHit) {
+        self.here = if at.bsdf.is_delta() {
+            None
+        } else {
+            c.scale_at(at.hit.p, at.hit.n_geo, self.from).map(|s| (s, at.hit.n_geo))
+        };
+    }
+
+    /// The path continued with the BSDF sample `mis` ([`super::path_tracer::continue_path`]'s).
+    pub fn continued(&mut self, mis: Option<(Vec3, f32)>) {
+        self.from = mis;
+    }
+}
