@@ -98,16 +98,13 @@ def sphere(c, r, nu=64, nv=32):
     return P, N, I
 
 
-def shade(cx, cz, half, y0, y1):
-    """A square lamp shade: four sides and a top, open at the bottom."""
-    x0, x1, z0, z1 = cx - half, cx + half, cz - half, cz + half
-    return merge(
-        quad((x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)),
-        quad((x1, y0, z0), (x0, y0, z0), (x0, y1, z0), (x1, y1, z0)),
-        quad((x1, y0, z1), (x1, y0, z0), (x1, y1, z0), (x1, y1, z1)),
-        quad((x0, y0, z0), (x0, y0, z1), (x0, y1, z1), (x0, y1, z0)),
-        quad((x0, y1, z1), (x1, y1, z1), (x1, y1, z0), (x0, y1, z0)),
-    )
+def shade(cx, cz, bottom, top, y0, y1):
+    """A square lamp shade, `bottom` and `top` its half-widths: four
+    sloped sides and a top, open at the bottom."""
+    b = [(cx + sx * bottom, y0, cz + sz * bottom) for sx, sz in ((-1, 1), (1, 1), (1, -1), (-1, -1))]
+    t = [(cx + sx * top, y1, cz + sz * top) for sx, sz in ((-1, 1), (1, 1), (1, -1), (-1, -1))]
+    sides = [quad(b[i], b[(i + 1) % 4], t[(i + 1) % 4], t[i]) for i in range(4)]
+    return merge(*sides, quad(t[0], t[1], t[2], t[3]))
 
 
 # --- the scenes --------------------------------------------------------------
@@ -123,27 +120,126 @@ def lamp_shade():
     names = ["floor", "ceiling", "back_wall", "front_wall", "left_wall", "right_wall"]
     shapes = [(n, m, diffuse(c)) for n, m, c in zip(names, walls, colours)]
     shapes += [
-        ("shade", shade(0.5, -0.6, 0.15, 1.55, 2.05), diffuse((0.85, 0.8, 0.7))),
+        ("shade", shade(0.5, -0.6, 0.3, 0.1, 1.6, 1.95), diffuse((0.75, 0.7, 0.6))),
         ("metal_sphere", sphere((-0.8, 0.4005, -0.5), 0.4), {"kind": "rough_metal", "roughness": 0.3}),
         ("box", box((1.0, 0.001, 0.3), (1.7, 0.6, 1.1)), diffuse((0.6, 0.3, 0.2))),
     ]
     return {
         "name": "lamp-shade",
         "shapes": shapes,
-        "point_lights": [{"position": (0.5, 1.95, -0.6), "color": (1.0, 0.85, 0.65), "intensity": 20.0}],
+        "point_lights": [{"position": (0.5, 1.87, -0.6), "color": (1.0, 0.85, 0.65), "intensity": 10.0}],
         # Light tracing: 13x path's efficiency here (halves at equal time),
         # and unbiased: no ideal specular surface is in view.
         "reference_integrator": "ptracer",
         "camera": {"position": (0.0, 1.4, 2.3), "target": (0.0, 0.9, -1.0), "up": (0, 1, 0), "yfov_deg": 60.0},
         "description": "Closed room 4 x 2.6 x 5, lit only by a point light inside a square lamp shade "
-                       "(0.3 wide, 0.5 tall) open at the bottom; a rough white metal sphere (r 0.4, GGX "
-                       "roughness 0.3, Fresnel 1) and a low box on the floor.",
-        "tests": "Hard indirect light: the light sees only the shade's inside and a floor patch about 1.5 m "
-                 "across; everything else is lit by light from that patch (one bounce or more).",
+                       "(0.6 wide at the bottom, 0.2 at the top, 0.35 tall) open at the bottom; a rough white "
+                       "metal sphere (r 0.4, GGX roughness 0.3, Fresnel 1) and a low box on the floor.",
+        "tests": "Hard indirect light: the light sees only the shade's inside and a floor patch below it; "
+                 "everything else is lit by light from those two (one bounce or more).",
     }
 
 
-SCENES = {"lamp-shade": lamp_shade}
+def wall_x(x, z0, z1, y0, y1, hole):
+    """The wall x = const from z0 to z1, y0 to y1, facing +x, with the
+    rectangular hole (hz0, hz1, hy0, hy1): four quads around it."""
+    hz0, hz1, hy0, hy1 = hole
+    q = lambda za, zb, ya, yb: quad((x, ya, zb), (x, ya, za), (x, yb, za), (x, yb, zb))
+    return merge(q(z0, hz0, y0, y1), q(hz1, z1, y0, y1), q(hz0, hz1, y0, hy0), q(hz0, hz1, hy1, y1))
+
+
+def sun_window():
+    lo, hi = (-2.0, 0.0, -2.5), (2.0, 2.6, 2.5)
+    floor, ceiling, back, front, _, right = room(lo, hi)
+    window = (-1.2, -0.4, 0.9, 1.7)
+    shapes = [
+        ("floor", floor, diffuse((0.65, 0.55, 0.45))),
+        ("ceiling", ceiling, diffuse((0.8, 0.8, 0.8))),
+        ("back_wall", back, diffuse((0.75, 0.75, 0.7))),
+        ("front_wall", front, diffuse((0.75, 0.75, 0.75))),
+        ("window_wall", wall_x(-2.0, -2.5, 2.5, 0.0, 2.6, window), diffuse((0.7, 0.72, 0.75))),
+        ("right_wall", right, diffuse((0.7, 0.5, 0.4))),
+        ("table", box((0.6, 0.001, -2.0), (1.4, 0.75, -1.2)), diffuse((0.45, 0.3, 0.2))),
+        ("cabinet", box((1.5, 0.001, 0.2), (1.95, 1.2, 1.2)), diffuse((0.3, 0.4, 0.55))),
+    ]
+    return {
+        "name": "sun-window",
+        "shapes": shapes,
+        "point_lights": [],
+        # Travelling into the room through the window, from high on the left.
+        "directional_lights": [{"direction": (1.0, -0.8, 0.25), "color": (1.0, 0.93, 0.85), "intensity": 25.0}],
+        "environment": (0.6, 0.8, 1.1),
+        "reference_integrator": "path",
+        "camera": {"position": (1.6, 1.5, 2.2), "target": (-1.5, 0.7, -0.8), "up": (0, 1, 0), "yfov_deg": 60.0},
+        "description": "Closed room 4 x 2.6 x 5 with one window 0.8 x 0.8 in its left wall; lit only by a sun "
+                       "(directional, through the window onto the floor) and a uniform blue sky seen through "
+                       "the window; a table and a cabinet.",
+        "tests": "Hard indirect light: the sunlit patch on the floor and the window's sky light the room; "
+                 "almost every photon lands on the outside of the room.",
+    }
+
+
+def wall_z(z, x0, x1, y0, y1, hole):
+    """The wall z = const, with the rectangular hole (hx0, hx1, hy0, hy1)."""
+    hx0, hx1, hy0, hy1 = hole
+    q = lambda xa, xb, ya, yb: quad((xa, ya, z), (xb, ya, z), (xb, yb, z), (xa, yb, z))
+    parts = [q(x0, hx0, y0, y1), q(hx1, x1, y0, y1), q(hx0, hx1, hy1, y1)]
+    if hy0 > y0:
+        parts.append(q(hx0, hx1, y0, hy0))
+    return merge(*parts)
+
+
+def slab(o, u, v, w):
+    """The box o + a u + b v + c w, a, b, c in [0, 1]."""
+    c = lambda a, b, k: tuple(o[i] + a * u[i] + b * v[i] + k * w[i] for i in range(3))
+    return merge(
+        quad(c(0, 0, 0), c(1, 0, 0), c(1, 1, 0), c(0, 1, 0)), quad(c(0, 0, 1), c(0, 1, 1), c(1, 1, 1), c(1, 0, 1)),
+        quad(c(0, 0, 0), c(0, 1, 0), c(0, 1, 1), c(0, 0, 1)), quad(c(1, 0, 0), c(1, 0, 1), c(1, 1, 1), c(1, 1, 0)),
+        quad(c(0, 0, 0), c(0, 0, 1), c(1, 0, 1), c(1, 0, 0)), quad(c(0, 1, 0), c(1, 1, 0), c(1, 1, 1), c(0, 1, 1)),
+    )
+
+
+def emitter(rgb):
+    return {"kind": "emitter", "rgb": rgb}
+
+
+def door():
+    lo, hi = (-2.0, 0.0, -3.0), (2.0, 2.6, 4.0)
+    floor, ceiling, back, front, left, right = room(lo, hi)
+    doorway = (0.6, 1.5, 0.0, 2.1)
+    # The leaf hinged at the doorway's right post, opened 60 degrees into the lit room.
+    a = math.radians(60)
+    leaf = slab((1.5, 0.001, 0.0), (-0.9 * math.cos(a), 0, -0.9 * math.sin(a)), (0, 2.08, 0),
+                (0.04 * math.sin(a), 0, -0.04 * math.cos(a)))
+    y = 2.59
+    panel = quad((-1.3, y, -1.8), (-0.7, y, -1.8), (-0.7, y, -1.2), (-1.3, y, -1.2))  # faces down
+    shapes = [
+        ("floor", floor, diffuse((0.6, 0.55, 0.5))),
+        ("ceiling", ceiling, diffuse((0.8, 0.8, 0.8))),
+        ("far_wall", back, diffuse((0.75, 0.7, 0.6))),
+        ("near_wall", front, diffuse((0.75, 0.75, 0.75))),
+        ("left_wall", left, diffuse((0.45, 0.55, 0.7))),
+        ("right_wall", right, diffuse((0.75, 0.7, 0.55))),
+        ("partition", wall_z(0.0, -2.0, 2.0, 0.0, 2.6, doorway), diffuse((0.8, 0.78, 0.74))),
+        ("door_leaf", leaf, diffuse((0.55, 0.4, 0.3))),
+        ("ceiling_light", panel, emitter((60.0, 54.0, 44.0))),
+        ("sofa", box((-1.9, 0.001, 1.6), (-1.1, 0.5, 3.4)), diffuse((0.5, 0.25, 0.2))),
+    ]
+    return {
+        "name": "door",
+        "shapes": shapes,
+        "point_lights": [],
+        "reference_integrator": "path",
+        "camera": {"position": (-1.4, 1.5, 3.8), "target": (0.9, 0.9, 0.0), "up": (0, 1, 0), "yfov_deg": 60.0},
+        "description": "Two rooms 4 x 2.6 (5 and 3 deep) joined by a doorway 0.9 x 2.1 whose door stands 60 "
+                       "degrees open into the far room; a ceiling panel 0.6 x 0.6 in the far room is the only "
+                       "light; the camera is in the near room.",
+        "tests": "Hard indirect light: the near room is lit only through the doorway, by light that has "
+                 "bounced in the far room at least once.",
+    }
+
+
+SCENES = {"lamp-shade": lamp_shade, "sun-window": sun_window, "door": door}
 
 
 # --- glTF --------------------------------------------------------------------
@@ -167,6 +263,14 @@ def gltf_material(name, m):
                 "pbrMetallicRoughness": {"baseColorFactor": list(m["rgb"]) + [1.0], "metallicFactor": 0.0,
                                          "roughnessFactor": 1.0},
                 "extras": {"kit_material_kind": "diffuse"}}
+    if m["kind"] == "emitter":
+        peak = max(m["rgb"])
+        return {"name": name, "doubleSided": True, "emissiveFactor": [c / peak for c in m["rgb"]],
+                "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": peak},
+                               "KHR_materials_specular": {"specularFactor": 0.0}},
+                "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0,
+                                         "roughnessFactor": 1.0},
+                "extras": {"kit_material_kind": "emitter", "emission": list(m["rgb"])}}
     if m["kind"] == "rough_metal":
         return {"name": name, "doubleSided": True,
                 "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 1.0,
@@ -203,15 +307,24 @@ def write(d, s):
     for i, L in enumerate(s["point_lights"]):
         lights.append({"name": f"point_light_{i}", "type": "point", "color": list(L["color"]), "intensity": L["intensity"]})
         nodes.append({"name": f"point_light_{i}", "translation": list(L["position"]),
-                      "extensions": {"KHR_lights_punctual": {"light": i}}})
+                      "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
+    for i, L in enumerate(s.get("directional_lights", [])):
+        lights.append({"name": f"sun_{i}", "type": "directional", "color": list(L["color"]), "intensity": L["intensity"]})
+        dv = L["direction"]
+        # A light shines down its node's -Z: a node looking along dv.
+        nodes.append({"name": f"sun_{i}", "matrix": look_at((0, 0, 0), dv, (0, 1, 0) if abs(dv[1]) < 0.99 else (1, 0, 0)),
+                      "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
+    extras = {"image_width": W, "image_height": H, "units": "linear RGB radiometric, arbitrary consistent units"}
+    if "environment" in s:
+        extras["environment"] = {"uniform": list(s["environment"])}
     g = {
         "asset": {"version": "2.0", "generator": "scripts/hard_indirect.py"},
-        "extensionsUsed": ["KHR_materials_specular", "KHR_lights_punctual"],
-        "extensions": {"KHR_lights_punctual": {"lights": lights}},
+        "extensionsUsed": ["KHR_materials_specular"] + (["KHR_lights_punctual"] if lights else [])
+                          + (["KHR_materials_emissive_strength"] if any(m["kind"] == "emitter" for _, _, m in s["shapes"]) else []),
+        **({"extensions": {"KHR_lights_punctual": {"lights": lights}}} if lights else {}),
         "scene": 0,
         "scenes": [{"name": name, "nodes": list(range(len(nodes))),
-                    "extras": {"image_width": W, "image_height": H,
-                               "units": "linear RGB radiometric, arbitrary consistent units"}}],
+                    "extras": extras}],
         "nodes": nodes,
         "cameras": [{"type": "perspective", "perspective": {"yfov": math.radians(cam["yfov_deg"]), "aspectRatio": W / H,
                                                              "znear": 0.001}}],
@@ -250,14 +363,23 @@ def mitsuba_dict(s, work, integrator="path", spp_per_pass=1):
             f.write(faces.tobytes())
         if m["kind"] == "diffuse":
             bsdf = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(m["rgb"])}}}
+        elif m["kind"] == "emitter":
+            bsdf = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0, 0, 0]}}}
         else:
             # glTF's metal with base colour 1: GGX, alpha = roughness², Schlick F0 = 1 (F = 1).
             bsdf = {"type": "twosided", "bsdf": {"type": "roughconductor", "material": "none", "distribution": "ggx",
                                                  "alpha": m["roughness"] ** 2, "sample_visible": True}}
         d[f"shape_{k:03d}"] = {"type": "ply", "filename": fn, "face_normals": False, "bsdf": bsdf}
+        if m["kind"] == "emitter":
+            d[f"shape_{k:03d}"]["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": list(m["rgb"])}}
     for i, L in enumerate(s["point_lights"]):
         d[f"light_{i}"] = {"type": "point", "position": list(L["position"]),
                            "intensity": {"type": "rgb", "value": [c * L["intensity"] for c in L["color"]]}}
+    for i, L in enumerate(s.get("directional_lights", [])):
+        d[f"sun_{i}"] = {"type": "directional", "direction": list(L["direction"]),
+                         "irradiance": {"type": "rgb", "value": [c * L["intensity"] for c in L["color"]]}}
+    if "environment" in s:
+        d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": list(s["environment"])}}
     cam = s["camera"]
     M = np.array(look_at(cam["position"], cam["target"], cam["up"]), float).reshape(4, 4).T
     C = np.eye(4)

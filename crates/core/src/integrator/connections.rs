@@ -31,7 +31,7 @@
 use super::direct::{light_pdf, nee_density};
 use super::guiding::{Guide, mixture_pdf};
 use crate::Rgb;
-use crate::photon::{LightVertices, light_vertex_density};
+use crate::photon::{LightVertex, LightVertices, light_vertex_density};
 use crate::rng::Rng;
 use crate::scene::{LightSample, Scene, ShadedHit, SurfaceHit, visible};
 use glam::Vec3;
@@ -120,7 +120,21 @@ impl<'a> Connections<'a> {
             return Rgb::ZERO;
         }
         let cos_y = dir.dot(v.hit.n_geo).abs();
-        let p_a = mixture_pdf(at.bsdf.pdf(at.wo_l, dir_l), guide, dir_l) * cos_y / dist2;
+        let w = self.weight(scene, at, v, &y, guide);
+        f_x * f_y * v.flux * (cos_y / dist2 * w * n as f32)
+    }
+}
+
+impl Connections<'_> {
+    /// The connection's MIS weight for the path from the camera vertex
+    /// `at` (continuing with `guide`) to the light vertex `v`, shaded as
+    /// `y` seen from `at`, and on to `v`'s light.
+    fn weight(&self, scene: &Scene, at: &ShadedHit, v: &LightVertex, y: &ShadedHit, guide: Option<&Guide>) -> f32 {
+        let d = v.hit.p - at.hit.p;
+        let dist2 = d.length_squared();
+        let dir_l = at.sp.frame.to_local(d / dist2.sqrt());
+        let cos_y = d.dot(v.hit.n_geo).abs() / dist2.sqrt();
+        let p_a = mixture_pdf(at.bsdf.pdf(at.wo_l, dir_l), guide, d / dist2.sqrt()) * cos_y / dist2;
         let light = v.light as usize;
         let p_light = nee_density(scene, light, v.x0, v.n0, v.hit.p);
         let p_hit = if scene.lights[light].is_delta() {
@@ -128,8 +142,7 @@ impl<'a> Connections<'a> {
         } else {
             y.bsdf.pdf(y.wo_l, y.sp.frame.to_local(v.wi))
         };
-        let w = power3(self.c * v.density, p_a * p_light, p_a * p_hit);
-        f_x * f_y * v.flux * (cos_y / dist2 * w * n as f32)
+        power3(self.c * v.density, p_a * p_light, p_a * p_hit)
     }
 }
 
@@ -196,5 +209,88 @@ impl ConnectionMis {
     /// The path continued with the BSDF sample `mis` ([`super::path_tracer::continue_path`]'s).
     pub fn continued(&mut self, mis: Option<(Vec3, f32)>) {
         self.from = mis;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::direct::light_sample_weight;
+    use super::*;
+    use crate::photon::trace_light_vertices;
+
+    /// Every path `x₀ y x` that a camera vertex `x`, its BSDF sample `y`
+    /// and a light sample at `y` make is also an emitter hit from `y` (area
+    /// lights) and a connection from `x` to a light vertex at `y`: the three
+    /// weights, each computed as its technique computes it, sum to one —
+    /// for an area light (cornell-diffuse) and a point light in a lamp
+    /// shade, with the weights spread over all three.
+    #[test]
+    fn the_three_techniques_weights_sum_to_one_per_path() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
+        for name in ["cornell-diffuse", "lamp-shade"] {
+            let scene = crate::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
+            let pool = trace_light_vertices(&scene, 4000, 1);
+            let c = Connections::new(&pool, 63);
+            let (mut checked, mut balanced) = (0, 0);
+            for i in 0..20_000u64 {
+                let mut rng = Rng::for_key(8, i, 0);
+                let size = (64, 48);
+                let film = glam::Vec2::new(rng.uniform() * 64.0, rng.uniform() * 48.0);
+                let ray = scene.camera.generate_ray(film, size);
+                let Some(hit) = scene.intersect(&ray) else { continue };
+                let x = ShadedHit::new(&scene, hit, -ray.dir);
+                let Some(s) = x.bsdf.sample(x.wo_l, rng.uniform(), rng.uniform2()) else {
+                    continue;
+                };
+                let wi = x.sp.frame.to_world(s.wi);
+                let Some(y_hit) = scene.intersect(&x.spawn(wi)) else {
+                    continue;
+                };
+                let y = ShadedHit::new(&scene, y_hit, -wi);
+                let Some(ls) = scene.sample_li(y.hit.p, rng.uniform(), rng.uniform2()) else {
+                    continue;
+                };
+                if y.bsdf.is_delta() || ls.wi.dot(y.sp.n_geo) <= 0.0 {
+                    continue;
+                }
+                let mut mis = ConnectionMis {
+                    from: Some((x.hit.p, s.pdf)),
+                    here: None,
+                };
+                let pdf_y = y.bsdf.pdf(y.wo_l, y.sp.frame.to_local(ls.wi));
+                let w_light = light_sample_weight(&ls, || pdf_y, mis.light_sample_competitor(&c, &scene, &y, &ls));
+                let w_hit = if ls.is_delta {
+                    0.0
+                } else {
+                    let Some(l_hit) = scene.intersect(&y.spawn(ls.wi)) else {
+                        continue;
+                    };
+                    if l_hit.light != Some(ls.light as u32) {
+                        continue;
+                    }
+                    mis.at_vertex(&c, &y);
+                    mis.emitter_weight(&scene, &l_hit, Some((y.hit.p, pdf_y)))
+                        .expect("a connection reaches y")
+                };
+                let v = LightVertex {
+                    hit: y_hit,
+                    wi: ls.wi,
+                    flux: Rgb::ONE,
+                    light: ls.light as u32,
+                    x0: ls.p_light,
+                    n0: ls.n_light,
+                    density: light_vertex_density(&scene, ls.light, ls.p_light, ls.n_light, y_hit.p, y_hit.n_geo),
+                };
+                let w_connect = c.weight(&scene, &x, &v, &y, None);
+                let sum = w_light + w_hit + w_connect;
+                assert!((sum - 1.0).abs() < 2e-3, "{name}: {w_light} + {w_hit} + {w_connect}");
+                checked += 1;
+                balanced += u32::from((0.05..0.95).contains(&w_connect));
+            }
+            assert!(
+                checked > 2000 && balanced > 100,
+                "{name}: {checked} paths, {balanced} balanced"
+            );
+        }
     }
 }

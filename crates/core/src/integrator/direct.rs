@@ -50,15 +50,21 @@ pub(crate) fn sample_light_against(
     {
         return Rgb::ZERO;
     }
-    let third = competitor(&ls);
-    let p_bsdf = || bsdf_samples * mixture_pdf(bsdf.pdf(*wo_l, wi_l), guide, wi_l);
-    let w = match (ls.is_delta, third > 0.0) {
+    let p_bsdf = || bsdf_samples * mixture_pdf(bsdf.pdf(*wo_l, wi_l), guide, ls.wi);
+    let w = light_sample_weight(&ls, p_bsdf, competitor(&ls));
+    beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf)
+}
+
+/// The MIS weight of the light sample `ls` against the continuation's
+/// density `p_bsdf` (not read for delta lights) and a third technique's
+/// density `third` (0: none).
+pub(crate) fn light_sample_weight(ls: &LightSample, p_bsdf: impl Fn() -> f32, third: f32) -> f32 {
+    match (ls.is_delta, third > 0.0) {
         (true, false) => 1.0,
         (false, false) => power_heuristic(ls.pdf, p_bsdf()),
         (true, true) => power3(ls.pdf, 0.0, third),
         (false, true) => power3(ls.pdf, p_bsdf(), third),
-    };
-    beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf)
+    }
 }
 
 /// Light-sampling density (solid angle at `p`) of the emitter point `hit`;

@@ -26,17 +26,29 @@
 use crate::Rgb;
 use crate::color::luminance;
 use crate::estimate::MIN_NORMAL_COS;
+use crate::geometry::Frame;
 use crate::photon::{MapKind, PhotonMap, TraceSettings, trace_photons};
 use crate::scene::{Scene, ShadedHit};
-use crate::spatial::KnnHeap;
+use crate::spatial::{BucketKdTree, KnnHeap};
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 use std::f32::consts::PI;
 
 /// Photons a guide is built from.
-pub const GUIDE_PHOTONS: usize = 32;
+pub const GUIDE_PHOTONS: usize = 64;
 
 /// The share of continuations sampled from the BSDF.
-pub const BSDF_SHARE: f32 = 0.5;
+pub const BSDF_SHARE_DEFAULT: f32 = 0.5;
+#[allow(non_snake_case)]
+fn BSDF_SHARE_get() -> f32 {
+    static V: std::sync::OnceLock<f32> = std::sync::OnceLock::new();
+    *V.get_or_init(|| {
+        std::env::var("PM_BSDF_SHARE")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(BSDF_SHARE_DEFAULT)
+    })
+}
 
 /// Camera vertices before this bounce are guided: guiding costs a
 /// k-nearest search a vertex, and the first vertices carry most of a
@@ -44,8 +56,8 @@ pub const BSDF_SHARE: f32 = 0.5;
 const GUIDED_BOUNCES: u32 = 2;
 
 /// Cells of the hemisphere: bands of equal `cos θ` by sectors of `φ`.
-const BANDS: usize = 16;
-const SECTORS: usize = 32;
+const BANDS: usize = 8;
+const SECTORS: usize = 16;
 const CELL_SOLID_ANGLE: f32 = 2.0 * PI / (BANDS * SECTORS) as f32;
 
 /// Fewest photons (in the hemisphere, with weight) a guide needs.
@@ -55,15 +67,26 @@ const MIN_PHOTONS: usize = 4;
 /// sample already goes where their light comes from.
 const MIN_ROUGHNESS: f32 = 0.2;
 
-/// The render's indirect photons, for guides.
+/// Guides precomputed at every [`GUIDE_STRIDE`]-th photon of the
+/// render's indirect map, each in the frame of its photon's surface normal.
 pub struct GuideMap {
-    map: PhotonMap,
-    /// Photons farther than this do not guide.
+    tree: BucketKdTree,
+    /// Per tree point: its surface normal and guide.
+    normals: Vec<Vec3>,
+    guides: Vec<Guide>,
+    /// A camera vertex takes the nearest guide within this distance.
     max_radius: f32,
 }
 
+/// Guides a camera vertex looks among for the nearest facing its way.
+const LOOKUP_CANDIDATES: usize = 8;
+
+/// One guide is precomputed per this many indirect photons.
+const GUIDE_STRIDE: usize = 4;
+
 impl GuideMap {
-    /// Traces `paths` photon paths and keeps their indirect photons.
+    /// Traces `paths` photon paths and precomputes guides at their
+    /// indirect photons.
     pub fn trace(scene: &Scene, paths: u64, max_bounces: u32, seed: u64) -> GuideMap {
         let settings = TraceSettings {
             emitted: paths,
@@ -72,56 +95,84 @@ impl GuideMap {
             glossy_threshold: 0.0,
         };
         let traced = trace_photons(scene, MapKind::Indirect, &settings);
+        let map = PhotonMap::build(&traced.photons, traced.emitted);
+        let max_radius = scene.bounds.radius() * 0.1;
+        let at: Vec<u32> = (0..map.len() as u32).step_by(GUIDE_STRIDE).collect();
+        let built: Vec<([f32; 3], Vec3, Guide)> = at
+            .par_iter()
+            .map_init(
+                || KnnHeap::new(GUIDE_PHOTONS),
+                |heap, &i| {
+                    let p = map.tree.point(i as usize);
+                    let n = map.payload(i).normal();
+                    (p, n, guide_at(&map, p, n, max_radius, heap))
+                },
+            )
+            .filter(|(_, _, g)| g.n >= MIN_PHOTONS)
+            .collect();
+        let positions: Vec<[f32; 3]> = built.iter().map(|b| b.0).collect();
+        let (tree, order) = BucketKdTree::build(&positions);
         GuideMap {
-            map: PhotonMap::build(&traced.photons, traced.emitted),
-            max_radius: scene.bounds.radius() * 0.1,
+            tree,
+            normals: order.iter().map(|&i| built[i as usize].1).collect(),
+            guides: order.iter().map(|&i| built[i as usize].2).collect(),
+            max_radius,
         }
-    }
-
-    pub fn len(&self) -> usize {
-        self.map.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.map.is_empty()
+        self.guides.is_empty()
     }
 
-    pub fn memory_bytes(&self) -> usize {
-        self.map.memory_bytes()
-    }
-
-    /// The guide at the camera vertex `at`, or `None` where it would not
-    /// help: specular or near-specular lobes, too few photons near.
+    /// The guide for the camera vertex `at` (its `bounce`): the nearest
+    /// precomputed one on a surface facing the same way, or `None` where
+    /// guiding would not help — specular or near-specular lobes, later
+    /// bounces, no guide near.
     pub fn guide(&self, bounce: u32, at: &ShadedHit, heap: &mut KnnHeap) -> Option<Guide> {
-        if bounce >= GUIDED_BOUNCES
-            || self.map.is_empty()
-            || at.bsdf.is_specular_for(MIN_ROUGHNESS)
-            || at.bsdf.is_transmissive()
-        {
+        if bounce >= GUIDED_BOUNCES || self.is_empty() || at.bsdf.is_specular_for(MIN_ROUGHNESS) {
             return None;
         }
+        let n = at.sp.n_geo;
         let r = self.max_radius;
-        self.map.tree.nearest_k(at.hit.p.to_array(), GUIDE_PHOTONS, r * r, heap);
-        let mut g = Guide::default();
-        for nb in heap.as_slice_unsorted() {
-            let photon = self.map.payload(nb.index);
-            if !photon.arrives_on(at.sp.n_geo, MIN_NORMAL_COS) {
-                continue;
-            }
-            let wi = photon.wi();
-            let wi_l = at.sp.frame.to_local(wi);
-            let w = luminance(at.eval_photon(wi) * photon.flux());
-            if wi_l.z > 0.0 && w > 0.0 && w.is_finite() {
-                g.push(cell_of(wi_l), w);
-            }
-        }
-        (g.n >= MIN_PHOTONS).then_some(g)
+        // Of the few nearest: a search for the nearest facing guide would
+        // scan every guide near a thin surface's other side.
+        self.tree.nearest_k(at.hit.p.to_array(), LOOKUP_CANDIDATES, r * r, heap);
+        let nb = heap
+            .as_slice_unsorted()
+            .iter()
+            .filter(|nb| self.normals[nb.index as usize].dot(n) >= MIN_NORMAL_COS)
+            .min_by(|a, b| a.dist2.total_cmp(&b.dist2))?;
+        Some(self.guides[nb.index as usize])
     }
 }
 
-/// A vertex's guide: its photons' cells and their cumulative weights.
+/// The guide at `p` (normal `n`) from the [`GUIDE_PHOTONS`] nearest photons
+/// of `map` within `r` that arrived on `n`'s side, each weighted by its
+/// flux, in the frame of `n`.
+fn guide_at(map: &PhotonMap, p: [f32; 3], n: Vec3, r: f32, heap: &mut KnnHeap) -> Guide {
+    map.tree.nearest_k(p, GUIDE_PHOTONS, r * r, heap);
+    let mut g = Guide {
+        frame: Frame::from_normal(n),
+        ..Guide::default()
+    };
+    for nb in heap.as_slice_unsorted() {
+        let photon = map.payload(nb.index);
+        if !photon.arrives_on(n, MIN_NORMAL_COS) {
+            continue;
+        }
+        let wi_l = g.frame.to_local(photon.wi());
+        let w = luminance(photon.flux());
+        if wi_l.z > 0.0 && w > 0.0 && w.is_finite() {
+            g.push(cell_of(wi_l), w);
+        }
+    }
+    g
+}
+
+/// A guide: its frame, its photons' cells and their cumulative weights.
 #[derive(Clone, Copy)]
 pub struct Guide {
+    frame: Frame,
     cells: [u16; GUIDE_PHOTONS],
     cdf: [f32; GUIDE_PHOTONS],
     n: usize,
@@ -130,6 +181,7 @@ pub struct Guide {
 impl Default for Guide {
     fn default() -> Self {
         Guide {
+            frame: Frame::from_normal(Vec3::Z),
             cells: [0; GUIDE_PHOTONS],
             cdf: [0.0; GUIDE_PHOTONS],
             n: 0,
@@ -149,7 +201,7 @@ impl Guide {
         self.cdf[self.n - 1]
     }
 
-    /// A direction (shading frame) from `u_pick` and `u`.
+    /// A direction (world) from `u_pick` and `u`.
     pub fn sample(&self, u_pick: f32, u: Vec2) -> Vec3 {
         let target = u_pick * self.total();
         let j = self.cdf[..self.n]
@@ -161,11 +213,12 @@ impl Guide {
         let z = (band as f32 + u.x) / BANDS as f32;
         let phi = 2.0 * PI * (sector as f32 + u.y) / SECTORS as f32;
         let s = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(s * phi.cos(), s * phi.sin(), z)
+        self.frame.to_world(Vec3::new(s * phi.cos(), s * phi.sin(), z))
     }
 
-    /// The density (solid angle) of [`Self::sample`] at `wi_l`.
-    pub fn pdf(&self, wi_l: Vec3) -> f32 {
+    /// The density (solid angle) of [`Self::sample`] at the world direction `wi`.
+    pub fn pdf(&self, wi: Vec3) -> f32 {
+        let wi_l = self.frame.to_local(wi);
         if wi_l.z <= 0.0 {
             return 0.0;
         }
@@ -191,28 +244,29 @@ fn cell_of(wi_l: Vec3) -> u16 {
     (band * SECTORS + sector) as u16
 }
 
-/// The continuation's density at `wi_l` with `guide` mixed in.
+/// The continuation's density towards `wi` (world) with `guide` mixed in.
 #[inline]
-pub fn mixture_pdf(bsdf_pdf: f32, guide: Option<&Guide>, wi_l: Vec3) -> f32 {
+pub fn mixture_pdf(bsdf_pdf: f32, guide: Option<&Guide>, wi: Vec3) -> f32 {
     match guide {
-        Some(g) => BSDF_SHARE * bsdf_pdf + (1.0 - BSDF_SHARE) * g.pdf(wi_l),
+        Some(g) => BSDF_SHARE_get() * bsdf_pdf + (1.0 - BSDF_SHARE_get()) * g.pdf(wi),
         None => bsdf_pdf,
     }
 }
 
-/// A guided continuation's direction (shading frame), the BSDF's value
+/// A guided continuation's direction (world), the BSDF's value
 /// times the cosine there over the mixture's density, and that density;
 /// `None` when the sample carries nothing.
 pub fn sample_guided(at: &ShadedHit, guide: &Guide, u_choice: f32, u_lobe: f32, u: Vec2) -> Option<(Vec3, Rgb, f32)> {
-    let wi_l = if u_choice < BSDF_SHARE {
-        at.bsdf.sample(at.wo_l, u_lobe, u)?.wi
+    let (wi, wi_l) = if u_choice < BSDF_SHARE_get() {
+        let wi_l = at.bsdf.sample(at.wo_l, u_lobe, u)?.wi;
+        (at.sp.frame.to_world(wi_l), wi_l)
     } else {
-        guide.sample(u_lobe, u)
+        let wi = guide.sample(u_lobe, u);
+        (wi, at.sp.frame.to_local(wi))
     };
-    let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), Some(guide), wi_l);
-    let wi = at.sp.frame.to_world(wi_l);
+    let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), Some(guide), wi);
     let f = at.eval(wi) * wi_l.z.abs();
-    (pdf > 0.0 && pdf.is_finite() && f.max_element() > 0.0).then(|| (wi_l, f / pdf, pdf))
+    (pdf > 0.0 && pdf.is_finite() && f.max_element() > 0.0).then(|| (wi, f / pdf, pdf))
 }
 
 #[cfg(test)]

@@ -104,7 +104,7 @@ impl<'a> Merging<'a> {
         let n = at.sp.n_geo;
         let weighted = |wi: Vec3, photon: &PhotonPayload| {
             let wi_l = at.sp.frame.to_local(wi);
-            let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), guide, wi_l);
+            let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), guide, wi);
             let r = merge_ratio(photon.emission_density(), wi.dot(n).abs(), pdf, self.area);
             at.eval_photon(wi) * merge_weight(r)
         };

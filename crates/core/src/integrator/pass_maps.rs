@@ -297,6 +297,23 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
 /// every point's estimate only to drop it cost ~5 % of such a pass.
 const CACHE_DECISION_SAMPLE: usize = 1024;
 
+/// The most photons a cache point's disc gathers: where photons crowd
+/// (the inside of a lamp shade holds most of a point light's photons,
+/// many times over) the disc shrinks to the distance of this many, as
+/// Jensen's k-nearest estimate does. Without the cap the pass's radius,
+/// sized for the surfaces the camera sees, gathered thousands of photons
+/// per point there: 29 s of photon work a pass on such a room
+/// (`scripts/hard_indirect.py`'s lamp-shade) instead of a fraction of a
+/// second. The kit scenes' discs hold ≈ 60 photons in pass 0, far below.
+const MAX_CACHED_DISC_PHOTONS: usize = 256;
+
+/// The radius of the cache point at `p`'s disc: `r`, or the distance to
+/// its [`MAX_CACHED_DISC_PHOTONS`]-th photon where that is nearer.
+fn cached_disc_radius(map: &PhotonMap, p: [f32; 3], r: f32, heap: &mut KnnHeap) -> f32 {
+    map.tree.nearest_k(p, MAX_CACHED_DISC_PHOTONS, r * r, heap);
+    if heap.is_full() { heap.max_dist2().sqrt() } else { r }
+}
+
 /// Irradiance `E = Σ Φ_p / (π r_c²)` over photons within the surface disc
 /// (`estimate::surface_disc_estimate`: `r`, or less where another surface
 /// begins) arriving on the front of the surface, at every `stride`-th
@@ -308,12 +325,16 @@ fn irradiance_cache(map: &PhotonMap, r: f32, stride: u32) -> Option<IrradianceCa
     let estimates = |points: &[u32]| -> Vec<([f32; 3], Rgb, Vec3, usize)> {
         points
             .par_iter()
-            .map_init(Vec::new, |buf: &mut Vec<Neighbor>, &i| {
-                let p = map.tree.point(i as usize);
-                let n = map.payload(i).normal();
-                let e = surface_disc_estimate(map, Vec3::from_array(p), n, r, |_, _| Rgb::ONE, buf);
-                (p, e.value, n, e.photons)
-            })
+            .map_init(
+                || (Vec::new(), KnnHeap::new(MAX_CACHED_DISC_PHOTONS)),
+                |(buf, heap): &mut (Vec<Neighbor>, KnnHeap), &i| {
+                    let p = map.tree.point(i as usize);
+                    let n = map.payload(i).normal();
+                    let r = cached_disc_radius(map, p, r, heap);
+                    let e = surface_disc_estimate(map, Vec3::from_array(p), n, r, |_, _| Rgb::ONE, buf);
+                    (p, e.value, n, e.photons)
+                },
+            )
             .collect()
     };
     let dense_enough = |values: &[([f32; 3], Rgb, Vec3, usize)]| {

@@ -363,8 +363,7 @@ fn continue_guided(
     rng: &mut Rng,
 ) -> Option<(Ray, Option<(Vec3, f32)>)> {
     let (u_choice, u_lobe, u) = (rng.uniform(), rng.uniform(), rng.uniform2());
-    let (wi_l, weight, pdf) = sample_guided(at, guide, u_choice, u_lobe, u)?;
-    let wi = at.sp.frame.to_world(wi_l);
+    let (wi, weight, pdf) = sample_guided(at, guide, u_choice, u_lobe, u)?;
     // Guided lobes are opaque: reflection below the geometric surface would leak light.
     if wi.dot(at.sp.n_geo) <= 0.0 {
         return None;

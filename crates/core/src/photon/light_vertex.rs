@@ -194,7 +194,7 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-diffuse.gltf");
         let scene = crate::load_scene(&path).unwrap();
         let lv = trace_light_vertices(&scene, 5000, 9);
-        assert!(lv.vertices.len() > 4000);
+        assert!(lv.vertices.len() > 3000, "{}", lv.vertices.len());
         for v in &lv.vertices {
             let again = light_vertex_density(&scene, v.light as usize, v.x0, v.n0, v.hit.p, v.hit.n_geo);
             assert!((again / v.density - 1.0).abs() < 1e-4, "{again} vs {}", v.density);

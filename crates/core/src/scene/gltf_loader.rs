@@ -359,6 +359,14 @@ fn load_document(
         .or_else(|| document.scenes().next())
         .ok_or_else(|| invalid("the file has no scene".into()))?;
     loader.desc.image_size = image_size_from_extras(scene.extras());
+    match environment_from_extras(scene.extras()) {
+        Some(Some(radiance)) => loader.desc.environment = Some(super::Environment::uniform(radiance)),
+        Some(None) => loader.desc.warnings.push(
+            "scene extras: \"environment\" is not {\"uniform\": [r, g, b]} with finite non-negative values; ignored"
+                .into(),
+        ),
+        None => {}
+    }
     for node in scene.nodes() {
         count_mesh_uses(&node, 0, &mut loader.uses);
     }
@@ -411,6 +419,26 @@ fn image_size_from_extras(extras: &gltf::json::Extras) -> Option<(u32, u32)> {
     let w = v.get("image_width")?.as_u64()?;
     let h = v.get("image_height")?.as_u64()?;
     (w > 0 && h > 0 && w <= 1 << 15 && h <= 1 << 15).then_some((w as u32, h as u32))
+}
+
+/// A uniform environment the scene's `extras` ask for:
+/// `"environment": {"uniform": [r, g, b]}` (linear radiance; this
+/// project's convention, as `image_width`, for scenes whose sky is part of
+/// the scene: `scripts/hard_indirect.py`'s sun-window). `--env` replaces it.
+/// `None` without the key, `Some(None)` when it is malformed.
+fn environment_from_extras(extras: &gltf::json::Extras) -> Option<Option<Rgb>> {
+    let raw = extras.as_ref()?;
+    let v: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+    let env = v.get("environment")?;
+    let c: Vec<f32> = env
+        .get("uniform")
+        .and_then(|c| c.as_array())
+        .map(|c| c.iter().filter_map(|x| x.as_f64()).map(|x| x as f32).collect())
+        .unwrap_or_default();
+    Some(match c[..] {
+        [r, g, b] if [r, g, b].iter().all(|x| x.is_finite() && *x >= 0.0) => Some(Rgb::new(r, g, b)),
+        _ => None,
+    })
 }
 
 /// One primitive's vertex attributes, object space.
