@@ -169,7 +169,7 @@ def sun_window():
         # Travelling into the room through the window, from high on the left.
         "directional_lights": [{"direction": (1.0, -0.8, 0.25), "color": (1.0, 0.93, 0.85), "intensity": 25.0}],
         "environment": (0.6, 0.8, 1.1),
-        "reference_integrator": "path",
+        "reference_integrator": "ptracer",
         "camera": {"position": (1.6, 1.5, 2.2), "target": (-1.5, 0.7, -0.8), "up": (0, 1, 0), "yfov_deg": 60.0},
         "description": "Closed room 4 x 2.6 x 5 with one window 0.8 x 0.8 in its left wall; lit only by a sun "
                        "(directional, through the window onto the floor) and a uniform blue sky seen through "

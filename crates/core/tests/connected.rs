@@ -1,8 +1,7 @@
-//! ptlc (`Method::Connected`): light-vertex connections and photon
-//! guiding leave the path tracer's expectation alone — its image mean is
-//! pt's and the reference's, with an area light (three techniques a path)
-//! and with a point light in a lamp shade (guided paths) — and its
-//! components sum to its image.
+//! ptlc (`Method::Connected`): light-vertex connections leave the path
+//! tracer's expectation alone — its image mean is pt's with an area light
+//! (three techniques a path) and with a point light in a lamp shade — and
+//! its components sum to its image.
 
 use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
@@ -13,10 +12,9 @@ fn scene(name: &str) -> Scene {
     photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap()
 }
 
-fn render(scene: &Scene, method: Method, samples: u64, guide_paths: u64) -> photonmap::RenderOutput {
+fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {
     let o = Overrides {
         spp: Some(samples),
-        guide_paths: Some(guide_paths),
         ..Overrides::size(64, 48)
     };
     let s = RenderSettings::resolve_within(scene, method, Preset::Final, &o, None).expect("valid settings");
@@ -30,20 +28,16 @@ fn mean_error(a: &Image, b: &Image) -> f64 {
 }
 
 #[test]
-fn connections_and_guiding_keep_the_path_tracers_mean() {
-    for (name, spp, guide_paths) in [
-        ("cornell-diffuse", 256, 0),
-        ("cornell-diffuse", 128, 50_000),
-        ("lamp-shade", 128, 50_000),
-    ] {
+fn connections_keep_the_path_tracers_mean() {
+    for name in ["cornell-diffuse", "lamp-shade"] {
         let scene = scene(name);
-        let out = render(&scene, Method::Connected, spp, guide_paths);
+        let out = render(&scene, Method::Connected, 256);
         let ptlc = out.film.image();
-        let pt = render(&scene, Method::PathTracer, 256, 0).film.image();
+        let pt = render(&scene, Method::PathTracer, 256).film.image();
         // Image means at these budgets carry ≈ 0.2–0.4 % of noise.
         assert!(
             mean_error(&ptlc, &pt) < 0.01,
-            "{name} (guide {guide_paths}): ptlc {:?} vs pt {:?}",
+            "{name}: ptlc {:?} vs pt {:?}",
             ptlc.mean(),
             pt.mean()
         );

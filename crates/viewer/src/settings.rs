@@ -132,7 +132,7 @@ impl RenderConfig {
     ) -> Result<RenderSettings, SettingsError> {
         let method = self.method_for(view);
         let o = Overrides {
-            global_map_for_display: method == Method::Hybrid && shows_global_photons,
+            global_map_for_display: method.merges_caustics() && shows_global_photons,
             ..self.overrides_for(view, size)
         };
         RenderSettings::resolve_within(scene, method, PRESET, &o, available)

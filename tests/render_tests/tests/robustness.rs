@@ -357,11 +357,10 @@ fn degenerate_geometry_is_dropped_counted_and_renders_clean() {
     }
 }
 
-/// The scene rendered by every method: pt, pm and ptc (the default).
-fn render_all(desc: SceneDescription) -> [Image; 3] {
+/// The scene rendered by every method: pt, pm, ptc (the default) and ptlc.
+fn render_all(desc: SceneDescription) -> [Image; 4] {
     let scene = Scene::build(desc);
-    [Method::PathTracer, Method::PhotonMapper, Method::Hybrid]
-        .map(|m| render_image(&scene, &settings(&scene, m, (16, 12), 2, 1)))
+    Method::ALL.map(|m| render_image(&scene, &settings(&scene, m, (16, 12), 2, 1)))
 }
 
 /// Scenes with nothing to render, or nothing to see, give black images
@@ -624,7 +623,7 @@ mod generated {
         #[test]
         fn random_scenes_render_finite(desc in scene()) {
             let scene = Scene::build(desc);
-            for m in [Method::PathTracer, Method::PhotonMapper, Method::Hybrid] {
+            for m in Method::ALL {
                 let img = render(&scene, &settings(&scene, m, (12, 9), 1, 1), &RenderControl::default())
                     .expect("valid settings")
                     .film

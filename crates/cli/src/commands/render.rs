@@ -494,7 +494,6 @@ mod tests {
             global_photons: Some(4321),
             caustic_photons: Some(8765),
             light_paths: Some(999),
-            guide_paths: Some(777),
             gather_rays: Some(3),
             global_radius: Some(0.037),
             caustic_radius: Some(0.0123),

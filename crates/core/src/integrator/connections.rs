@@ -29,7 +29,6 @@
 //! tracer's weights are its own, bit for bit.
 
 use super::direct::{light_pdf, nee_density};
-use super::guiding::{Guide, mixture_pdf};
 use crate::Rgb;
 use crate::photon::{LightVertex, LightVertices, light_vertex_density};
 use crate::rng::Rng;
@@ -55,10 +54,18 @@ pub(super) struct Connections<'a> {
     pool: &'a LightVertices,
     /// `c = N_L / V` (0 for an empty pool: no technique).
     c: f32,
-    /// Connections are made at camera vertices before this bounce, so that
-    /// the path tracer's light sample at `y` exists for every path they make.
+    /// Connections are made at camera vertices before this bounce: the
+    /// first [`CONNECTED_BOUNCES`], and never where the path tracer would
+    /// not sample the light at `y`.
     last_bounce: u32,
 }
+
+/// Camera vertices that connect: the first two. A connection costs about
+/// as much as the rest of a vertex (its shadow ray crosses the room), and
+/// light a deeper vertex connects to has already lost most of the path's
+/// throughput. (cornell-glass at 30 s: 1.52e-3 connecting at every vertex,
+/// ptc's own 1.05e-3; docs/estimators.md has the figures with this limit.)
+pub const CONNECTED_BOUNCES: u32 = 2;
 
 impl<'a> Connections<'a> {
     pub fn new(pool: &'a LightVertices, max_bounces: u32) -> Self {
@@ -70,7 +77,7 @@ impl<'a> Connections<'a> {
         Connections {
             pool,
             c,
-            last_bounce: max_bounces.saturating_sub(1),
+            last_bounce: max_bounces.saturating_sub(1).min(CONNECTED_BOUNCES),
         }
     }
 
@@ -85,10 +92,9 @@ impl<'a> Connections<'a> {
         (self.c > 0.0 && p_a > 0.0 && p_a.is_finite()).then(|| self.c / p_a)
     }
 
-    /// One connection from the camera vertex `at` (its `bounce`, and the
-    /// guide its continuation samples with), MIS weighted, per unit of the
-    /// path's throughput.
-    pub fn connect(&self, scene: &Scene, at: &ShadedHit, (bounce, guide): (u32, Option<&Guide>), rng: &mut Rng) -> Rgb {
+    /// One connection from the camera vertex `at` (its `bounce`), MIS
+    /// weighted, per unit of the path's throughput.
+    pub fn connect(&self, scene: &Scene, at: &ShadedHit, bounce: u32, rng: &mut Rng) -> Rgb {
         let u = rng.uniform();
         let n = self.pool.vertices.len();
         if n == 0 || bounce >= self.last_bounce || at.bsdf.is_delta() {
@@ -120,21 +126,21 @@ impl<'a> Connections<'a> {
             return Rgb::ZERO;
         }
         let cos_y = dir.dot(v.hit.n_geo).abs();
-        let w = self.weight(scene, at, v, &y, guide);
+        let w = self.weight(scene, at, v, &y);
         f_x * f_y * v.flux * (cos_y / dist2 * w * n as f32)
     }
 }
 
 impl Connections<'_> {
     /// The connection's MIS weight for the path from the camera vertex
-    /// `at` (continuing with `guide`) to the light vertex `v`, shaded as
-    /// `y` seen from `at`, and on to `v`'s light.
-    fn weight(&self, scene: &Scene, at: &ShadedHit, v: &LightVertex, y: &ShadedHit, guide: Option<&Guide>) -> f32 {
+    /// `at` to the light vertex `v`, shaded as `y` seen from `at`, and on
+    /// to `v`'s light.
+    fn weight(&self, scene: &Scene, at: &ShadedHit, v: &LightVertex, y: &ShadedHit) -> f32 {
         let d = v.hit.p - at.hit.p;
         let dist2 = d.length_squared();
         let dir_l = at.sp.frame.to_local(d / dist2.sqrt());
         let cos_y = d.dot(v.hit.n_geo).abs() / dist2.sqrt();
-        let p_a = mixture_pdf(at.bsdf.pdf(at.wo_l, dir_l), guide, d / dist2.sqrt()) * cos_y / dist2;
+        let p_a = at.bsdf.pdf(at.wo_l, dir_l) * cos_y / dist2;
         let light = v.light as usize;
         let p_light = nee_density(scene, light, v.x0, v.n0, v.hit.p);
         let p_hit = if scene.lights[light].is_delta() {
@@ -158,6 +164,8 @@ pub(super) struct ConnectionMis {
     /// `c / p_A(x→y)` and `y`'s geometric normal, when a connection from
     /// the vertex before could reach it.
     here: Option<(f32, Vec3)>,
+    /// The current vertex connects ([`Connections::connect`]'s rule).
+    connects: bool,
 }
 
 impl ConnectionMis {
@@ -197,18 +205,22 @@ impl ConnectionMis {
         (e > 0.0).then(|| power3(pdf, scene.light_sampler.environment_pdf(dir), scale * e))
     }
 
-    /// At the path's vertex `at`, after its light sample.
-    pub fn at_vertex(&mut self, c: &Connections, at: &ShadedHit) {
-        self.here = if at.bsdf.is_delta() {
+    /// At the path's vertex `at` (its `bounce`), after its light sample.
+    pub fn at_vertex(&mut self, c: &Connections, at: &ShadedHit, bounce: u32) {
+        let delta = at.bsdf.is_delta();
+        self.here = if delta {
             None
         } else {
             c.scale_at(at.hit.p, at.hit.n_geo, self.from).map(|s| (s, at.hit.n_geo))
         };
+        self.connects = !delta && bounce < c.last_bounce;
     }
 
-    /// The path continued with the BSDF sample `mis` ([`super::path_tracer::continue_path`]'s).
+    /// The path continued with the BSDF sample `mis` ([`super::path_tracer::continue_path`]'s):
+    /// the next vertex's techniques include a connection from this one
+    /// only if this one connects.
     pub fn continued(&mut self, mis: Option<(Vec3, f32)>) {
-        self.from = mis;
+        self.from = mis.filter(|_| self.connects);
     }
 }
 
@@ -255,7 +267,7 @@ mod tests {
                 }
                 let mut mis = ConnectionMis {
                     from: Some((x.hit.p, s.pdf)),
-                    here: None,
+                    ..ConnectionMis::default()
                 };
                 let pdf_y = y.bsdf.pdf(y.wo_l, y.sp.frame.to_local(ls.wi));
                 let w_light = light_sample_weight(&ls, || pdf_y, mis.light_sample_competitor(&c, &scene, &y, &ls));
@@ -268,7 +280,7 @@ mod tests {
                     if l_hit.light != Some(ls.light as u32) {
                         continue;
                     }
-                    mis.at_vertex(&c, &y);
+                    mis.at_vertex(&c, &y, 1);
                     mis.emitter_weight(&scene, &l_hit, Some((y.hit.p, pdf_y)))
                         .expect("a connection reaches y")
                 };
@@ -281,7 +293,7 @@ mod tests {
                     n0: ls.n_light,
                     density: light_vertex_density(&scene, ls.light, ls.p_light, ls.n_light, y_hit.p, y_hit.n_geo),
                 };
-                let w_connect = c.weight(&scene, &x, &v, &y, None);
+                let w_connect = c.weight(&scene, &x, &v, &y);
                 let sum = w_light + w_hit + w_connect;
                 assert!((sum - 1.0).abs() < 2e-3, "{name}: {w_light} + {w_hit} + {w_connect}");
                 checked += 1;

@@ -5,7 +5,6 @@
 //! mapper's direct light both use these, so the two weights always match.
 
 use super::connections::power3;
-use super::guiding::{Guide, mixture_pdf};
 use crate::Rgb;
 use crate::rng::Rng;
 use crate::sampling::power_heuristic;
@@ -17,20 +16,18 @@ use glam::Vec3;
 /// gathering, the multi-sample power heuristic). Light must arrive on the
 /// geometric side of `wo` (reflection only).
 pub(crate) fn sample_light(scene: &Scene, at: &ShadedHit, beta: Rgb, bsdf_samples: f32, rng: &mut Rng) -> Rgb {
-    sample_light_against(scene, at, beta, (bsdf_samples, None), rng, |_| 0.0)
+    sample_light_against(scene, at, beta, bsdf_samples, rng, |_| 0.0)
 }
 
-/// [`sample_light`] weighted against a guided continuation (`guide`: its
-/// density is the BSDF's mixed with the guide's, `guiding.rs`) and a
-/// third technique: `competitor` gives its density for the sample, in the
-/// sample's measure and relative to the BSDF's
-/// (`integrator/connections.rs`); 0 leaves the two-way weight, bit for
-/// bit.
+/// [`sample_light`] with a third technique in the weight: `competitor`
+/// gives its density for the sample, in the sample's measure and relative
+/// to the BSDF's (`integrator/connections.rs`); 0 leaves the two-way
+/// weight, bit for bit.
 pub(crate) fn sample_light_against(
     scene: &Scene,
     at: &ShadedHit,
     beta: Rgb,
-    (bsdf_samples, guide): (f32, Option<&Guide>),
+    bsdf_samples: f32,
     rng: &mut Rng,
     competitor: impl Fn(&LightSample) -> f32,
 ) -> Rgb {
@@ -50,7 +47,7 @@ pub(crate) fn sample_light_against(
     {
         return Rgb::ZERO;
     }
-    let p_bsdf = || bsdf_samples * mixture_pdf(bsdf.pdf(*wo_l, wi_l), guide, ls.wi);
+    let p_bsdf = || bsdf_samples * bsdf.pdf(*wo_l, wi_l);
     let w = light_sample_weight(&ls, p_bsdf, competitor(&ls));
     beta * f * wi_l.z.abs() * ls.li * (w / ls.pdf)
 }

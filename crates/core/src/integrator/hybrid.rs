@@ -34,7 +34,6 @@
 use super::components::{Component, Components};
 use super::connections::{ConnectionMis, Connections};
 use super::direct::environment_radiance;
-use super::guiding::{Guide, GuideMap, mixture_pdf};
 use super::image_pass::LANES;
 use super::pass_maps::PassMaps;
 use super::path_tracer::{Contribution, PathEstimator, PathTracerSettings, light_sampling_weight, trace_paths};
@@ -95,16 +94,15 @@ impl<'a> Merging<'a> {
         Merging { maps, area }
     }
 
-    /// The MIS-weighted caustic estimate at the camera vertex `at`, whose
-    /// continuation is guided by `guide` (if any).
-    fn estimate(&self, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch, guide: Option<&Guide>) -> Rgb {
+    /// The MIS-weighted caustic estimate at the camera vertex `at`.
+    fn estimate(&self, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch) -> Rgb {
         if self.area == 0.0 {
             return Rgb::ZERO;
         }
         let n = at.sp.n_geo;
         let weighted = |wi: Vec3, photon: &PhotonPayload| {
             let wi_l = at.sp.frame.to_local(wi);
-            let pdf = mixture_pdf(at.bsdf.pdf(at.wo_l, wi_l), guide, wi);
+            let pdf = at.bsdf.pdf(at.wo_l, wi_l);
             let r = merge_ratio(photon.emission_density(), wi.dot(n).abs(), pdf, self.area);
             at.eval_photon(wi) * merge_weight(r)
         };
@@ -174,7 +172,6 @@ struct CausticMerging<'a> {
     split: Split,
     merging: Merging<'a>,
     connecting: Option<Connecting<'a>>,
-    guides: Option<&'a GuideMap>,
 }
 
 /// ptlc's connections and the path's side of their weights.
@@ -222,22 +219,10 @@ impl PathEstimator for CausticMerging<'_> {
             .map_or(0.0, |k| k.mis.light_sample_competitor(&k.connections, scene, at, ls))
     }
 
-    fn guide(&self, bounce: u32, at: &ShadedHit, scratch: &mut Scratch) -> Option<Guide> {
-        self.guides?.guide(bounce, at, &mut scratch.heap)
-    }
-
-    fn at_vertex(
-        &mut self,
-        bounce: u32,
-        at: &ShadedHit,
-        beta: Rgb,
-        scratch: &mut Scratch,
-        rng: &mut Rng,
-        guide: Option<&Guide>,
-    ) {
+    fn at_vertex(&mut self, bounce: u32, at: &ShadedHit, beta: Rgb, scratch: &mut Scratch, rng: &mut Rng) {
         if let Some(k) = &mut self.connecting {
-            k.mis.at_vertex(&k.connections, at);
-            let l = beta * k.connections.connect(k.scene, at, (bounce, guide), rng);
+            k.mis.at_vertex(&k.connections, at, bounce);
+            let l = beta * k.connections.connect(k.scene, at, bounce, rng);
             self.add(bounce, Contribution::Connection, l);
         }
         let specular = at.bsdf.is_delta();
@@ -247,7 +232,7 @@ impl PathEstimator for CausticMerging<'_> {
         if specular {
             self.split.specular_since = true;
         } else {
-            let l = self.merging.estimate(at, beta, scratch, guide);
+            let l = self.merging.estimate(at, beta, scratch);
             self.add(bounce, Contribution::Caustic, l);
             self.split.specular_since = false;
         }
@@ -268,7 +253,7 @@ impl PathEstimator for CausticMerging<'_> {
 /// lane).
 pub(super) fn radiance(
     scene: &Scene,
-    (maps, guides): (&PassMaps, Option<&GuideMap>),
+    maps: &PassMaps,
     pt: &PathTracerSettings,
     rays: [Option<Ray>; LANES],
     rngs: &mut [Rng; LANES],
@@ -284,7 +269,6 @@ pub(super) fn radiance(
             connections,
             mis: ConnectionMis::default(),
         }),
-        guides,
     });
     trace_paths(scene, rays, pt, rngs, &mut ests, scratch);
     ests.map(|mut est| {

@@ -11,7 +11,6 @@
 mod components;
 mod connections;
 mod direct;
-mod guiding;
 mod hybrid;
 mod image_pass;
 mod overrides;

@@ -61,10 +61,6 @@ pub struct Overrides {
     /// [default: one per image pixel].
     #[arg(long)]
     pub light_paths: Option<u64>,
-    /// ptc, ptlc: photon paths traced once for the indirect map that
-    /// guides camera paths; 0 = no guiding [default: 0].
-    #[arg(long)]
-    pub guide_paths: Option<u64>,
     /// pm: final-gather rays per camera sample [default: 8; preview 4].
     #[arg(long)]
     pub gather_rays: Option<u32>,
@@ -128,7 +124,6 @@ impl Overrides {
             global_photons,
             caustic_photons,
             light_paths,
-            guide_paths,
             gather_rays,
             global_radius,
             caustic_radius,
@@ -159,7 +154,6 @@ impl Overrides {
         flag("global-photons", text(global_photons));
         flag("caustic-photons", text(caustic_photons));
         flag("light-paths", text(light_paths));
-        flag("guide-paths", text(guide_paths));
         flag("gather-rays", text(gather_rays));
         flag("global-radius", text(global_radius));
         flag("caustic-radius", text(caustic_radius));
@@ -193,7 +187,6 @@ impl Overrides {
         set(&mut pm.photons.global_photons, self.global_photons);
         set(&mut pm.photons.caustic_photons, self.caustic_photons);
         set(&mut pm.photons.light_vertex_paths, self.light_paths);
-        set(&mut pm.photons.guide_paths, self.guide_paths);
         set(&mut pm.gather_rays, self.gather_rays);
         set(&mut pm.k_global, self.k_global);
         set(&mut pm.k_caustic, self.k_caustic);

@@ -3,7 +3,6 @@
 //! Russian roulette. Independent of the photon mapper so it can check it.
 
 use super::direct::{bsdf_hit_weight, environment_radiance, sample_light_against};
-use super::guiding::{Guide, sample_guided};
 use super::image_pass::LANES;
 use crate::Rgb;
 use crate::geometry::Ray;
@@ -164,25 +163,9 @@ pub(super) trait PathEstimator {
         0.0
     }
 
-    /// The guide the path continues from `at` with (`guiding.rs`); `None`:
-    /// the BSDF's sample alone.
-    fn guide(&self, _bounce: u32, _at: &ShadedHit, _ctx: &mut Self::Context) -> Option<Guide> {
-        None
-    }
-
     /// At vertex `bounce`, after its light sample (if any) and before the
-    /// path continues from it (with `guide`, if any); `rng` is the path's
-    /// stream.
-    fn at_vertex(
-        &mut self,
-        _bounce: u32,
-        _at: &ShadedHit,
-        _beta: Rgb,
-        _ctx: &mut Self::Context,
-        _rng: &mut Rng,
-        _guide: Option<&Guide>,
-    ) {
-    }
+    /// path continues from it; `rng` is the path's stream.
+    fn at_vertex(&mut self, _bounce: u32, _at: &ShadedHit, _beta: Rgb, _ctx: &mut Self::Context, _rng: &mut Rng) {}
 
     /// The path continued from `at` along `next`, with the sample's MIS
     /// data as [`continue_path`] returned it.
@@ -323,25 +306,20 @@ fn vertex<E: PathEstimator>(
         return false;
     }
     at.shade_in_place(scene, -ray.dir);
-    let guide = est.guide(bounce, at, ctx);
     if !at.bsdf.is_delta() {
-        let l = sample_light_against(scene, at, lane.t.beta, (1.0, guide.as_ref()), rng, |ls| {
+        let l = sample_light_against(scene, at, lane.t.beta, 1.0, rng, |ls| {
             est.light_sample_competitor(scene, at, ls)
         });
         est.add(bounce, Contribution::LightSample, l);
     }
-    est.at_vertex(bounce, at, lane.t.beta, ctx, rng, guide.as_ref());
-    let next = match &guide {
-        Some(g) => continue_guided(at, g, &mut lane.t, bounce, settings, rng),
-        None if matches!(at.bsdf, Bsdf::Lambertian(_)) => {
-            // The lobe choice a Lambertian does not read, drawn all the same.
-            let _u_lobe = rng.uniform();
-            *u = rng.uniform2();
-            return true;
-        }
-        None => continue_path(at, &mut lane.t, bounce, settings, rng),
-    };
-    match next {
+    est.at_vertex(bounce, at, lane.t.beta, ctx, rng);
+    if matches!(at.bsdf, Bsdf::Lambertian(_)) {
+        // The lobe choice a Lambertian does not read, drawn all the same.
+        let _u_lobe = rng.uniform();
+        *u = rng.uniform2();
+        return true;
+    }
+    match continue_path(at, &mut lane.t, bounce, settings, rng) {
         Some((next, mis)) => {
             est.continued(at, &next, mis);
             lane.prev = mis;
@@ -350,34 +328,6 @@ fn vertex<E: PathEstimator>(
         None => lane.alive = false,
     }
     false
-}
-
-/// The guided continuation from `at` ([`continue_path`] with the mixture
-/// of the BSDF's and `guide`'s samples, `guiding::sample_guided`).
-fn continue_guided(
-    at: &ShadedHit,
-    guide: &Guide,
-    t: &mut Throughput,
-    bounce: u32,
-    settings: &PathTracerSettings,
-    rng: &mut Rng,
-) -> Option<(Ray, Option<(Vec3, f32)>)> {
-    let (u_choice, u_lobe, u) = (rng.uniform(), rng.uniform(), rng.uniform2());
-    let (wi, weight, pdf) = sample_guided(at, guide, u_choice, u_lobe, u)?;
-    // Guided lobes are opaque: reflection below the geometric surface would leak light.
-    if wi.dot(at.sp.n_geo) <= 0.0 {
-        return None;
-    }
-    t.beta *= weight;
-    if !t.beta.is_finite() {
-        super::note_nonfinite();
-        return None;
-    }
-    let q = survival(t);
-    if !survives(&mut t.beta, q, bounce, settings, rng) {
-        return None;
-    }
-    Some((at.spawn(wi), Some((at.hit.p, pdf))))
 }
 
 /// The lanes' Lambertian continuations up to Russian roulette, one array

@@ -39,16 +39,11 @@ use std::f32::consts::PI;
 /// Per-thread scratch of the density estimates.
 pub(super) struct Scratch {
     pub(super) buf: Vec<Neighbor>,
-    /// For guides' k-nearest searches (`guiding.rs`).
-    pub(super) heap: crate::spatial::KnnHeap,
 }
 
 impl Scratch {
     pub(super) fn new() -> Scratch {
-        Scratch {
-            buf: Vec::new(),
-            heap: crate::spatial::KnnHeap::new(super::guiding::GUIDE_PHOTONS),
-        }
+        Scratch { buf: Vec::new() }
     }
 }
 

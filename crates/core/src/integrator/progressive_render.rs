@@ -9,10 +9,9 @@
 //! all drive it; a new method plugs in at [`ProgressiveRender::render_pass`].
 
 use super::components::{Accumulation, ComponentFilms, Components};
-use super::guiding::GuideMap;
 use super::hybrid;
 use super::image_pass::{RowsDone, render_image};
-use super::pass_maps::{PassMaps, build_pass, initial_radii, pass_seed, trace_pass_maps};
+use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
 use super::path_tracer::radiance_lanes as path_radiance;
 use super::photon_mapper::{Scratch, render_pm_pass};
 use super::settings::{Budget, Method, PhotonMapperSettings, RenderSettings, SettingsError};
@@ -134,9 +133,6 @@ pub struct PhotonCache {
     /// [`ProgressiveRender::retain_first_pass`]); traced again if needed.
     pass0: Option<Arc<PassMaps>>,
     gathering_skipped: bool,
-    /// The indirect photons that guide camera paths, traced once
-    /// (`guiding.rs`; none unless `guide_paths` > 0).
-    guides: Option<Arc<GuideMap>>,
 }
 
 impl PhotonCache {
@@ -408,7 +404,6 @@ impl<'s> ProgressiveRender<'s> {
         let sums = match self.settings.method {
             Method::Hybrid | Method::Connected => {
                 let (scene, pt) = (self.scene, &self.settings.path_tracer);
-                let guides = self.photons.as_ref().and_then(|c| c.guides.clone());
                 // The path tracer's streams: without photons to merge,
                 // ptc renders the path tracer's image (tests/hybrid.rs).
                 render_image(
@@ -419,7 +414,7 @@ impl<'s> ProgressiveRender<'s> {
                     stop,
                     rows,
                     Scratch::new,
-                    |scratch, rays, rngs| hybrid::radiance(scene, (&maps, guides.as_deref()), pt, rays, rngs, scratch),
+                    |scratch, rays, rngs| hybrid::radiance(scene, &maps, pt, rays, rngs, scratch),
                 )?
             }
             _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop, rows)?,
@@ -461,21 +456,11 @@ impl<'s> ProgressiveRender<'s> {
             // half of its direct light (light sampling alone is noisy for
             // light from every direction): keep them.
             let gathering_skipped = traced.no_indirect_light() && scene.light_sampler.environment().is_none();
-            let guides = (pm.photons.guide_paths > 0).then(|| {
-                let seed = pass_seed(s.seed, u32::MAX);
-                Arc::new(GuideMap::trace(
-                    scene,
-                    pm.photons.guide_paths,
-                    pm.photons.max_bounces,
-                    seed,
-                ))
-            });
             PhotonCache {
                 key: CacheKey::new(scene, s),
                 radii,
                 pass0: Some(Arc::new(build_pass(pm, traced, 0, radii))),
                 gathering_skipped,
-                guides,
             }
         })
     }

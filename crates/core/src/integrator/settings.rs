@@ -315,9 +315,6 @@ impl RenderSettings {
         if self.method != Method::Connected {
             pm.photons.light_vertex_paths = 0;
         }
-        if !self.method.merges_caustics() {
-            pm.photons.guide_paths = 0;
-        }
         if self.method.merges_caustics() {
             if !pm.global_map_for_display {
                 pm.photons.global_photons = 0;

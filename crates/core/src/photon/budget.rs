@@ -13,9 +13,6 @@ pub struct PhotonSettings {
     /// Light paths traced to their first hit for light-vertex connections
     /// (`--method ptlc`); 0 for the other methods.
     pub light_vertex_paths: u64,
-    /// Photon paths traced once per render for the indirect map that
-    /// guides camera paths (`integrator/guiding.rs`); 0: no guiding.
-    pub guide_paths: u64,
     /// Most bounces per photon path.
     pub max_bounces: u32,
 }
@@ -31,7 +28,6 @@ impl PhotonSettings {
             global_photons: global,
             caustic_photons: caustic,
             light_vertex_paths: 0,
-            guide_paths: 0,
             max_bounces: 64,
         }
     }
@@ -49,6 +45,5 @@ impl PhotonSettings {
             .saturating_add(self.caustic_photons)
             .saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON)
             .saturating_add(self.light_vertex_paths.saturating_mul(vertex))
-            .saturating_add(self.guide_paths.saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON))
     }
 }

@@ -47,10 +47,6 @@ const CHUNK: usize = 1024;
 pub enum MapKind {
     Global,
     Caustic,
-    /// The global map's photons that arrived from another non-specular
-    /// surface (`L [S|D]* D S* D`): where indirect light comes from, for
-    /// guiding camera paths (`integrator/guiding.rs`).
-    Indirect,
 }
 
 /// Settings for tracing one map.
@@ -396,7 +392,6 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
     let tag = match kind {
         MapKind::Global => 0x009a_0ba1,
         MapKind::Caustic => 0x0ca0_571c,
-        MapKind::Indirect => 0x91de_0ba1,
     };
     let mut rng = Rng::for_key(settings.seed ^ tag, index, 0);
     let Some((_, e)) = emit(scene, kind, settings.emitted, &mut rng) else {
@@ -424,13 +419,6 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
         let sp = shading_point(&hit, wo, bsdf.is_transmissive());
         if !bsdf.is_specular_for(settings.glossy_threshold) {
             match kind {
-                MapKind::Indirect => {
-                    if diffuse_bounces > 0 {
-                        out.photons.push(photon_at(scene, &hit, wo, sp.n_geo, flux));
-                        out.indirect_photons += 1;
-                    }
-                    diffuse_bounces += 1;
-                }
                 MapKind::Global => {
                     out.photons.push(photon_at(scene, &hit, wo, sp.n_geo, flux));
                     if bounce == 0 {

@@ -182,6 +182,8 @@ fn method_setting(ui: &mut egui::Ui, method: &mut Method) {
             .on_hover_text(
                 "The default: path tracing for all but caustics, which come from the progressive caustic map.",
             );
+        ui.radio_value(method, Method::Connected, "PT + connections")
+            .on_hover_text("PT + caustic map, and each surface point also connects to where a light path first landed: for rooms lit through a small bright patch.");
     });
 }
 

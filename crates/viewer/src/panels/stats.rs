@@ -57,6 +57,7 @@ fn progress_rows(ui: &mut egui::Ui, state: &ViewerState, readings: &Readings) {
         Some(photonmap::Method::PathTracer) => "path tracer",
         Some(photonmap::Method::PhotonMapper) => "photon mapper",
         Some(photonmap::Method::Hybrid) => "path tracer + caustic map",
+        Some(photonmap::Method::Connected) => "path tracer + connections + caustic map",
         None => "–",
     };
     row(ui, "Method", method.to_string());
