@@ -1,15 +1,18 @@
 //! ptlc (`Method::Connected`): light-vertex connections leave the path
-//! tracer's expectation alone — its image mean is pt's with an area light
-//! (three techniques a path) and with a point light in a lamp shade — and
-//! its components sum to its image.
+//! tracer's expectation alone — its image mean is the Mitsuba reference's
+//! with an area light (three techniques a path) and with a point light in
+//! a lamp shade — and its components sum to its image.
 
 use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
 use std::path::Path;
 
-fn scene(name: &str) -> Scene {
+/// A scene of tests/scenes and its reference's mean.
+fn scene(name: &str) -> (Scene, Image) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-    photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap()
+    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
+    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr"))).unwrap();
+    (scene, reference)
 }
 
 fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {
@@ -30,16 +33,17 @@ fn mean_error(a: &Image, b: &Image) -> f64 {
 #[test]
 fn connections_keep_the_path_tracers_mean() {
     for name in ["cornell-diffuse", "lamp-shade"] {
-        let scene = scene(name);
+        let (scene, reference) = scene(name);
         let out = render(&scene, Method::Connected, 256);
         let ptlc = out.film.image();
-        let pt = render(&scene, Method::PathTracer, 256).film.image();
-        // Image means at these budgets carry ≈ 0.2–0.4 % of noise.
+        // The image mean at 256 spp carries ≈ 0.2 % of noise on
+        // cornell-diffuse, ≈ 0.5 % on the lamp shade (pt's own was +1.1 %
+        // there: fireflies).
         assert!(
-            mean_error(&ptlc, &pt) < 0.01,
-            "{name}: ptlc {:?} vs pt {:?}",
+            mean_error(&ptlc, &reference) < 0.015,
+            "{name}: ptlc {:?} vs reference {:?}",
             ptlc.mean(),
-            pt.mean()
+            reference.mean()
         );
         let sum: f64 = out.components.unwrap().iter().map(|(_, f)| f.image().mean().x).sum();
         assert!(

@@ -818,3 +818,23 @@ fn unlit_materials_are_read() {
     let unlit: Vec<bool> = desc.materials.iter().map(|m| m.unlit).collect();
     assert_eq!(unlit, [false, true, false, false]);
 }
+
+/// A scene's extras may name a uniform environment (the sun-window
+/// scene's sky); a malformed one is ignored with a warning.
+#[test]
+fn scene_extras_may_name_a_uniform_environment() {
+    let dir = tempfile::tempdir().unwrap();
+    let sky = broken_copy(dir.path(), "point-caustic", |g| {
+        g["scenes"][0]["extras"]["environment"] = serde_json::json!({"uniform": [0.25, 0.5, 1.0]});
+    });
+    let desc = load_gltf(&sky).unwrap();
+    let env = desc.environment.as_ref().expect("the extras' environment");
+    let l = env.radiance(glam::Vec3::Y);
+    assert_eq!((l.x, l.y, l.z), (0.25, 0.5, 1.0));
+    let bad = broken_copy(dir.path(), "point-caustic", |g| {
+        g["scenes"][0]["extras"]["environment"] = serde_json::json!({"uniform": [0.25, -1.0]});
+    });
+    let desc = load_gltf(&bad).unwrap();
+    assert!(desc.environment.is_none());
+    assert!(desc.warnings.iter().any(|w| w.contains("\"environment\"")), "{:?}", desc.warnings);
+}
