@@ -836,5 +836,9 @@ fn scene_extras_may_name_a_uniform_environment() {
     });
     let desc = load_gltf(&bad).unwrap();
     assert!(desc.environment.is_none());
-    assert!(desc.warnings.iter().any(|w| w.contains("\"environment\"")), "{:?}", desc.warnings);
+    assert!(
+        desc.warnings.iter().any(|w| w.contains("\"environment\"")),
+        "{:?}",
+        desc.warnings
+    );
 }
