@@ -32,21 +32,9 @@ use super::direct::{light_pdf, nee_density};
 use crate::Rgb;
 use crate::photon::{LightVertex, LightVertices, light_vertex_density};
 use crate::rng::Rng;
+use crate::sampling::power3;
 use crate::scene::{LightSample, Scene, ShadedHit, SurfaceHit, visible};
 use glam::Vec3;
-
-/// The power heuristic (β = 2) of technique `a` against `b` and `c`.
-pub(super) fn power3(a: f32, b: f32, c: f32) -> f32 {
-    let (a2, b2, c2) = (a * a, b * b, c * c);
-    if a2.is_infinite() {
-        return 1.0;
-    }
-    let sum = a2 + b2 + c2;
-    if sum.is_infinite() || sum <= 0.0 || sum.is_nan() {
-        return 0.0;
-    }
-    a2 / sum
-}
 
 /// A pass's connection technique: its pool and `c`.
 #[derive(Clone, Copy)]

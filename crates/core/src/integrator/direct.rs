@@ -4,10 +4,9 @@
 //! an emitter a BSDF-sampled ray hits. The path tracer and the photon
 //! mapper's direct light both use these, so the two weights always match.
 
-use super::connections::power3;
 use crate::Rgb;
 use crate::rng::Rng;
-use crate::sampling::power_heuristic;
+use crate::sampling::{power_heuristic, power3};
 use crate::scene::{Light, LightSample, Scene, ShadedHit, SurfaceHit, visible};
 use glam::Vec3;
 

@@ -91,6 +91,21 @@ pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
     if a + b <= 0.0 { 0.0 } else { a / (a + b) }
 }
 
+/// The power heuristic (β = 2) of technique `a` against `b` and `c`, one
+/// sample each.
+#[inline]
+pub fn power3(a: f32, b: f32, c: f32) -> f32 {
+    let (a2, b2, c2) = (a * a, b * b, c * c);
+    if a2.is_infinite() {
+        return 1.0;
+    }
+    let sum = a2 + b2 + c2;
+    if sum.is_infinite() || sum <= 0.0 || sum.is_nan() {
+        return 0.0;
+    }
+    a2 / sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
