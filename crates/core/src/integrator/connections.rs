@@ -89,21 +89,18 @@ impl<'a> Connections<'a> {
             return Rgb::ZERO;
         }
         let v = &self.pool.vertices[((u * n as f32) as usize).min(n - 1)];
-        let d = v.hit.p - at.hit.p;
-        let dist2 = d.length_squared();
-        let Some(dir) = d.try_normalize() else {
+        let Some(seg) = Segment::between(at, v) else {
             return Rgb::ZERO;
         };
         // Reflection only, as the light sample.
-        if dir.dot(at.sp.n_geo) <= 0.0 {
+        if seg.dir.dot(at.sp.n_geo) <= 0.0 {
             return Rgb::ZERO;
         }
-        let dir_l = at.sp.frame.to_local(dir);
-        let f_x = at.eval(dir) * dir_l.z.abs();
+        let f_x = at.eval(seg.dir) * seg.dir_l.z.abs();
         if f_x.max_element() <= 0.0 {
             return Rgb::ZERO;
         }
-        let y = ShadedHit::new(scene, v.hit, -dir);
+        let y = ShadedHit::new(scene, v.hit, -seg.dir);
         // The light must arrive on the side of `y` that `x` sees.
         if v.wi.dot(y.sp.n_geo) <= 0.0 {
             return Rgb::ZERO;
@@ -113,22 +110,15 @@ impl<'a> Connections<'a> {
         if f_y.max_element() <= 0.0 || !visible(scene, at.hit.p, at.sp.n_geo, scale, v.hit.p, y.sp.n_geo) {
             return Rgb::ZERO;
         }
-        let cos_y = dir.dot(v.hit.n_geo).abs();
-        let w = self.weight(scene, at, v, &y);
-        f_x * f_y * v.flux * (cos_y / dist2 * w * n as f32)
+        let w = self.weight(scene, at, v, &y, &seg);
+        f_x * f_y * v.flux * (seg.cos_y / seg.dist2 * w * n as f32)
     }
-}
 
-impl Connections<'_> {
     /// The connection's MIS weight for the path from the camera vertex
-    /// `at` to the light vertex `v`, shaded as `y` seen from `at`, and on
-    /// to `v`'s light.
-    fn weight(&self, scene: &Scene, at: &ShadedHit, v: &LightVertex, y: &ShadedHit) -> f32 {
-        let d = v.hit.p - at.hit.p;
-        let dist2 = d.length_squared();
-        let dir_l = at.sp.frame.to_local(d / dist2.sqrt());
-        let cos_y = d.dot(v.hit.n_geo).abs() / dist2.sqrt();
-        let p_a = at.bsdf.pdf(at.wo_l, dir_l) * cos_y / dist2;
+    /// `at` along `seg` to the light vertex `v`, shaded as `y` seen from
+    /// `at`, and on to `v`'s light.
+    fn weight(&self, scene: &Scene, at: &ShadedHit, v: &LightVertex, y: &ShadedHit, seg: &Segment) -> f32 {
+        let p_a = at.bsdf.pdf(at.wo_l, seg.dir_l) * seg.cos_y / seg.dist2;
         let light = v.light as usize;
         let p_light = nee_density(scene, light, v.x0, v.n0, v.hit.p);
         let p_hit = if scene.lights[light].is_delta() {
@@ -137,6 +127,30 @@ impl Connections<'_> {
             y.bsdf.pdf(y.wo_l, y.sp.frame.to_local(v.wi))
         };
         power3(self.c * v.density, p_a * p_light, p_a * p_hit)
+    }
+}
+
+/// The segment from a camera vertex to a light vertex.
+struct Segment {
+    /// Unit direction towards the light vertex, world and shading frame.
+    dir: Vec3,
+    dir_l: Vec3,
+    dist2: f32,
+    /// `|cos θ_y|` at the light vertex (geometric normal).
+    cos_y: f32,
+}
+
+impl Segment {
+    fn between(at: &ShadedHit, v: &LightVertex) -> Option<Segment> {
+        let d = v.hit.p - at.hit.p;
+        let dist2 = d.length_squared();
+        let dir = d.try_normalize()?;
+        Some(Segment {
+            dir,
+            dir_l: at.sp.frame.to_local(dir),
+            dist2,
+            cos_y: dir.dot(v.hit.n_geo).abs(),
+        })
     }
 }
 
@@ -281,7 +295,7 @@ mod tests {
                     n0: ls.n_light,
                     density: light_vertex_density(&scene, ls.light, ls.p_light, ls.n_light, y_hit.p, y_hit.n_geo),
                 };
-                let w_connect = c.weight(&scene, &x, &v, &y);
+                let w_connect = c.weight(&scene, &x, &v, &y, &Segment::between(&x, &v).unwrap());
                 let sum = w_light + w_hit + w_connect;
                 assert!((sum - 1.0).abs() < 2e-3, "{name}: {w_light} + {w_hit} + {w_connect}");
                 checked += 1;

@@ -10,7 +10,7 @@
 //! recomputes.
 
 use super::MapKind;
-use super::tracer::emit;
+use super::tracer::{emission_radius, emit};
 use crate::Rgb;
 use crate::geometry::Ray;
 use crate::rng::Rng;
@@ -97,12 +97,6 @@ pub fn light_vertex_density(scene: &Scene, light: usize, x0: Vec3, n0: Vec3, y: 
             None => 0.0,
         },
     }
-}
-
-/// The radius of the disc photons from lights at infinity start from (the
-/// tracer's `EmitFrom::directional`).
-pub(super) fn emission_radius(scene: &Scene) -> f32 {
-    scene.bounds.radius().max(1e-6)
 }
 
 /// Traces `paths` light paths to their first hit and keeps those on

@@ -222,6 +222,12 @@ pub(super) fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) 
     emission.map(|em| (li, em))
 }
 
+/// The radius of the disc photons from lights at infinity start from
+/// (`EmitFrom::directional`; `light_vertex_density` reads it too).
+pub(super) fn emission_radius(scene: &Scene) -> f32 {
+    scene.bounds.radius().max(1e-6)
+}
+
 /// Emission from one chosen light: `scale` = 1 / (paths · light pmf);
 /// `aim` restricts directions to the cones towards the specular objects.
 struct EmitFrom<'a> {
@@ -320,7 +326,7 @@ impl EmitFrom<'_> {
         let scene = self.scene;
         let spheres = &scene.specular_bounds;
         let frame = Frame::from_normal(direction);
-        let r_scene = scene.bounds.radius().max(1e-6);
+        let r_scene = emission_radius(scene);
         let c_scene = scene.bounds.center();
         let start = c_scene - direction * (2.0 * r_scene);
         let (u_pick, u) = (rng.uniform(), rng.uniform2());
