@@ -21,7 +21,13 @@ fn render_with_threads(scene: &Scene, method: Method, threads: usize, budget: Bu
 #[test]
 fn same_seed_same_image_on_one_and_two_threads() {
     let scene = Scene::build(photonmap::scene::default_scene::description());
-    for (method, n) in [(Method::PathTracer, 8), (Method::Hybrid, 4), (Method::PhotonMapper, 2)] {
+    let methods = [
+        (Method::PathTracer, 8),
+        (Method::Hybrid, 4),
+        (Method::PhotonMapper, 2),
+        (Method::Vcm, 2),
+    ];
+    for (method, n) in methods {
         let a = render_with_threads(&scene, method, 1, Budget::Samples(n), 7);
         let b = render_with_threads(&scene, method, 2, Budget::Samples(n), 7);
         assert!(

@@ -358,7 +358,7 @@ fn degenerate_geometry_is_dropped_counted_and_renders_clean() {
 }
 
 /// The scene rendered by every method: pt, pm, ptc (the default) and ptlc.
-fn render_all(desc: SceneDescription) -> [Image; 4] {
+fn render_all(desc: SceneDescription) -> [Image; Method::ALL.len()] {
     let scene = Scene::build(desc);
     Method::ALL.map(|m| render_image(&scene, &settings(&scene, m, (16, 12), 2, 1)))
 }

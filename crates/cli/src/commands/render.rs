@@ -44,6 +44,10 @@ pub enum MethodArg {
     /// vertex also connects to where a light path first landed, for light
     /// that reaches a room through a small bright patch.
     Ptlc,
+    /// Vertex connection and merging: light sampling, connections to whole
+    /// light paths and merging with their vertices at every diffuse or
+    /// glossy camera vertex, all MIS-weighted (docs/estimators.md).
+    Vcm,
 }
 
 impl From<MethodArg> for Method {
@@ -53,6 +57,7 @@ impl From<MethodArg> for Method {
             MethodArg::Pm => Method::PhotonMapper,
             MethodArg::Ptc => Method::Hybrid,
             MethodArg::Ptlc => Method::Connected,
+            MethodArg::Vcm => Method::Vcm,
         }
     }
 }

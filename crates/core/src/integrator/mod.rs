@@ -22,6 +22,7 @@ mod progressive;
 mod progressive_render;
 mod settings;
 mod specular_chain;
+mod vcm;
 
 pub use components::{Accumulation, Component, ComponentFilms, Components};
 pub use overrides::Overrides;

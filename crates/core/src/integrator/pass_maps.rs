@@ -10,7 +10,10 @@ use super::specular_chain::{self, ChainLimits};
 use crate::Rgb;
 use crate::estimate::{MIN_NORMAL_COS, surface_disc_estimate};
 use crate::geometry::Ray;
-use crate::photon::{LightVertices, MapKind, PhotonMap, TraceSettings, trace_light_vertices, trace_photons};
+use crate::photon::{
+    LightPaths, LightVertices, MapKind, PhotonMap, TraceSettings, trace_light_paths, trace_light_vertices,
+    trace_photons,
+};
 use crate::rng::{Rng, mix64};
 use crate::scene::{Scene, SurfaceHit};
 use crate::spatial::{BucketKdTree, KnnHeap, Neighbor};
@@ -68,12 +71,18 @@ pub struct PassMaps {
     pub traced_caustic: u64,
     /// ptlc's light vertices (none for the other methods).
     pub light_vertices: LightVertices,
+    /// vcm's light paths (none for the other methods); they merge with
+    /// `global_radius`.
+    pub light_paths: LightPaths,
 }
 
 impl PassMaps {
     /// Bytes held by the two maps and the light vertices.
     pub fn memory_bytes(&self) -> usize {
-        self.global.memory_bytes() + self.caustic.memory_bytes() + self.light_vertices.memory_bytes()
+        self.global.memory_bytes()
+            + self.caustic.memory_bytes()
+            + self.light_vertices.memory_bytes()
+            + self.light_paths.memory_bytes()
     }
 
     /// Irradiance arriving at `p` (normal `n`) from the global map with the
@@ -102,6 +111,7 @@ pub struct TracedMaps {
     /// Global photons stored after a non-specular bounce.
     indirect_photons: u64,
     light_vertices: LightVertices,
+    light_paths: LightPaths,
 }
 
 impl TracedMaps {
@@ -132,7 +142,14 @@ pub fn trace_pass_maps(scene: &Scene, s: &PhotonMapperSettings, seed: u64, pass:
         traced_global: g.emitted,
         traced_caustic: c.emitted,
         indirect_photons: g.indirect_photons,
-        light_vertices: trace_light_vertices(scene, s.photons.light_vertex_paths, seed),
+        light_vertices: match s.photons.whole_light_paths {
+            false => trace_light_vertices(scene, s.photons.light_vertex_paths, seed),
+            true => LightVertices::default(),
+        },
+        light_paths: match s.photons.whole_light_paths {
+            true => trace_light_paths(scene, s.photons.light_vertex_paths, s.photons.max_bounces, seed),
+            false => LightPaths::default(),
+        },
     }
 }
 
@@ -171,13 +188,13 @@ enum RadiusSummary {
 /// `summary`.
 fn visible_knn_radius(
     scene: &Scene,
-    map: &PhotonMap,
+    tree: &BucketKdTree,
     (k, summary): (usize, RadiusSummary),
     size: (u32, u32),
     seed: u64,
     s: &PhotonMapperSettings,
 ) -> Option<f32> {
-    if map.len() < k {
+    if tree.len() < k {
         return None;
     }
     let mut heap = KnnHeap::new(k);
@@ -188,7 +205,7 @@ fn visible_knn_radius(
         let film = Vec2::new(rng.uniform() * size.0 as f32, rng.uniform() * size.1 as f32);
         let ray = scene.camera.generate_ray(film, size);
         if let Some((hit, _)) = first_diffuse_hit(scene, ray, &mut rng, s) {
-            map.tree.nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
+            tree.nearest_k(hit.p.to_array(), k, limit * limit, &mut heap);
             if heap.is_full() {
                 radii.push(heap.max_dist2().sqrt());
             }
@@ -249,10 +266,21 @@ pub fn initial_radii(
     pilot: &TracedMaps,
 ) -> (f32, f32) {
     let fallback = scene.bounds.radius().max(1e-6) * 0.02;
-    let auto = |map, k| visible_knn_radius(scene, map, k, size, seed, s);
+    let auto = |map: &PhotonMap, k| visible_knn_radius(scene, &map.tree, k, size, seed, s);
+    // vcm merges with its light paths' vertices, as pm gathers from the global map.
     let g = s
         .global_radius
-        .or_else(|| auto(&pilot.global, (s.k_global, RadiusSummary::Median)))
+        .or_else(|| match pilot.light_paths.is_empty() {
+            true => auto(&pilot.global, (s.k_global, RadiusSummary::Median)),
+            false => visible_knn_radius(
+                scene,
+                &pilot.light_paths.tree,
+                (s.k_global, RadiusSummary::Median),
+                size,
+                seed,
+                s,
+            ),
+        })
         .unwrap_or(fallback);
     let c = s
         .caustic_radius
@@ -273,6 +301,7 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
         traced_global,
         traced_caustic,
         light_vertices,
+        light_paths,
         ..
     } = traced;
     let scale = radius2_scale(pass, s.alpha).sqrt();
@@ -289,6 +318,7 @@ pub fn build_pass(s: &PhotonMapperSettings, traced: TracedMaps, pass: u32, radii
         traced_global,
         traced_caustic,
         light_vertices,
+        light_paths,
     }
 }
 
@@ -425,6 +455,7 @@ mod tests {
             traced_global: count as u64,
             traced_caustic: 0,
             light_vertices: LightVertices::default(),
+            light_paths: LightPaths::default(),
         };
         let maps = PassMaps {
             irradiance: (stride > 0)

@@ -15,6 +15,7 @@ use super::pass_maps::{PassMaps, build_pass, initial_radii, trace_pass_maps};
 use super::path_tracer::radiance_lanes as path_radiance;
 use super::photon_mapper::{Scratch, render_pm_pass};
 use super::settings::{Budget, Method, PhotonMapperSettings, RenderSettings, SettingsError};
+use super::vcm::{self, Vcm};
 use crate::film::Film;
 use crate::scene::{Camera, Scene};
 use glam::DVec3;
@@ -274,7 +275,9 @@ impl<'s> ProgressiveRender<'s> {
     fn next_spp(&self) -> u64 {
         let pt = &self.settings.path_tracer;
         match (self.settings.method, self.settings.budget) {
-            (Method::PhotonMapper | Method::Hybrid | Method::Connected, _) => self.settings.spp_per_pass(),
+            (Method::PhotonMapper | Method::Hybrid | Method::Connected | Method::Vcm, _) => {
+                self.settings.spp_per_pass()
+            }
             (Method::PathTracer, Budget::Samples(total)) => (total - self.samples).min(pt.max_spp_per_pass as u64),
             (Method::PathTracer, Budget::Unlimited) => pt.max_spp_per_pass as u64,
             (Method::PathTracer, Budget::Time(t)) => {
@@ -336,7 +339,7 @@ impl<'s> ProgressiveRender<'s> {
                     sink.map(|sink| row_reporter(sink, self.passes, spp, |r: &[DVec3]| PassSums::Radiance(r.to_vec())));
                 self.path_traced_pass(spp, size, stop, rows.as_ref().map(|r| r as _))?
             }
-            Method::PhotonMapper | Method::Hybrid | Method::Connected => {
+            Method::PhotonMapper | Method::Hybrid | Method::Connected | Method::Vcm => {
                 let spp = self.settings.spp_per_pass();
                 let rows = sink.map(|sink| {
                     row_reporter(sink, self.passes, spp, |r: &[Components]| {
@@ -415,6 +418,20 @@ impl<'s> ProgressiveRender<'s> {
                     rows,
                     Scratch::new,
                     |scratch, rays, rngs| hybrid::radiance(scene, &maps, pt, rays, rngs, scratch),
+                )?
+            }
+            Method::Vcm => {
+                let (scene, pt) = (self.scene, &self.settings.path_tracer);
+                let vcm = Vcm::new(scene, &maps.light_paths, maps.global_radius, true, pt.max_bounces);
+                render_image(
+                    &self.camera,
+                    size,
+                    seed,
+                    s.pass_samples(index),
+                    stop,
+                    rows,
+                    Scratch::new,
+                    |scratch, rays, rngs| vcm::radiance(&vcm, pt, rays, rngs, scratch),
                 )?
             }
             _ => render_pm_pass(self.scene, &self.camera, &maps, &s, size, seed, index, stop, rows)?,

@@ -21,6 +21,10 @@ pub enum Method {
     /// each non-specular camera vertex also connects to a light path's
     /// first hit, all three techniques MIS-weighted.
     Connected,
+    /// Vertex connection and merging (`integrator/vcm.rs`): light
+    /// sampling, connections to whole light paths and merging with their
+    /// vertices at every non-specular camera vertex, all MIS-weighted.
+    Vcm,
 }
 
 impl Method {
@@ -31,15 +35,17 @@ impl Method {
             Method::PhotonMapper => "pm",
             Method::Hybrid => "ptc",
             Method::Connected => "ptlc",
+            Method::Vcm => "vcm",
         }
     }
 
     /// Every method, the reference first.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::PathTracer,
         Method::PhotonMapper,
         Method::Hybrid,
         Method::Connected,
+        Method::Vcm,
     ];
 
     /// True for the methods that trace photons each pass.
@@ -239,6 +245,15 @@ pub const HYBRID_CAUSTIC_PATHS_PER_PIXEL: f64 = 1.0 / 6.0;
 /// of one pass; SmallVCM traces one light path per pixel).
 pub const LIGHT_PATHS_PER_PIXEL: f64 = 1.0;
 
+/// vcm's first-pass merging radius gathers this many light vertices
+/// around the median visible surface point: 1 of 1 and 4 measured best on
+/// the hard-indirect scenes at 10 s (lamp-shade 0.34 vs 1.50, door 1.2e-2
+/// vs 2.3e-2), 4 on the caustic kit scenes (cornell-glass 5.5e-3 vs
+/// 7.3e-3; docs/estimators.md). A larger radius hands direct light at a
+/// brightly lit patch to merging, which the balance heuristic rates above
+/// light sampling there.
+pub const VCM_K_GLOBAL: usize = 1;
+
 /// ptc's first-pass caustic radius gathers this many photons around each
 /// caustic photon (4 measured best of 4, 16, 48 on sds and cornell-glass
 /// at 30 s; docs/estimators.md).
@@ -287,9 +302,12 @@ impl RenderSettings {
             pm.gather_rays = pm.gather_rays.div_ceil(2);
             s.path_tracer.max_spp_per_pass = 1;
         }
-        if method == Method::Connected {
+        if matches!(method, Method::Connected | Method::Vcm) {
             let pixels = size.0 as f64 * size.1 as f64;
             s.photon_mapper.photons.light_vertex_paths = ((pixels * LIGHT_PATHS_PER_PIXEL) as u64).max(1000);
+        }
+        if method == Method::Vcm {
+            s.photon_mapper.k_global = VCM_K_GLOBAL;
         }
         if method.merges_caustics() && scene.caustics_possible() {
             let pixels = size.0 as f64 * size.1 as f64;
@@ -312,8 +330,18 @@ impl RenderSettings {
         if !scene.caustics_possible() {
             pm.photons.caustic_photons = 0;
         }
-        if self.method != Method::Connected {
+        if !matches!(self.method, Method::Connected | Method::Vcm) {
             pm.photons.light_vertex_paths = 0;
+        }
+        pm.photons.whole_light_paths = self.method == Method::Vcm;
+        if self.method == Method::Vcm {
+            // vcm merges with its light paths' vertices and connects to
+            // them: no map of its own (its global photons only for a view).
+            pm.photons.caustic_photons = 0;
+            if !pm.global_map_for_display {
+                pm.photons.global_photons = 0;
+            }
+            pm.glossy_threshold = 0.0;
         }
         if self.method.merges_caustics() {
             if !pm.global_map_for_display {
@@ -327,7 +355,9 @@ impl RenderSettings {
     /// tracer's passes are single samples in a pass range).
     pub fn spp_per_pass(&self) -> u64 {
         match self.method {
-            Method::PhotonMapper | Method::Hybrid | Method::Connected => self.photon_mapper.spp_per_pass as u64,
+            Method::PhotonMapper | Method::Hybrid | Method::Connected | Method::Vcm => {
+                self.photon_mapper.spp_per_pass as u64
+            }
             Method::PathTracer => 1,
         }
     }

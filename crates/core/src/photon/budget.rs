@@ -10,9 +10,12 @@ pub struct PhotonSettings {
     /// Photon paths for the caustic map (`L S+ D`), aimed at the specular
     /// objects; 0 when the scene cannot have caustics.
     pub caustic_photons: u64,
-    /// Light paths traced to their first hit for light-vertex connections
-    /// (`--method ptlc`); 0 for the other methods.
+    /// Light paths for connections: traced to their first hit
+    /// (`--method ptlc`) or, with `whole_light_paths`, kept whole for
+    /// connections and merging (`--method vcm`); 0 for the other methods.
     pub light_vertex_paths: u64,
+    /// Keep every non-specular vertex of the light paths (vcm).
+    pub whole_light_paths: bool,
     /// Most bounces per photon path.
     pub max_bounces: u32,
 }
@@ -28,6 +31,7 @@ impl PhotonSettings {
             global_photons: global,
             caustic_photons: caustic,
             light_vertex_paths: 0,
+            whole_light_paths: false,
             max_bounces: 64,
         }
     }
@@ -35,12 +39,17 @@ impl PhotonSettings {
     /// Rough peak memory of one pass's photon maps (bytes): about four
     /// stored photons per emitted path (a closed room), each 24 B as traced
     /// plus 22 B in the map and 12 B of build scratch, and at most one
-    /// light vertex per light path. Used to refuse budgets that cannot fit
+    /// light vertex per light path (whole light paths: the same four
+    /// vertices a path, each with its tree point and index). Used to refuse budgets that cannot fit
     /// before tracing starts.
     pub fn memory_estimate(&self) -> u64 {
         const STORED_PER_PATH: u64 = 4;
         const BYTES_PER_PHOTON: u64 = 24 + 22 + 12;
-        let vertex = std::mem::size_of::<super::LightVertex>() as u64;
+        let vertex = if self.whole_light_paths {
+            STORED_PER_PATH * (std::mem::size_of::<super::PathVertex>() as u64 + 12 + 4)
+        } else {
+            std::mem::size_of::<super::LightVertex>() as u64
+        };
         self.global_photons
             .saturating_add(self.caustic_photons)
             .saturating_mul(STORED_PER_PATH * BYTES_PER_PHOTON)

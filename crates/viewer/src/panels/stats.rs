@@ -58,6 +58,7 @@ fn progress_rows(ui: &mut egui::Ui, state: &ViewerState, readings: &Readings) {
         Some(photonmap::Method::PhotonMapper) => "photon mapper",
         Some(photonmap::Method::Hybrid) => "path tracer + caustic map",
         Some(photonmap::Method::Connected) => "path tracer + connections + caustic map",
+        Some(photonmap::Method::Vcm) => "vertex connection and merging",
         None => "–",
     };
     row(ui, "Method", method.to_string());
