@@ -346,10 +346,14 @@ fn write_outputs(a: &RenderArgs, output: &RenderOutput, piece: Option<&PartRecor
 fn print_summary(a: &RenderArgs, output: &RenderOutput) {
     if let Some(st) = &output.pm_stats {
         eprintln!(
-            "photon mapper: {} passes, {} global + {} caustic photon paths{}{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",
+            "photon mapper: {} passes, {} global + {} caustic photon paths{}{}{}, gather radius {:.4} -> {:.4}, caustic radius {:.4} -> {:.4}, photons {:.2} s, render {:.2} s",
             output.passes,
             st.photons_global,
             st.photons_caustic,
+            match st.light_paths {
+                0 => String::new(),
+                n => format!(" + {n} light paths"),
+            },
             if st.caustics_skipped {
                 " (caustic map skipped: no specular surfaces)"
             } else {

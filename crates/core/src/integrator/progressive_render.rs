@@ -90,6 +90,9 @@ impl PassSums {
 pub struct PassStats {
     pub photons_global: u64,
     pub photons_caustic: u64,
+    /// Light paths traced for connections (ptlc: to their first hit; vcm:
+    /// whole, also merged with `global_radius`).
+    pub light_paths: u64,
     pub global_radius: f32,
     pub caustic_radius: f32,
     pub map_bytes: usize,
@@ -439,6 +442,7 @@ impl<'s> ProgressiveRender<'s> {
         let stats = PassStats {
             photons_global: maps.traced_global,
             photons_caustic: maps.traced_caustic,
+            light_paths: maps.light_vertices.paths + maps.light_paths.paths,
             global_radius: maps.global_radius,
             caustic_radius: maps.caustic_radius,
             map_bytes: maps.memory_bytes(),
@@ -619,6 +623,8 @@ pub struct PhotonMapperStats {
     /// Photon paths traced over all passes.
     pub photons_global: u64,
     pub photons_caustic: u64,
+    /// Light paths traced over all passes (ptlc, vcm).
+    pub light_paths: u64,
     pub initial_global_radius: f32,
     pub initial_caustic_radius: f32,
     pub final_global_radius: f32,
@@ -636,6 +642,7 @@ impl PhotonMapperStats {
         let s = &p.stats;
         self.photons_global += s.photons_global;
         self.photons_caustic += s.photons_caustic;
+        self.light_paths += s.light_paths;
         self.final_global_radius = s.global_radius;
         self.final_caustic_radius = s.caustic_radius;
         self.photon_trace_s += s.photon_time.as_secs_f64();
