@@ -99,6 +99,19 @@ pub fn emission_densities(scene: &Scene, light: usize, n0: Vec3, dir: Vec3) -> O
     (e.emission > 0.0 && e.direct > 0.0).then_some(e)
 }
 
+/// Whether a light vertex `segments` from the light may be merged with:
+/// not the first (direct light). Merging direct photons is a technique
+/// VCM has, but next-event estimation and connections sample that light
+/// with far less noise than the balance heuristic credits them with: at a
+/// patch lit by a point light it rated the merge of ~20 photons a disc
+/// twenty times above the light sample, and the lamp-shade room's error
+/// was 3–4× connections' alone (docs/estimators.md). So it is taken out
+/// of every weight, on both subpaths.
+#[inline]
+pub fn merges_at(segments: u16) -> bool {
+    segments >= 2
+}
+
 /// A light vertex's partial sums (SmallVCM's `dVCM`, `dVC`, `dVM`), with
 /// `dVC = vc[0] + vc[1]·mis(η)` and `dVM = vm[0] + vm[1]·mis(1/η)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -114,6 +127,10 @@ pub struct Partials {
     pub vcm: f32,
     pub vc: f32,
     pub vm: f32,
+    /// The camera subpath's: the part of `vc` its last scatter added for
+    /// merging at that vertex, which an emitter reached next would make a
+    /// merge of direct light ([`merges_at`]): [`Self::vc_to_emitter`].
+    pub vc_last_merge: f32,
 }
 
 /// The pass's MIS constants: `mis(η)` and `mis(1/η)` for `η = π r² N`
@@ -132,11 +149,12 @@ impl LightPartials {
             vcm: self.vcm,
             vc: self.vc[0] + self.vc[1] * f.vm,
             vm: self.vm[0] + self.vm[1] * f.vc,
+            vc_last_merge: 0.0,
         }
     }
 
     /// At a light path's start (SmallVCM's `GenerateLightSample`).
-    fn at_emission(e: &EmissionDensities) -> LightPartials {
+    pub(crate) fn at_emission(e: &EmissionDensities) -> LightPartials {
         let vc = if e.delta { 0.0 } else { mis(e.cos_light / e.emission) };
         LightPartials {
             vcm: mis(e.direct / e.emission),
@@ -147,7 +165,7 @@ impl LightPartials {
 
     /// On arriving at a vertex `dist2` away at geometric cosine `cos_in`;
     /// the first segment from a light at infinity has no distance.
-    fn arrive(&mut self, dist2: Option<f32>, cos_in: f32) {
+    pub(crate) fn arrive(&mut self, dist2: Option<f32>, cos_in: f32) {
         if let Some(d2) = dist2 {
             self.vcm *= mis(d2);
         }
@@ -160,7 +178,10 @@ impl LightPartials {
     /// On scattering (SmallVCM's `SampleScattering`): `cos_out` the
     /// geometric cosine of the sampled direction, `pdf`/`pdf_rev` the
     /// BSDF's densities forward and backward (`None` for a delta lobe).
-    fn scatter(&mut self, cos_out: f32, pdfs: Option<(f32, f32)>) {
+    /// `merges_here`: whether merging at this vertex is a technique (not
+    /// at a path's first vertex: see [`merges_at`]); its terms are
+    /// `mis(η)` in `dVC` and the `1` in `dVM`.
+    pub(crate) fn scatter(&mut self, cos_out: f32, pdfs: Option<(f32, f32)>, merges_here: bool) {
         match pdfs {
             None => {
                 self.vcm = 0.0;
@@ -170,9 +191,10 @@ impl LightPartials {
             Some((pdf, rev)) => {
                 let g = mis(cos_out / pdf);
                 let r = mis(rev);
+                let merge = if merges_here { 1.0 } else { 0.0 };
                 // dVC = g (dVC·r + dVCM + mis(η)); dVM = g (dVM·r + dVCM·mis(1/η) + 1).
-                self.vc = [g * (self.vc[0] * r + self.vcm), g * (self.vc[1] * r + 1.0)];
-                self.vm = [g * (self.vm[0] * r + 1.0), g * (self.vm[1] * r + self.vcm)];
+                self.vc = [g * (self.vc[0] * r + self.vcm), g * (self.vc[1] * r + merge)];
+                self.vm = [g * (self.vm[0] * r + merge), g * (self.vm[1] * r + self.vcm)];
                 self.vcm = mis(1.0 / pdf);
             }
         }
@@ -186,6 +208,7 @@ impl Partials {
         vcm: 0.0,
         vc: 0.0,
         vm: 0.0,
+        vc_last_merge: 0.0,
     };
 
     /// As a light vertex arrives (`LightPartials::arrive`).
@@ -195,6 +218,14 @@ impl Partials {
         self.vcm *= c;
         self.vc *= c;
         self.vm *= c;
+        self.vc_last_merge *= c;
+    }
+
+    /// `dVC` for an emitter (or the environment) this vertex reached: less
+    /// the merge at the previous vertex, which would have merged the
+    /// emitter's direct photons.
+    pub fn vc_to_emitter(&self) -> f32 {
+        (self.vc - self.vc_last_merge).max(0.0)
     }
 
     /// As a light vertex scatters (`LightPartials::scatter`), with the
@@ -205,6 +236,9 @@ impl Partials {
                 self.vcm = 0.0;
                 self.vc *= mis(cos_out);
                 self.vm *= mis(cos_out);
+                // The merge before this delta lobe is two segments from
+                // an emitter reached next.
+                self.vc_last_merge = 0.0;
             }
             Some((pdf, rev)) => {
                 let g = mis(cos_out / pdf);
@@ -212,6 +246,7 @@ impl Partials {
                 self.vc = g * (self.vc * r + self.vcm + f.vm);
                 self.vm = g * (self.vm * r + self.vcm * f.vc + 1.0);
                 self.vcm = mis(1.0 / pdf);
+                self.vc_last_merge = g * f.vm;
             }
         }
     }
@@ -376,7 +411,7 @@ fn trace_light_path(scene: &Scene, max_bounces: u32, seed: u64, index: u64, out:
         if pdfs.is_some_and(|(p, _)| p <= 0.0) {
             return;
         }
-        partials.scatter(wi.dot(at.hit.n_geo).abs(), pdfs);
+        partials.scatter(wi.dot(at.hit.n_geo).abs(), pdfs, merges_at((bounce + 1) as u16));
         after_specular = s.is_delta;
         ray = if s.is_delta {
             at.spawn_specular(wi)
@@ -422,7 +457,7 @@ mod tests {
             for (d2, cos, pdfs) in steps {
                 light.arrive(Some(d2), cos);
                 direct.arrive(d2, cos);
-                light.scatter(0.7, pdfs);
+                light.scatter(0.7, pdfs, true);
                 direct.scatter(0.7, pdfs, f);
                 let got = light.resolve(f);
                 for (a, b) in [(got.vcm, direct.vcm), (got.vc, direct.vc), (got.vm, direct.vm)] {

@@ -9,7 +9,7 @@ mod tracer;
 
 pub use budget::PhotonSettings;
 pub use light_path::{
-    EmissionDensities, LightPartials, LightPaths, MisFactors, Partials, PathVertex, emission_densities, mis,
+    EmissionDensities, LightPartials, LightPaths, MisFactors, Partials, PathVertex, emission_densities, merges_at, mis,
     trace_light_paths,
 };
 pub use light_vertex::{LightVertex, LightVertices, light_vertex_density, trace_light_vertices};
