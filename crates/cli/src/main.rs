@@ -14,8 +14,9 @@ use std::process::ExitCode;
 
 /// A physically based renderer built on photon mapping: progressive photon
 /// mapping with caustic and global maps and final gathering (`--method pm`),
-/// a reference path tracer (`--method pt`), and path tracing with the caustic
-/// map, MIS-weighted (`--method ptc`, the default). Scenes are glTF 2.0.
+/// a reference path tracer (`--method pt`), path tracing with the caustic
+/// map (`--method ptc`), and vertex connection and merging, every technique
+/// MIS-weighted (`--method vcm`, the default). Scenes are glTF 2.0.
 ///
 /// With no command, renders the embedded default scene for 10 s.
 #[derive(Parser, Debug)]

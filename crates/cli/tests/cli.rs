@@ -288,7 +288,10 @@ fn bench_csv_relmse_equals_compare() {
     photonmap::image_io::write_image(&ref_path, &reference, 0.0).unwrap();
     let out = bin()
         .arg("compare")
-        .arg(dir.path().join("cornell-diffuse-ptc-0.3s-0.exr"))
+        .arg(dir.path().join(format!(
+            "cornell-diffuse-{}-0.3s-0.exr",
+            photonmap::Method::DEFAULT.short_name()
+        )))
         .arg(&ref_path)
         .output()
         .unwrap();

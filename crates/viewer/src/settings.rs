@@ -42,7 +42,7 @@ pub const PRESET: Preset = Preset::Preview;
 impl Default for RenderConfig {
     fn default() -> RenderConfig {
         RenderConfig {
-            method: Method::Hybrid,
+            method: Method::DEFAULT,
             overrides: Overrides::default(),
             resolution_scale: 0.5,
             limit: Limit::None,
@@ -132,7 +132,7 @@ impl RenderConfig {
     ) -> Result<RenderSettings, SettingsError> {
         let method = self.method_for(view);
         let o = Overrides {
-            global_map_for_display: method.merges_caustics() && shows_global_photons,
+            global_map_for_display: method.global_map_is_for_display() && shows_global_photons,
             ..self.overrides_for(view, size)
         };
         RenderSettings::resolve_within(scene, method, PRESET, &o, available)
@@ -307,19 +307,19 @@ mod tests {
             cfg.render_settings(&scene, View::Beauty, false, (w, h), None),
             Ok(photonmap::RenderSettings {
                 budget: photonmap::Budget::Unlimited,
-                ..RenderSettings::preview(&scene, Method::Hybrid)
+                ..RenderSettings::preview(&scene, Method::DEFAULT)
             })
         );
         let cmd = cfg.command_line(&view(&scene, scene.camera, None));
         assert!(
-            cmd.starts_with("photonmap render --method ptc --preset preview --width 320 --height 240 --time 10 -o"),
+            cmd.starts_with("photonmap render --method vcm --preset preview --width 320 --height 240 --time 10 -o"),
             "{cmd}"
         );
         let moved = Camera::look_at(Vec3::new(1.0, 2.0, 3.0), Vec3::ZERO, Vec3::Y, 0.7);
         let mut v = view(&scene, moved, Some(Path::new("my scene.glb")));
         v.exposure = 1.5;
         let cmd = cfg.command_line(&v);
-        assert!(cmd.starts_with("photonmap render 'my scene.glb' --method ptc"), "{cmd}");
+        assert!(cmd.starts_with("photonmap render 'my scene.glb' --method vcm"), "{cmd}");
         assert!(
             cmd.contains("--look-from 1,2,3") && cmd.contains("--exposure=1.5"),
             "{cmd}"

@@ -422,12 +422,13 @@ mod tests {
         assert!(r.add_rows(vec![row(7, 1, 1, 3)]));
     }
 
-    /// Under ptc (the default) the global map exists only while a view
-    /// draws it, and then it is traced as pm would trace it.
+    /// Under the default method (vcm, as under ptc) the global map exists
+    /// only while a view draws it, and then it is traced as pm would trace it.
     #[test]
-    fn ptc_traces_a_global_map_only_while_a_photon_view_shows_it() {
+    fn the_default_traces_a_global_map_only_while_a_photon_view_shows_it() {
         let mut state = ViewerState::new(LoadedScene::default_scene());
-        assert_eq!(state.config.method, Method::Hybrid);
+        assert_eq!(state.config.method, Method::DEFAULT);
+        assert!(Method::DEFAULT.global_map_is_for_display());
         let global_photons = |state: &ViewerState| {
             let job = state.wanted_job((64.0, 48.0)).expect("valid");
             let mut r = ProgressiveRender::new(&state.scene.scene, job.settings).expect("valid");

@@ -25,8 +25,8 @@ pub struct BenchArgs {
     /// (and `X.json` for the noise floor).
     #[arg(long, value_name = "DIR")]
     pub suite: Option<PathBuf>,
-    /// Comma-separated methods: ptc (path tracing + caustic map, the default), pm (photon mapper), pt (path tracer).
-    #[arg(long, default_value = "ptc", value_delimiter = ',')]
+    /// Comma-separated methods: vcm (vertex connection and merging, the default), ptc (path tracing + caustic map), ptlc (ptc + connections), pm (photon mapper), pt (path tracer).
+    #[arg(long, default_value = photonmap::Method::DEFAULT.short_name(), value_delimiter = ',')]
     pub methods: Vec<String>,
     /// Comma-separated wall-time budgets in seconds, ascending: one render
     /// per method and repeat, its image taken as each budget is spent.
@@ -92,7 +92,10 @@ fn say(bar: &ProgressBar, line: impl std::fmt::Display) {
 }
 
 fn parse_method(m: &str) -> Result<Method> {
-    Method::from_short_name(m.trim()).with_context(|| format!("unknown method {:?} (known: pt, pm, ptc)", m.trim()))
+    Method::from_short_name(m.trim()).with_context(|| {
+        let known: Vec<&str> = Method::ALL.iter().map(|m| m.short_name()).collect();
+        format!("unknown method {:?} (known: {})", m.trim(), known.join(", "))
+    })
 }
 
 fn method_name(m: Method) -> &'static str {

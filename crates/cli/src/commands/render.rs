@@ -36,17 +36,19 @@ pub enum MethodArg {
     Pt,
     /// Progressive photon mapping: direct light, caustic map, final gathering.
     Pm,
-    /// The default: path tracing with a progressive caustic map, caustic
-    /// photons MIS-weighted against the path tracer's own caustic paths
+    /// Path tracing with a progressive caustic map, caustic photons
+    /// MIS-weighted against the path tracer's own caustic paths
     /// (docs/estimators.md).
     Ptc,
     /// ptc with light-vertex connections: every diffuse or glossy camera
     /// vertex also connects to where a light path first landed, for light
     /// that reaches a room through a small bright patch.
     Ptlc,
-    /// Vertex connection and merging: light sampling, connections to whole
-    /// light paths and merging with their vertices at every diffuse or
-    /// glossy camera vertex, all MIS-weighted (docs/estimators.md).
+    /// The default: vertex connection and merging — light sampling,
+    /// connections to whole light paths and merging with their vertices at
+    /// every diffuse or glossy camera vertex, all MIS-weighted; within 3× of
+    /// the best method on every scene measured, where ptc is up to 12× off
+    /// (docs/estimators.md).
     Vcm,
 }
 
@@ -77,7 +79,7 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub env: super::EnvArgs,
     /// Rendering method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Ptc)]
+    #[arg(long, value_enum, default_value = Method::DEFAULT.short_name())]
     pub method: MethodArg,
     /// Defaults for photons per pass and gather rays (flags below override them).
     #[arg(long, value_enum, default_value_t = PresetArg::Final)]

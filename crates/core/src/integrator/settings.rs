@@ -29,7 +29,7 @@ pub enum Method {
 
 impl Method {
     /// The short name the CLI and the bench use (`pt`, `pm`).
-    pub fn short_name(self) -> &'static str {
+    pub const fn short_name(self) -> &'static str {
         match self {
             Method::PathTracer => "pt",
             Method::PhotonMapper => "pm",
@@ -57,6 +57,17 @@ impl Method {
     pub fn merges_caustics(self) -> bool {
         matches!(self, Method::Hybrid | Method::Connected)
     }
+
+    /// True for the photon methods whose image never reads a global map
+    /// (ptc, ptlc, vcm): they trace one only for a photon view.
+    pub fn global_map_is_for_display(self) -> bool {
+        matches!(self, Method::Hybrid | Method::Connected | Method::Vcm)
+    }
+
+    /// The method of `render`, `bench` and the viewer when none is named:
+    /// the one whose error is never far from the best method's
+    /// (docs/estimators.md, "The default, and why").
+    pub const DEFAULT: Method = Method::Vcm;
 
     /// The method of a short name.
     pub fn from_short_name(name: &str) -> Option<Method> {
@@ -246,13 +257,15 @@ pub const HYBRID_CAUSTIC_PATHS_PER_PIXEL: f64 = 1.0 / 6.0;
 pub const LIGHT_PATHS_PER_PIXEL: f64 = 1.0;
 
 /// vcm's first-pass merging radius gathers this many light vertices
-/// around the median visible surface point: 1 of 1 and 4 measured best on
-/// the hard-indirect scenes at 10 s (lamp-shade 0.34 vs 1.50, door 1.2e-2
-/// vs 2.3e-2), 4 on the caustic kit scenes (cornell-glass 5.5e-3 vs
-/// 7.3e-3; docs/estimators.md). A larger radius hands direct light at a
-/// brightly lit patch to merging, which the balance heuristic rates above
-/// light sampling there.
-pub const VCM_K_GLOBAL: usize = 1;
+/// around the median visible surface point: of 1, 4 and 16, 4 measured
+/// best on six of the seven tests/scenes scenes at 10 s (lamp-shade
+/// preferred 1: 0.078 against 0.134; docs/estimators.md).
+pub const VCM_K_GLOBAL: usize = 4;
+
+/// Most light paths a vcm pass traces: one per pixel up to this (about
+/// 75 MB of light vertices a pass in a closed room; a camera sample
+/// connects to one of the pool's paths, chosen uniformly, whatever its size).
+pub const VCM_MAX_LIGHT_PATHS: u64 = 1 << 17;
 
 /// ptc's first-pass caustic radius gathers this many photons around each
 /// caustic photon (4 measured best of 4, 16, 48 on sds and cornell-glass
@@ -307,7 +320,14 @@ impl RenderSettings {
             s.photon_mapper.photons.light_vertex_paths = ((pixels * LIGHT_PATHS_PER_PIXEL) as u64).max(1000);
         }
         if method == Method::Vcm {
-            s.photon_mapper.k_global = VCM_K_GLOBAL;
+            let pm = &mut s.photon_mapper;
+            pm.k_global = VCM_K_GLOBAL;
+            // Large images share a bounded pool (memory: ~570 B a path in a
+            // closed room); a preview's passes trace a quarter, as its photons.
+            pm.photons.light_vertex_paths = pm.photons.light_vertex_paths.min(VCM_MAX_LIGHT_PATHS);
+            if preset == Preset::Preview {
+                pm.photons.light_vertex_paths = (pm.photons.light_vertex_paths / 4).max(1000);
+            }
         }
         if method.merges_caustics() && scene.caustics_possible() {
             let pixels = size.0 as f64 * size.1 as f64;
@@ -336,14 +356,10 @@ impl RenderSettings {
         pm.photons.whole_light_paths = self.method == Method::Vcm;
         if self.method == Method::Vcm {
             // vcm merges with its light paths' vertices and connects to
-            // them: no map of its own (its global photons only for a view).
+            // them: no caustic map.
             pm.photons.caustic_photons = 0;
-            if !pm.global_map_for_display {
-                pm.photons.global_photons = 0;
-            }
-            pm.glossy_threshold = 0.0;
         }
-        if self.method.merges_caustics() {
+        if self.method.global_map_is_for_display() {
             if !pm.global_map_for_display {
                 pm.photons.global_photons = 0;
             }

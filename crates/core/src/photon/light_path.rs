@@ -277,7 +277,7 @@ impl PathVertex {
 }
 
 /// A pass's light paths: their vertices path by path (for connections)
-/// and a kd-tree over all of them (for merging).
+/// and a kd-tree over those that merge ([`merges_at`]).
 #[derive(Clone, Debug, Default)]
 pub struct LightPaths {
     pub vertices: Vec<PathVertex>,
@@ -340,8 +340,13 @@ pub fn trace_light_paths(scene: &Scene, paths: u64, max_bounces: u32, seed: u64)
         starts.extend(ends.iter().map(|e| base + e));
         vertices.extend(v);
     }
-    let positions: Vec<[f32; 3]> = vertices.iter().map(|v| v.hit.p.to_array()).collect();
+    // Only the vertices that merge go into the tree (not the first hits).
+    let merging: Vec<u32> = (0..vertices.len() as u32)
+        .filter(|&i| merges_at(vertices[i as usize].segments))
+        .collect();
+    let positions: Vec<[f32; 3]> = merging.iter().map(|&i| vertices[i as usize].hit.p.to_array()).collect();
     let (tree, order) = BucketKdTree::build(&positions);
+    let order = order.into_iter().map(|k| merging[k as usize]).collect();
     LightPaths {
         vertices,
         starts,
@@ -474,7 +479,13 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes/cornell-glass.gltf");
         let scene = crate::load_scene(&path).unwrap();
         let lp = trace_light_paths(&scene, 2000, 64, 5);
-        assert_eq!(lp.tree.len(), lp.vertices.len());
+        let merging = lp.vertices.iter().filter(|v| merges_at(v.segments)).count();
+        assert_eq!(lp.tree.len(), merging);
+        for slot in 0..lp.tree.len() as u32 {
+            let v = lp.at_slot(slot);
+            assert!(merges_at(v.segments));
+            assert_eq!(lp.tree.point(slot as usize), v.hit.p.to_array());
+        }
         let mut longer = 0;
         for i in 0..2000 {
             let p = lp.path(i);

@@ -179,13 +179,11 @@ fn method_setting(ui: &mut egui::Ui, method: &mut Method) {
     });
     ui.horizontal(|ui| {
         ui.radio_value(method, Method::Hybrid, "PT + caustic map")
-            .on_hover_text(
-                "The default: path tracing for all but caustics, which come from the progressive caustic map.",
-            );
+            .on_hover_text("Path tracing for all but caustics, which come from the progressive caustic map.");
         ui.radio_value(method, Method::Connected, "PT + connections")
             .on_hover_text("PT + caustic map, and each surface point also connects to where a light path first landed: for rooms lit through a small bright patch.");
         ui.radio_value(method, Method::Vcm, "VCM")
-            .on_hover_text("Vertex connection and merging: light sampling, connections to light paths and merging with their photons at every surface point, each path weighed to the technique that finds it best.");
+            .on_hover_text("The default: vertex connection and merging — light sampling, connections to light paths and merging with their photons at every surface point, each path weighed to the technique that finds it best.");
     });
 }
 
