@@ -46,9 +46,9 @@ pub enum MethodArg {
     Ptlc,
     /// The default: vertex connection and merging — light sampling,
     /// connections to whole light paths and merging with their vertices at
-    /// every diffuse or glossy camera vertex, all MIS-weighted; within 3× of
-    /// the best method on every scene measured, where ptc is up to 12× off
-    /// (docs/estimators.md).
+    /// every diffuse or glossy camera vertex, all MIS-weighted; the lowest
+    /// error on four of seven test scenes, 1.9× the best at worst, where
+    /// ptc is up to 15× off (docs/estimators.md).
     Vcm,
 }
 

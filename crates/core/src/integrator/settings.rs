@@ -262,6 +262,15 @@ pub const LIGHT_PATHS_PER_PIXEL: f64 = 1.0;
 /// preferred 1: 0.078 against 0.134; docs/estimators.md).
 pub const VCM_K_GLOBAL: usize = 4;
 
+/// vcm's camera paths start Russian roulette at this many scattering
+/// events (pt's 16 matches the references' Mitsuba `rr_depth`): every
+/// vcm vertex costs a light sample, a shadow ray per light vertex and a
+/// merge query, and in closed rooms paths ran to 16 bounces and more. Of
+/// 2, 4, 6 and 16, 4 measured best at 10 s on door (3.6e-3 against 9.8e-3
+/// at 16), sds (4.4e-3 against 8.0e-3) and cornell-glass (2.3e-3 against
+/// 2.4e-3 at 6); docs/estimators.md.
+pub const VCM_RR_START: u32 = 4;
+
 /// Most light paths a vcm pass traces: one per pixel up to this (about
 /// 75 MB of light vertices a pass in a closed room; a camera sample
 /// connects to one of the pool's paths, chosen uniformly, whatever its size).
@@ -320,6 +329,7 @@ impl RenderSettings {
             s.photon_mapper.photons.light_vertex_paths = ((pixels * LIGHT_PATHS_PER_PIXEL) as u64).max(1000);
         }
         if method == Method::Vcm {
+            s.path_tracer.rr_start = VCM_RR_START;
             let pm = &mut s.photon_mapper;
             pm.k_global = VCM_K_GLOBAL;
             // Large images share a bounded pool (memory: ~570 B a path in a
