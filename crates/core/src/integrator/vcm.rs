@@ -236,8 +236,8 @@ impl<'a> Vcm<'a> {
         let n = at.sp.n_geo;
         for nb in buf.iter() {
             let y = self.paths.at_slot(nb.index);
-            if !merges_at(y.segments)
-                || y.segments as u32 + bounce + 1 > self.max_bounces
+            // The tree holds only vertices that merge (`merges_at`).
+            if y.segments as u32 + bounce + 1 > self.max_bounces
                 || y.wi.dot(n) <= 0.0
                 || y.normal().dot(n) < MIN_NORMAL_COS
             {

@@ -18,12 +18,11 @@
 //! that both subpaths compute the same ones. Russian roulette is left out
 //! of them (both sides alike): the weights still sum to one.
 
-use super::tracer::{emission_radius, emit};
+use super::tracer::{emission_radius, emit, roulette};
 use crate::Rgb;
-use crate::geometry::Ray;
 use crate::rng::Rng;
 use crate::sampling::{UNIFORM_SPHERE_PDF, uniform_cone_pdf};
-use crate::scene::{Light, Scene, ShadedHit, SurfaceHit, spawn_origin};
+use crate::scene::{Light, Scene, ShadedHit, SurfaceHit};
 use crate::spatial::BucketKdTree;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -365,12 +364,7 @@ fn trace_light_path(scene: &Scene, max_bounces: u32, seed: u64, index: u64, out:
     let Some(densities) = emission_densities(scene, light, e.n, e.dir) else {
         return;
     };
-    let origin = if e.n == Vec3::ZERO {
-        e.origin
-    } else {
-        spawn_origin(e.origin, e.n, e.dir, 0.0)
-    };
-    let mut ray = Ray::new(origin, e.dir);
+    let mut ray = e.ray();
     let mut throughput = e.flux;
     let mut partials = LightPartials::at_emission(&densities);
     let mut after_specular = false;
@@ -406,12 +400,10 @@ fn trace_light_path(scene: &Scene, max_bounces: u32, seed: u64, index: u64, out:
             return;
         }
         // As the photon tracer scatters (the light side of this vertex is `wo`).
-        let next = throughput * s.weight * at.sp.bump.factor(at.wo);
-        let q = (next.max_element() / throughput.max_element()).min(1.0);
-        if q.is_nan() || q <= 0.0 || rng.uniform() >= q {
+        let Some(survived) = roulette(throughput, throughput * s.weight * at.sp.bump.factor(at.wo), &mut rng) else {
             return;
-        }
-        throughput = next / q;
+        };
+        throughput = survived;
         let pdfs = (!s.is_delta).then(|| (at.bsdf.pdf(at.wo_l, s.wi), at.bsdf.pdf(s.wi, at.wo_l)));
         if pdfs.is_some_and(|(p, _)| p <= 0.0) {
             return;

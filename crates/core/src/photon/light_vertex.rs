@@ -12,10 +12,9 @@
 use super::MapKind;
 use super::tracer::{emission_radius, emit};
 use crate::Rgb;
-use crate::geometry::Ray;
 use crate::rng::Rng;
 use crate::sampling::{UNIFORM_SPHERE_PDF, uniform_cone_pdf};
-use crate::scene::{Light, Scene, SurfaceHit, spawn_origin};
+use crate::scene::{Light, Scene, SurfaceHit};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::f32::consts::PI;
@@ -124,12 +123,7 @@ pub fn trace_light_vertices(scene: &Scene, paths: u64, seed: u64) -> LightVertic
 fn light_vertex(scene: &Scene, paths: u64, seed: u64, index: u64) -> Option<LightVertex> {
     let mut rng = Rng::for_key(seed ^ 0x1a_7e_7e_c5, index, 0);
     let (light, e) = emit(scene, MapKind::Global, paths, &mut rng)?;
-    let origin = if e.n == Vec3::ZERO {
-        e.origin
-    } else {
-        spawn_origin(e.origin, e.n, e.dir, 0.0)
-    };
-    let ray = Ray::new(origin, e.dir);
+    let ray = e.ray();
     let hit = scene.intersect(&ray)?;
     if scene.bsdf(&hit).is_specular_for(0.0) {
         return None;

@@ -222,6 +222,31 @@ pub(super) fn emit(scene: &Scene, kind: MapKind, n_emitted: u64, rng: &mut Rng) 
     emission.map(|em| (li, em))
 }
 
+impl Emission {
+    /// The photon's first ray: from the light's surface, offset off it
+    /// (punctual lights and lights at infinity start where they are).
+    pub(super) fn ray(&self) -> Ray {
+        let origin = if self.n == Vec3::ZERO {
+            self.origin
+        } else {
+            spawn_origin(self.origin, self.n, self.dir, 0.0)
+        };
+        Ray::new(origin, self.dir)
+    }
+}
+
+/// Russian roulette after a bounce took a photon path's flux from `old`
+/// to `new`: it survives with `q = max(new) / max(old)` (at most 1) and
+/// carries `new / q`, so its largest channel does not grow; `None` when
+/// it ends. Every light-path tracer scatters by it.
+pub(super) fn roulette(old: Rgb, new: Rgb, rng: &mut Rng) -> Option<Rgb> {
+    let q = (new.max_element() / old.max_element()).min(1.0);
+    if q.is_nan() || q <= 0.0 || rng.uniform() >= q {
+        return None;
+    }
+    Some(new / q)
+}
+
 /// The radius of the disc photons from lights at infinity start from
 /// (`EmitFrom::directional`; `light_vertex_density` reads it too).
 pub(super) fn emission_radius(scene: &Scene) -> f32 {
@@ -403,12 +428,7 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
     let Some((_, e)) = emit(scene, kind, settings.emitted, &mut rng) else {
         return;
     };
-    let origin = if e.n == Vec3::ZERO {
-        e.origin
-    } else {
-        spawn_origin(e.origin, e.n, e.dir, 0.0)
-    };
-    let mut ray = Ray::new(origin, e.dir);
+    let mut ray = e.ray();
     let mut flux = e.flux;
     let mut specular_bounces = 0u32;
     let mut diffuse_bounces = 0u32;
@@ -460,13 +480,11 @@ fn trace_photon(scene: &Scene, kind: MapKind, settings: &TraceSettings, index: u
             return;
         }
         // The light side of this vertex is `wo` (see `BumpShadowing`).
-        let new_flux = flux * s.weight * sp.bump.factor(wo);
         let old_max = flux.max_element();
-        let q = (new_flux.max_element() / old_max).min(1.0);
-        if q.is_nan() || q <= 0.0 || rng.uniform() >= q {
+        let Some(survived) = roulette(flux, flux * s.weight * sp.bump.factor(wo), &mut rng) else {
             return;
-        }
-        flux = new_flux / q;
+        };
+        flux = survived;
         if flux.max_element() > old_max * (1.0 + 1e-5) {
             out.flux_increases += 1;
         }
