@@ -3,16 +3,15 @@
 //! with an area light (three techniques a path) and with a point light in
 //! a lamp shade — and its components sum to its image.
 
+mod common;
+
+use common::mean_error;
 use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
-use std::path::Path;
 
-/// A scene of tests/scenes and its reference's mean.
+/// A scene of tests/scenes and its full-size reference.
 fn scene(name: &str) -> (Scene, Image) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
-    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr"))).unwrap();
-    (scene, reference)
+    common::kit(name, 1)
 }
 
 fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutput {
@@ -22,12 +21,6 @@ fn render(scene: &Scene, method: Method, samples: u64) -> photonmap::RenderOutpu
     };
     let s = RenderSettings::resolve_within(scene, method, Preset::Final, &o, None).expect("valid settings");
     photonmap::render(scene, &s, &RenderControl::default()).expect("valid settings")
-}
-
-/// Largest per-channel relative difference of the image means.
-fn mean_error(a: &Image, b: &Image) -> f64 {
-    let (ma, mb) = (a.mean(), b.mean());
-    ((ma - mb).abs() / mb).max_element()
 }
 
 #[test]

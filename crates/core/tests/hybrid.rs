@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::mean_error;
 use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
 
@@ -25,12 +26,6 @@ fn render_with(scene: &Scene, method: Method, samples: u64, caustic_photons: u64
     };
     let s = RenderSettings::resolve_within(scene, method, Preset::Final, &o, None).expect("valid settings");
     photonmap::render(scene, &s, &RenderControl::default()).expect("valid settings")
-}
-
-/// Largest per-channel relative difference of the image means.
-fn mean_error(a: &Image, b: &Image) -> f64 {
-    let (ma, mb) = (a.mean(), b.mean());
-    ((ma - mb).abs() / mb).max_element()
 }
 
 #[test]

@@ -74,7 +74,7 @@ fn check(name: &str, passes: u64, max_relmse: f64) {
     let image = out.film.image();
     let m = photonmap::metrics::compare(&image, &reference);
     let (a, b) = (image.mean(), reference.mean());
-    let off = ((a - b) / b).abs().max_element();
+    let off = common::mean_error(&image, &reference);
     eprintln!(
         "{name}: pm relMSE {:.3e} (bound {max_relmse:.1e}), mean off {:.2}%",
         m.relmse,

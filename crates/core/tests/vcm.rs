@@ -4,16 +4,14 @@
 //! light), with light through a door — and its components sum to its
 //! image.
 
+mod common;
+
 use photonmap::integrator::{Overrides, Preset};
 use photonmap::{Image, Method, RenderControl, RenderSettings, Scene};
-use std::path::Path;
 
-/// A scene of tests/scenes and its reference.
+/// A scene of tests/scenes and its full-size reference.
 fn scene(name: &str) -> (Scene, Image) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenes");
-    let scene = photonmap::load_scene(&dir.join(format!("{name}.gltf"))).unwrap();
-    let reference = photonmap::image_io::read_image(&dir.join(format!("{name}.ref.exr"))).unwrap();
-    (scene, reference)
+    common::kit(name, 1)
 }
 
 #[test]
@@ -31,7 +29,7 @@ fn vcm_keeps_the_references_mean_and_its_components_sum_to_the_image() {
         let out = photonmap::render(&scene, &s, &RenderControl::default()).expect("valid settings");
         let image = out.film.image();
         let (m, r) = (image.mean(), reference.mean());
-        let error = ((m - r).abs() / r).max_element();
+        let error = common::mean_error(&image, &reference);
         // Measured: cornell-diffuse 0.05 %, lamp-shade 1.1 % (its bright
         // patch: the kernel's bias and fireflies' noise; pt's own mean is
         // 1.1 % off there at 256 spp), door 0.15 %.

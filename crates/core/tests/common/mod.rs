@@ -13,3 +13,9 @@ pub fn kit(name: &str, factor: u32) -> (Scene, Image) {
         .downsample(factor);
     (scene, reference)
 }
+
+/// Largest per-channel relative difference of the image means.
+pub fn mean_error(a: &Image, b: &Image) -> f64 {
+    let (ma, mb) = (a.mean(), b.mean());
+    ((ma - mb).abs() / mb).max_element()
+}
