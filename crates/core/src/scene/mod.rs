@@ -11,6 +11,7 @@ mod gltf_loader;
 mod headlight;
 mod light;
 mod load_error;
+mod mikktspace_fast;
 mod shading;
 mod sky;
 mod surface;

@@ -59,7 +59,22 @@ impl mikktspace::Geometry for Mesh<'_> {
 /// MikkTSpace tangents (xyz, w = bitangent sign) at each corner of
 /// `triangles` (vertex indices into the other slices, all checked by the
 /// caller). `None` when the algorithm fails (degenerate UVs everywhere).
+/// Vertex by vertex in parallel where that is exact
+/// ([`super::mikktspace_fast`]), else the crate's.
 pub(crate) fn mikktspace_tangents(
+    positions: &[Vec3],
+    normals: Option<&[Vec3]>,
+    uvs: &[Vec2],
+    triangles: &[[u32; 3]],
+) -> Option<Vec<[Vec4; 3]>> {
+    if let Some(fast) = normals.and_then(|ns| super::mikktspace_fast::tangents(positions, ns, uvs, triangles)) {
+        return Some(fast);
+    }
+    reference_tangents(positions, normals, uvs, triangles)
+}
+
+/// The `mikktspace` crate's tangents (the reference implementation's port).
+pub(super) fn reference_tangents(
     positions: &[Vec3],
     normals: Option<&[Vec3]>,
     uvs: &[Vec2],
