@@ -462,8 +462,7 @@ fn a_mesh_under_two_nodes_is_placed_by_each() {
     });
     let two = load_gltf(&p).unwrap();
     let box_of = |d: &photonmap::scene::SceneDescription, id: u32| -> Vec<[photonmap::glam::Vec3; 3]> {
-        d.triangles
-            .iter()
+        d.world_triangles()
             .filter(|t| t.instance == id)
             .map(|t| t.positions)
             .collect()
@@ -472,11 +471,15 @@ fn a_mesh_under_two_nodes_is_placed_by_each() {
     // the short box (node 6, one primitive) is the 7th.
     let short = 7;
     let first = box_of(&two, short);
-    let copy: Vec<_> = two.triangles[one.triangles.len()..]
-        .iter()
+    let copy: Vec<_> = two
+        .world_triangles()
+        .skip(one.world_triangles().count())
         .map(|t| t.positions)
         .collect();
-    assert_eq!(two.triangles.len(), one.triangles.len() + first.len());
+    assert_eq!(
+        two.world_triangles().count(),
+        one.world_triangles().count() + first.len()
+    );
     assert_eq!(first.len(), copy.len());
     let offset = photonmap::glam::Vec3::new(0.0, 0.0, -0.8);
     for (a, b) in first.iter().zip(&copy) {
@@ -551,9 +554,9 @@ fn quantized_attributes_load_as_their_float_equivalents() {
     let float = load_gltf(&quad_file(dir.path(), false)).unwrap();
     let quantized = load_gltf(&quad_file(dir.path(), true)).unwrap();
     assert!(quantized.warnings.is_empty(), "{:?}", quantized.warnings);
-    assert_eq!(float.triangles.len(), 2);
-    assert_eq!(quantized.triangles.len(), 2);
-    for (f, q) in float.triangles.iter().zip(&quantized.triangles) {
+    assert_eq!(float.world_triangles().count(), 2);
+    assert_eq!(quantized.world_triangles().count(), 2);
+    for (f, q) in float.world_triangles().zip(quantized.world_triangles()) {
         for i in 0..3 {
             assert!(
                 (f.positions[i] - q.positions[i]).abs().max_element() < 1e-6,
@@ -647,17 +650,14 @@ fn a_mesh_placed_by_many_nodes_is_stored_once() {
     let desc = load_gltf(&placed_grid_file(dir.path())).unwrap();
     assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
     assert!(
-        desc.triangles.is_empty(),
+        desc.world_triangles().next().is_none(),
         "no copies: {} triangles",
-        desc.triangles.len()
+        desc.world_triangles().count()
     );
     assert_eq!(desc.meshes.len(), 1);
-    assert_eq!(desc.meshes[0].len(), 128);
+    assert_eq!(desc.meshes[0].triangles.len(), 128);
     assert_eq!(desc.instances.len(), 3);
-    assert!(
-        desc.meshes[0].iter().all(|t| t.tangents.is_some()),
-        "tangents made once, in object space"
-    );
+    assert!(desc.meshes[0].tangents.is_some(), "tangents made once, in object space");
     let scene = Scene::build(desc);
     assert_eq!(scene.stats.triangles, 3 * 128, "placed triangles are counted");
     assert_eq!((scene.stats.instances, scene.stats.instanced_triangles), (3, 3 * 128));
@@ -684,7 +684,7 @@ fn placed_meshes_shade_like_their_copies_written_out() {
     use photonmap::glam::Vec3;
     let dir = tempfile::tempdir().unwrap();
     let (desc, flat) = placed_grid_and_written_out(dir.path());
-    assert_eq!((flat.triangles.len(), flat.instances.len()), (3 * 128, 0));
+    assert_eq!((flat.world_triangles().count(), flat.instances.len()), (3 * 128, 0));
     let (placed, flat) = (Scene::build(desc), Scene::build(flat));
     let mut rng = photonmap::rng::Rng::for_key(3, 0, 0);
     let mut hits = 0;

@@ -45,6 +45,9 @@ fn render_image(scene: &Scene, s: &RenderSettings) -> Image {
 /// must not change).
 fn transformed(desc: &SceneDescription, s: f32, t: Vec3) -> SceneDescription {
     let mut d = desc.clone();
+    for p in d.world_meshes.iter_mut().flat_map(|m| m.positions.iter_mut()) {
+        *p = *p * s + t;
+    }
     for tri in &mut d.triangles {
         tri.positions = tri.positions.map(|p| p * s + t);
     }

@@ -4,8 +4,8 @@
 
 use super::surface::offset_scale;
 use super::{
-    Camera, Light, LightSampler, MeshInstance, PunctualLight, Scene, SceneDescription, SceneStats, Sphere,
-    TriangleDesc, TriangleShading,
+    Camera, Light, LightSampler, MeshDesc, MeshInstance, PunctualLight, Scene, SceneDescription, SceneStats, Sphere,
+    TriangleShading,
 };
 use crate::accel::Accel;
 use crate::codec::encode_direction;
@@ -13,30 +13,33 @@ use crate::geometry::{Bounds, Placement};
 use crate::material::{Bsdf, Material, ShadingParams};
 use glam::{Vec2, Vec3, Vec4};
 
-/// The triangles worth tracing: degenerate and non-finite ones are dropped
-/// (counted in `stats`), unknown materials become material 0. In
-/// place: a second `Vec` of descriptions (~250 B a triangle) would double
-/// them while both live.
-pub(super) fn valid_triangles(
-    mut triangles: Vec<TriangleDesc>,
-    materials: usize,
-    stats: &mut SceneStats,
-) -> Vec<TriangleDesc> {
-    let before = triangles.len();
-    triangles.retain_mut(|t| {
-        let [a, b, c] = t.positions;
+/// Drops the triangles not worth tracing from `mesh`: degenerate and
+/// non-finite ones, and any with a vertex index out of range (counted in
+/// `stats`); an unknown material becomes material 0.
+pub(super) fn keep_valid_triangles(mesh: &mut MeshDesc, materials: usize, stats: &mut SceneStats) {
+    let before = mesh.triangles.len();
+    let p = &mesh.positions;
+    mesh.triangles.retain(|t| {
+        let Some([a, b, c]) = t
+            .iter()
+            .all(|&i| (i as usize) < p.len())
+            .then(|| t.map(|i| p[i as usize]))
+        else {
+            return false;
+        };
         let finite = a.is_finite() && b.is_finite() && c.is_finite();
         let area2 = (b - a).cross(c - a).length();
-        if !finite || area2.is_nan() || area2 <= 0.0 || !area2.is_finite() {
-            return false;
-        }
-        if t.material as usize >= materials {
-            t.material = 0;
-        }
-        true
+        finite && !area2.is_nan() && area2 > 0.0 && area2.is_finite()
     });
-    stats.dropped_triangles += before - triangles.len();
-    triangles
+    stats.dropped_triangles += before - mesh.triangles.len();
+    if mesh.material as usize >= materials {
+        mesh.material = 0;
+    }
+}
+
+/// A mesh's triangles' corners.
+fn corners(mesh: &MeshDesc) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+    mesh.triangles.iter().map(|t| t.map(|i| mesh.positions[i as usize]))
 }
 
 /// Everything with a position in a scene being built, to move together.
@@ -47,7 +50,7 @@ pub(super) fn valid_triangles(
 /// invariant, so nothing else changes; everything in `Scene` (camera,
 /// lights, hits) is in the moved frame.
 pub(super) struct Recentred<'a> {
-    triangles: &'a mut Vec<TriangleDesc>,
+    meshes: &'a mut Vec<MeshDesc>,
     instances: &'a mut Vec<MeshInstance>,
     bounds: &'a mut Bounds,
     camera: &'a mut Option<Camera>,
@@ -57,8 +60,8 @@ pub(super) struct Recentred<'a> {
 
 impl Recentred<'_> {
     fn shift(&mut self, shift: Vec3) {
-        for t in self.triangles.iter_mut() {
-            t.positions = t.positions.map(|p| p - shift);
+        for p in self.meshes.iter_mut().flat_map(|m| m.positions.iter_mut()) {
+            *p -= shift;
         }
         for i in self.instances.iter_mut() {
             i.placement = i.placement.translated(-shift);
@@ -81,43 +84,68 @@ impl Recentred<'_> {
     }
 }
 
-/// The descriptions' vertex attributes as tables in load order, split off
-/// before the BVH is built: the descriptions (~250 B a triangle, most of
-/// it `Option` padding and attributes a scene lacks) were alive through
-/// the build, the load's memory peak. A table no triangle needs is empty.
-pub(super) struct LoadOrderAttributes {
-    normals: Vec<Option<[Vec3; 3]>>,
-    uvs: Vec<[Vec2; 3]>,
+/// The meshes' vertex attributes as tables over all their vertices (the
+/// meshes' in turn), and each triangle's vertices there and material, in
+/// load order. A table no mesh has is empty; a mesh without one that
+/// others have is filled as [`MeshDesc::of_triangles`] fills it.
+pub(super) struct VertexTables {
+    normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    tangents: Vec<Vec4>,
+    uvs1: Vec<Vec2>,
+    colors: Vec<Vec4>,
+    triangles: Vec<[u32; 3]>,
     materials: Vec<u32>,
-    tangents: Vec<[Vec4; 3]>,
-    uvs1: Vec<[Vec2; 3]>,
-    colors: Vec<[Vec4; 3]>,
 }
 
-impl LoadOrderAttributes {
-    /// The tables of `parts` (the world's triangles, then each shared
-    /// mesh's) as one list, the order [`Accel::build_instanced`] numbers.
-    fn of(parts: &[&[TriangleDesc]]) -> LoadOrderAttributes {
-        let all = || parts.iter().flat_map(|p| p.iter());
-        LoadOrderAttributes {
-            normals: all().map(|t| t.normals).collect(),
-            uvs: table(parts, |t| t.uvs, [Vec2::ZERO; 3]),
-            materials: all().map(|t| t.material).collect(),
-            tangents: table(parts, |t| t.tangents, [Vec4::ZERO; 3]),
-            uvs1: table(parts, |t| t.uvs1, [Vec2::ZERO; 3]),
-            colors: table(parts, |t| t.colors, [Vec4::ONE; 3]),
+impl VertexTables {
+    /// The tables of `parts` (the world's meshes, then each shared
+    /// mesh), in the order [`Accel::build_instanced`] numbers triangles;
+    /// the attributes are moved out of the meshes (their positions and
+    /// triangles stay, for the BVH).
+    fn of(parts: &mut [&mut MeshDesc]) -> VertexTables {
+        let mut triangles = Vec::with_capacity(parts.iter().map(|m| m.triangles.len()).sum());
+        let mut materials = Vec::with_capacity(triangles.capacity());
+        let mut base = 0u32;
+        for m in parts.iter() {
+            triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+            materials.extend(std::iter::repeat_n(m.material, m.triangles.len()));
+            base += m.positions.len() as u32;
+        }
+        // Unit normals, zero where there is none (the corner then takes
+        // the triangle's geometric normal, as a mesh without normals).
+        let mut normals = table(parts, |m| &mut m.normals, Vec3::ZERO);
+        normals
+            .iter_mut()
+            .for_each(|n| *n = n.try_normalize().unwrap_or(Vec3::ZERO));
+        VertexTables {
+            normals,
+            uvs: table(parts, |m| &mut m.uvs, Vec2::ZERO),
+            tangents: table(parts, |m| &mut m.tangents, Vec4::ZERO),
+            uvs1: table(parts, |m| &mut m.uvs1, Vec2::ZERO),
+            colors: table(parts, |m| &mut m.colors, Vec4::ONE),
+            triangles,
+            materials,
         }
     }
 }
 
-/// Each triangle's `attr`, or nothing when no triangle has it (a scene
-/// pays only for the vertex attributes it uses).
-pub(super) fn table<T: Copy>(parts: &[&[TriangleDesc]], attr: impl Fn(&TriangleDesc) -> Option<T>, none: T) -> Vec<T> {
-    let all = || parts.iter().flat_map(|p| p.iter());
-    if all().all(|t| attr(t).is_none()) {
+/// One attribute over every part's vertices, moved out of them, or
+/// nothing when no part has it (a scene pays only for the vertex
+/// attributes it uses).
+fn table<T: Copy>(parts: &mut [&mut MeshDesc], attr: impl Fn(&mut MeshDesc) -> &mut Option<Vec<T>>, none: T) -> Vec<T> {
+    if parts.iter_mut().all(|m| attr(m).is_none()) {
         return Vec::new();
     }
-    all().map(|t| attr(t).unwrap_or(none)).collect()
+    let mut out = Vec::with_capacity(parts.iter().map(|m| m.positions.len()).sum());
+    for m in parts.iter_mut() {
+        let n = m.positions.len();
+        match attr(m).take() {
+            Some(t) => out.extend(t),
+            None => out.extend(std::iter::repeat_n(none, n)),
+        }
+    }
+    out
 }
 
 /// Material `m`'s BSDF if every hit on it has the same one: no texture
@@ -131,12 +159,29 @@ pub(super) fn fixed_bsdf(m: &Material, vertex_colours: bool) -> Option<Bsdf> {
     (!textured && !vertex_colours).then(|| m.bsdf(ShadingParams::of(m)))
 }
 
-/// A load-order table in BVH slot order (empty stays empty).
-pub(super) fn in_slot_order<T: Copy>(order: &[u32], table: Vec<T>) -> Vec<T> {
+/// The vertices in the order the BVH's slots first use them, so the
+/// vertices of nearby slots lie near each other: `(new index of each
+/// vertex (u32::MAX: unused), old index of each new one)`.
+fn vertex_order(order: &[u32], triangles: &[[u32; 3]], vertices: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut new = vec![u32::MAX; vertices];
+    let mut old = Vec::with_capacity(vertices);
+    for &t in order {
+        for v in triangles[t as usize] {
+            if new[v as usize] == u32::MAX {
+                new[v as usize] = old.len() as u32;
+                old.push(v);
+            }
+        }
+    }
+    (new, old)
+}
+
+/// A vertex table in [`vertex_order`]'s order (empty stays empty).
+fn in_vertex_order<T: Copy>(old: &[u32], table: Vec<T>) -> Vec<T> {
     if table.is_empty() {
         return table;
     }
-    order.iter().map(|&i| table[i as usize]).collect()
+    old.iter().map(|&v| table[v as usize]).collect()
 }
 
 /// Per-triangle shading data in BVH order, and the area lights of the
@@ -144,7 +189,7 @@ pub(super) fn in_slot_order<T: Copy>(order: &[u32], table: Vec<T>) -> Vec<T> {
 pub(super) fn triangle_shading(
     accel: &Accel,
     order: &[u32],
-    attrs: &LoadOrderAttributes,
+    (tables, new_vertex): (&VertexTables, &[u32]),
     materials: &[Material],
     stats: &mut SceneStats,
 ) -> (Vec<TriangleShading>, Vec<Light>) {
@@ -154,14 +199,7 @@ pub(super) fn triangle_shading(
         let orig = orig as usize;
         let tri = accel.triangle(slot as u32);
         let ng = tri.normal();
-        let normals = match attrs.normals[orig] {
-            Some(ns) => ns.map(|n| {
-                let n = n.try_normalize().unwrap_or(ng);
-                if n.dot(ng) < 0.0 { -n } else { n }
-            }),
-            None => [ng; 3],
-        };
-        let material_id = attrs.materials[orig];
+        let material_id = tables.materials[orig];
         let material = &materials[material_id as usize];
         let mut light = u32::MAX;
         if material.is_emissive() {
@@ -178,7 +216,7 @@ pub(super) fn triangle_shading(
             stats.specular_triangles += 1;
         }
         shading.push(TriangleShading {
-            normals,
+            vertices: tables.triangles[orig].map(|v| new_vertex[v as usize]),
             n_geo: ng,
             offset_scale: offset_scale(&tri),
             material: material_id,
@@ -200,18 +238,18 @@ pub(super) fn named_cameras(cameras: Vec<(String, Camera)>, camera: Camera) -> V
 
 /// The box around `triangles` and the placed meshes (each placement's
 /// box holds its mesh's object-space box).
-pub(super) fn bounds_of(
-    triangles: &[TriangleDesc],
-    meshes: &[Vec<TriangleDesc>],
-    instances: &[MeshInstance],
-) -> Bounds {
-    let box_of = |tris: &[TriangleDesc]| {
+pub(super) fn bounds_of(world: &[MeshDesc], meshes: &[MeshDesc], instances: &[MeshInstance]) -> Bounds {
+    let box_of = |m: &MeshDesc| {
         let mut b = Bounds::EMPTY;
-        tris.iter().flat_map(|t| t.positions).for_each(|p| b.grow(p));
+        corners(m).flatten().for_each(|p| b.grow(p));
         b
     };
-    let mut bounds = box_of(triangles);
-    let mesh_boxes: Vec<Bounds> = meshes.iter().map(|m| box_of(m)).collect();
+    let mut bounds = Bounds::EMPTY;
+    for b in world.iter().map(box_of) {
+        bounds.grow(b.min);
+        bounds.grow(b.max);
+    }
+    let mesh_boxes: Vec<Bounds> = meshes.iter().map(box_of).collect();
     for i in instances {
         let b = mesh_boxes[i.mesh as usize].placed(&i.placement);
         bounds.grow(b.min);
@@ -248,24 +286,28 @@ pub(super) fn recentring_shift(bounds: &Bounds) -> Vec3 {
 }
 
 /// Bounding spheres of the specular objects: triangles grouped by object
-/// (the world's by [`TriangleDesc::instance`], each mesh placement by its
-/// id).
+/// (the world's meshes by [`MeshDesc::instance`], each mesh placement by
+/// its id).
 pub(super) fn specular_object_bounds(
-    tris: &[TriangleDesc],
-    meshes: &[Vec<TriangleDesc>],
+    world: &[MeshDesc],
+    meshes: &[MeshDesc],
     instances: &[MeshInstance],
     materials: &[Material],
 ) -> Vec<Sphere> {
     use std::collections::BTreeMap;
-    let is_specular = |t: &&TriangleDesc| materials[t.material as usize].is_ideal_specular();
+    let is_specular = |m: &&MeshDesc| materials[m.material as usize].is_ideal_specular();
     // (object, world-space corners) of every specular triangle.
     let specular = || {
-        let own = tris.iter().filter(is_specular).map(|t| (t.instance, t.positions));
+        let own = world
+            .iter()
+            .filter(is_specular)
+            .flat_map(|m| corners(m).map(|c| (m.instance, c)));
         let placed = instances.iter().flat_map(|i| {
-            meshes[i.mesh as usize]
-                .iter()
-                .filter(is_specular)
-                .map(move |t| (i.id, t.positions.map(|p| i.placement.point(p))))
+            let m = &meshes[i.mesh as usize];
+            is_specular(&m)
+                .then_some(m)
+                .into_iter()
+                .flat_map(move |m| corners(m).map(move |c| (i.id, c.map(|p| i.placement.point(p)))))
         });
         own.chain(placed)
     };
@@ -313,14 +355,15 @@ impl World {
         // Lights are sampled on world-space triangles: emissive meshes are
         // copied per placement (the one place this rule lives).
         let emissive: Vec<bool> = desc.materials.iter().map(Material::is_emissive).collect();
-        desc.flatten_meshes(|m| m.iter().any(|t| emissive.get(t.material as usize) == Some(&true)));
+        desc.flatten_meshes(|m| emissive.get(m.material as usize) == Some(&true));
+        // Loose triangles become meshes after the file's: one list to build.
+        let loose = MeshDesc::of_triangles(&std::mem::take(&mut desc.triangles));
+        desc.world_meshes.extend(loose);
         let mut stats = SceneStats::default();
         let materials = desc.materials.len();
-        desc.triangles = valid_triangles(std::mem::take(&mut desc.triangles), materials, &mut stats);
-        desc.meshes = std::mem::take(&mut desc.meshes)
-            .into_iter()
-            .map(|m| valid_triangles(m, materials, &mut stats))
-            .collect();
+        for m in desc.world_meshes.iter_mut().chain(desc.meshes.iter_mut()) {
+            keep_valid_triangles(m, materials, &mut stats);
+        }
         if stats.dropped_triangles > 0 {
             desc.warnings.push(format!(
                 "dropped {} degenerate triangle(s) (zero area or non-finite vertices)",
@@ -328,12 +371,12 @@ impl World {
             ));
         }
         let SceneDescription { meshes, instances, .. } = &mut desc;
-        instances.retain(|i| meshes.get(i.mesh as usize).is_some_and(|m| !m.is_empty()));
-        let mut bounds = bounds_of(&desc.triangles, &desc.meshes, &desc.instances);
+        instances.retain(|i| meshes.get(i.mesh as usize).is_some_and(|m| !m.triangles.is_empty()));
+        let mut bounds = bounds_of(&desc.world_meshes, &desc.meshes, &desc.instances);
         let shift = recentring_shift(&bounds);
         if shift != Vec3::ZERO {
             let mut world = Recentred {
-                triangles: &mut desc.triangles,
+                meshes: &mut desc.world_meshes,
                 instances: &mut desc.instances,
                 bounds: &mut bounds,
                 camera: &mut desc.camera,
@@ -350,58 +393,62 @@ impl World {
 }
 
 /// The BVH and what each of its triangle slots carries: shading records,
-/// the triangle lights, and the attribute tables in slot order.
+/// the triangle lights, and the vertex tables.
 struct Geometry {
     accel: Accel,
     shading: Vec<TriangleShading>,
     lights: Vec<Light>,
-    tangents: Vec<[Vec4; 3]>,
-    uvs0: Vec<[Vec2; 3]>,
-    uvs1: Vec<[Vec2; 3]>,
-    colors: Vec<[Vec4; 3]>,
+    normals: Vec<Vec3>,
+    tangents: Vec<Vec4>,
+    uvs0: Vec<Vec2>,
+    uvs1: Vec<Vec2>,
+    colors: Vec<Vec4>,
 }
 
 impl Geometry {
-    /// Builds it from the world's triangles and shared meshes, which are
-    /// dropped before the BVH build: that build is the load's memory peak,
-    /// and obvhs's triangles are then the one copy of the positions.
+    /// Builds it from the world's meshes and the shared ones: their
+    /// vertex attributes become the scene's tables, their positions
+    /// obvhs's triangles (the only copy of the triangles' corners while
+    /// the BVH, the load's memory peak, is built).
     fn build(
-        triangles: Vec<TriangleDesc>,
-        meshes: Vec<Vec<TriangleDesc>>,
+        mut world: Vec<MeshDesc>,
+        mut meshes: Vec<MeshDesc>,
         instances: &[MeshInstance],
         materials: &[Material],
         stats: &mut SceneStats,
     ) -> Geometry {
-        let parts: Vec<&[TriangleDesc]> = std::iter::once(&triangles[..])
-            .chain(meshes.iter().map(|m| &m[..]))
-            .collect();
-        let attrs = LoadOrderAttributes::of(&parts);
-        let positions: Vec<[Vec3; 3]> = triangles.iter().map(|t| t.positions).collect();
-        let mesh_positions: Vec<Vec<[Vec3; 3]>> =
-            meshes.iter().map(|m| m.iter().map(|t| t.positions).collect()).collect();
+        let mut parts: Vec<&mut MeshDesc> = world.iter_mut().chain(meshes.iter_mut()).collect();
+        let tables = VertexTables::of(&mut parts);
+        let vertices = parts.iter().map(|m| m.positions.len()).sum();
+        let mesh_positions: Vec<Vec<[Vec3; 3]>> = meshes.iter().map(|m| corners(m).collect()).collect();
         stats.instances = instances.len();
-        stats.instanced_triangles = instances.iter().map(|i| meshes[i.mesh as usize].len()).sum();
-        stats.triangles = triangles.len() + stats.instanced_triangles;
-        drop((triangles, meshes));
+        stats.instanced_triangles = instances.iter().map(|i| meshes[i.mesh as usize].triangles.len()).sum();
+        stats.triangles = world.iter().map(|m| m.triangles.len()).sum::<usize>() + stats.instanced_triangles;
+        drop(meshes);
         let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
-        let (accel, order) = Accel::build_instanced(positions, mesh_positions, &placements);
-        let (shading, lights) = triangle_shading(&accel, &order, &attrs, materials, stats);
+        let (accel, order) = Accel::build_instanced(world.iter().flat_map(corners), mesh_positions, &placements);
+        drop(world);
+        let (new_vertex, old_vertex) = vertex_order(&order, &tables.triangles, vertices);
+        let (shading, lights) = triangle_shading(&accel, &order, (&tables, &new_vertex), materials, stats);
+        drop(new_vertex);
         crate::accel::huge_pages::advise(&shading);
-        let LoadOrderAttributes {
+        let VertexTables {
+            normals,
             tangents,
             uvs,
             uvs1,
             colors,
             ..
-        } = attrs;
+        } = tables;
         Geometry {
             accel,
             shading,
             lights,
-            tangents: in_slot_order(&order, tangents),
-            uvs0: in_slot_order(&order, uvs),
-            uvs1: in_slot_order(&order, uvs1),
-            colors: in_slot_order(&order, colors),
+            normals: in_vertex_order(&old_vertex, normals),
+            tangents: in_vertex_order(&old_vertex, tangents),
+            uvs0: in_vertex_order(&old_vertex, uvs),
+            uvs1: in_vertex_order(&old_vertex, uvs1),
+            colors: in_vertex_order(&old_vertex, colors),
         }
     }
 }
@@ -417,7 +464,8 @@ impl Scene {
         } = World::of(desc);
         let SceneDescription {
             name,
-            triangles,
+            world_meshes,
+            triangles: _,
             meshes,
             instances,
             materials,
@@ -431,12 +479,13 @@ impl Scene {
             environment,
             default_environment,
         } = desc;
-        let specular_bounds = specular_object_bounds(&triangles, &meshes, &instances, &materials);
-        let geometry = Geometry::build(triangles, meshes, &instances, &materials, &mut stats);
+        let specular_bounds = specular_object_bounds(&world_meshes, &meshes, &instances, &materials);
+        let geometry = Geometry::build(world_meshes, meshes, &instances, &materials, &mut stats);
         let Geometry {
             accel,
             shading,
             mut lights,
+            normals,
             tangents,
             uvs0,
             uvs1,
@@ -477,6 +526,7 @@ impl Scene {
             has_unlit,
             culls_back_faces,
             default_environment,
+            normals,
             tangents,
             uvs0,
             uvs1,

@@ -1,7 +1,7 @@
-//! What a file describes, as plain data: triangles in world space, meshes
-//! several nodes place (stored once) with their placements, materials,
-//! textures, punctual lights, cameras. The loader makes it; `Scene::build`
-//! consumes it.
+//! What a file describes, as plain data: meshes in world space, meshes
+//! several nodes place (stored once) with their placements, loose
+//! triangles, materials, textures, punctual lights, cameras. The loader
+//! makes it; `Scene::build` consumes it.
 
 use super::{Camera, Environment, Texture};
 use crate::Rgb;
@@ -51,6 +51,105 @@ impl TriangleDesc {
             swap_corners(&mut placed.colors);
         }
         placed
+    }
+}
+
+/// Triangles that share vertices: each vertex attribute a table over all
+/// the vertices (or absent), one material, one object. What the loader
+/// makes of a glTF primitive: ~25 bytes a triangle on a grid-like mesh,
+/// where a [`TriangleDesc`] per triangle is ~250.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshDesc {
+    pub positions: Vec<Vec3>,
+    /// Vertex normals; `None`: flat shading.
+    pub normals: Option<Vec<Vec3>>,
+    pub uvs: Option<Vec<Vec2>>,
+    /// Vertex tangents (xyz, w = the bitangent's sign) for a normal map.
+    pub tangents: Option<Vec<Vec4>>,
+    pub uvs1: Option<Vec<Vec2>>,
+    /// `COLOR_0` (RGBA, linear).
+    pub colors: Option<Vec<Vec4>>,
+    /// Vertex indices, counter-clockwise seen from the front.
+    pub triangles: Vec<[u32; 3]>,
+    pub material: u32,
+    /// The object it is ([`TriangleDesc::instance`]); unused in a shared
+    /// mesh, whose placements name their objects.
+    pub instance: u32,
+}
+
+impl MeshDesc {
+    /// Triangle `k` with its corners' attributes.
+    pub fn triangle(&self, k: usize) -> TriangleDesc {
+        let idx = self.triangles[k].map(|i| i as usize);
+        TriangleDesc {
+            positions: idx.map(|i| self.positions[i]),
+            normals: self.normals.as_ref().map(|t| idx.map(|i| t[i])),
+            uvs: self.uvs.as_ref().map(|t| idx.map(|i| t[i])),
+            tangents: self.tangents.as_ref().map(|t| idx.map(|i| t[i])),
+            uvs1: self.uvs1.as_ref().map(|t| idx.map(|i| t[i])),
+            colors: self.colors.as_ref().map(|t| idx.map(|i| t[i])),
+            material: self.material,
+            instance: self.instance,
+        }
+    }
+
+    /// Every triangle with its corners' attributes.
+    pub fn triangle_descs(&self) -> impl Iterator<Item = TriangleDesc> + '_ {
+        (0..self.triangles.len()).map(|k| self.triangle(k))
+    }
+
+    /// This mesh placed by `p` (the rule of [`TriangleDesc::placed`]: a
+    /// mirroring placement swaps each triangle's corners 1 and 2).
+    pub fn placed(&self, p: &Placement) -> MeshDesc {
+        let mut triangles = self.triangles.clone();
+        if p.mirrors() {
+            triangles.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        MeshDesc {
+            positions: self.positions.iter().map(|&q| p.point(q)).collect(),
+            normals: self
+                .normals
+                .as_ref()
+                .map(|ns| ns.iter().map(|&n| p.normal(n)).collect()),
+            tangents: self
+                .tangents
+                .as_ref()
+                .map(|ts| ts.iter().map(|&t| p.tangent(t)).collect()),
+            triangles,
+            ..self.clone()
+        }
+    }
+
+    /// Loose triangles as meshes: one per run of triangles with the same
+    /// material and object, each triangle with vertices of its own. An
+    /// attribute some triangles of a run lack is filled as a mesh without
+    /// it reads: no normal (flat), zero UVs and tangents, white.
+    pub fn of_triangles(triangles: &[TriangleDesc]) -> Vec<MeshDesc> {
+        triangles
+            .chunk_by(|a, b| (a.material, a.instance) == (b.material, b.instance))
+            .map(|run| {
+                fn table<T: Copy>(
+                    run: &[TriangleDesc],
+                    attr: impl Fn(&TriangleDesc) -> Option<[T; 3]>,
+                    none: T,
+                ) -> Option<Vec<T>> {
+                    run.iter()
+                        .any(|t| attr(t).is_some())
+                        .then(|| run.iter().flat_map(|t| attr(t).unwrap_or([none; 3])).collect())
+                }
+                MeshDesc {
+                    positions: run.iter().flat_map(|t| t.positions).collect(),
+                    normals: table(run, |t| t.normals, Vec3::ZERO),
+                    uvs: table(run, |t| t.uvs, Vec2::ZERO),
+                    tangents: table(run, |t| t.tangents, Vec4::ZERO),
+                    uvs1: table(run, |t| t.uvs1, Vec2::ZERO),
+                    colors: table(run, |t| t.colors, Vec4::ONE),
+                    triangles: (0..run.len() as u32).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect(),
+                    material: run[0].material,
+                    instance: run[0].instance,
+                }
+            })
+            .collect()
     }
 }
 
@@ -110,12 +209,15 @@ pub struct MeshInstance {
 #[derive(Clone, Debug, Default)]
 pub struct SceneDescription {
     pub name: String,
-    /// Triangles in world space, each stored as it is.
+    /// Meshes in world space: the file's primitives, each placed copy
+    /// its own.
+    pub world_meshes: Vec<MeshDesc>,
+    /// Loose triangles in world space, each stored as it is (scenes made
+    /// in code).
     pub triangles: Vec<TriangleDesc>,
     /// Meshes that several nodes place, each stored once in its object
-    /// space (its triangles' `instance` is unused: each placement names
-    /// its object) and placed by `instances`.
-    pub meshes: Vec<Vec<TriangleDesc>>,
+    /// space and placed by `instances`.
+    pub meshes: Vec<MeshDesc>,
     pub instances: Vec<MeshInstance>,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
@@ -142,25 +244,40 @@ pub struct SceneDescription {
 
 impl SceneDescription {
     /// Every placed copy of the meshes `pick` chooses copied into
-    /// `triangles` (world space), those meshes emptied.
-    pub fn flatten_meshes(&mut self, pick: impl Fn(&[TriangleDesc]) -> bool) {
-        let picked: Vec<bool> = self.meshes.iter().map(|m| pick(m)).collect();
+    /// `world_meshes`, those meshes emptied.
+    pub fn flatten_meshes(&mut self, pick: impl Fn(&MeshDesc) -> bool) {
+        let picked: Vec<bool> = self.meshes.iter().map(&pick).collect();
         for i in self.instances.iter().filter(|i| picked[i.mesh as usize]) {
             let mesh = &self.meshes[i.mesh as usize];
-            self.triangles.extend(mesh.iter().map(|t| TriangleDesc {
+            self.world_meshes.push(MeshDesc {
                 instance: i.id,
-                ..t.placed(&i.placement)
-            }));
+                ..mesh.placed(&i.placement)
+            });
         }
         self.instances.retain(|i| !picked[i.mesh as usize]);
         for (mesh, _) in self.meshes.iter_mut().zip(&picked).filter(|(_, p)| **p) {
-            *mesh = Vec::new();
+            *mesh = MeshDesc::default();
         }
     }
 
-    /// Every mesh placement copied into `triangles`: the one-level scene
-    /// the instanced one must render like (the tests' oracle).
+    /// Every mesh placement copied into `world_meshes`: the one-level
+    /// scene the instanced one must render like (the tests' oracle).
     pub fn flatten_instances(&mut self) {
         self.flatten_meshes(|_| true);
+    }
+
+    /// The world's triangles, each with its corners' attributes: those of
+    /// `world_meshes`, then the loose ones.
+    pub fn world_triangles(&self) -> impl Iterator<Item = TriangleDesc> + '_ {
+        let meshed = self.world_meshes.iter().flat_map(MeshDesc::triangle_descs);
+        meshed.chain(self.triangles.iter().copied())
+    }
+
+    /// `world_meshes` written out as loose triangles (for code that edits
+    /// triangles one by one).
+    pub fn loosen_world_meshes(&mut self) {
+        let meshed: Vec<TriangleDesc> = self.world_meshes.iter().flat_map(MeshDesc::triangle_descs).collect();
+        self.world_meshes.clear();
+        self.triangles.splice(0..0, meshed);
     }
 }

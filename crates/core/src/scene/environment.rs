@@ -14,7 +14,7 @@
 //! perpendicular to a sampled direction that covers the scene
 //! (`photon::tracer`), Jensen's and pbrt-v4's construction.
 
-use super::{SceneDescription, TriangleDesc};
+use super::SceneDescription;
 use crate::Rgb;
 use crate::color::luminance;
 use crate::sampling::AliasTable;
@@ -147,12 +147,15 @@ pub fn light_scene(desc: &mut SceneDescription, choice: &EnvironmentChoice) -> R
 /// is textured is shown under the default environment, as every viewer
 /// shows it, instead of black but for its glowing parts.
 pub fn has_own_light(desc: &SceneDescription) -> bool {
-    let lamp = |t: &TriangleDesc| {
+    let lamp = |material: u32| {
         desc.materials
-            .get(t.material as usize)
+            .get(material as usize)
             .is_some_and(|m| m.is_emissive() && m.emissive_texture.is_none())
     };
-    !desc.lights.is_empty() || desc.triangles.iter().any(lamp) || desc.meshes.iter().flatten().any(lamp)
+    let meshes = desc.world_meshes.iter().chain(&desc.meshes);
+    !desc.lights.is_empty()
+        || desc.triangles.iter().any(|t| lamp(t.material))
+        || meshes.filter(|m| !m.triangles.is_empty()).any(|m| lamp(m.material))
 }
 
 /// Reads an equirectangular map (Radiance `.hdr` or OpenEXR, linear

@@ -5,7 +5,7 @@
 
 use super::LoadError;
 use super::attributes;
-use super::{Camera, Filter, MeshInstance, Mipmaps, PunctualLight, SceneDescription, Texture, TriangleDesc, WrapMode};
+use super::{Camera, Filter, MeshDesc, MeshInstance, Mipmaps, PunctualLight, SceneDescription, Texture, WrapMode};
 use crate::Rgb;
 use crate::geometry::Placement;
 use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
@@ -495,7 +495,7 @@ struct Loader<'a> {
     /// Each (mesh, primitive) decoded once: a mesh under many nodes is
     /// read, checked and given tangents (MikkTSpace) once, then moved to
     /// world space per node.
-    decoded: HashMap<(usize, usize), Rc<DecodedPrimitive>>,
+    decoded: HashMap<(usize, usize), Rc<MeshDesc>>,
     /// How many nodes of the scene place each mesh.
     uses: HashMap<usize, usize>,
     /// (mesh, primitive) → its index in `desc.meshes`, once instanced.
@@ -514,31 +514,6 @@ fn count_mesh_uses(node: &gltf::Node, depth: usize, uses: &mut HashMap<usize, us
     for child in node.children() {
         count_mesh_uses(&child, depth + 1, uses);
     }
-}
-
-/// Triangle `k` of a decoded primitive, in object space, as part of
-/// object `instance`.
-fn object_triangle(d: &DecodedPrimitive, k: usize, instance: u32) -> TriangleDesc {
-    let v = &d.vertices;
-    let idx = d.triangles[k].map(|i| i as usize);
-    TriangleDesc {
-        positions: idx.map(|i| v.positions[i]),
-        normals: v.normals.as_ref().map(|n| idx.map(|i| n[i])),
-        uvs: v.uvs.as_ref().map(|u| idx.map(|i| u[i])),
-        tangents: d.tangents.as_ref().map(|ts| ts[k]),
-        uvs1: v.uvs1.as_ref().map(|u| idx.map(|i| u[i])),
-        colors: v.colors.as_ref().map(|c| idx.map(|i| c[i])),
-        material: d.material,
-        instance,
-    }
-}
-
-/// A primitive as decoded, in object space.
-struct DecodedPrimitive {
-    vertices: Vertices,
-    triangles: Vec<[u32; 3]>,
-    tangents: Option<Vec<[Vec4; 3]>>,
-    material: u32,
 }
 
 impl Loader<'_> {
@@ -1037,7 +1012,7 @@ impl Loader<'_> {
         world: Placement,
     ) -> Result<(), LoadError> {
         let key = (mesh, prim.index());
-        let decoded = match self.decoded.get(&key) {
+        let decoded: Rc<MeshDesc> = match self.decoded.get(&key) {
             Some(d) => Rc::clone(d),
             None => {
                 let Some(d) = self.decode(prim, label)? else {
@@ -1054,8 +1029,7 @@ impl Loader<'_> {
             let mesh = match self.shared.get(&key) {
                 Some(&m) => m,
                 None => {
-                    let tris = (0..decoded.triangles.len()).map(|k| object_triangle(&decoded, k, 0));
-                    self.desc.meshes.push(tris.collect());
+                    self.desc.meshes.push((*decoded).clone());
                     let m = (self.desc.meshes.len() - 1) as u32;
                     self.shared.insert(key, m);
                     m
@@ -1067,14 +1041,17 @@ impl Loader<'_> {
                 id: self.instances,
             });
         } else {
-            self.push_triangles(&decoded, world);
+            self.desc.world_meshes.push(MeshDesc {
+                instance: self.instances,
+                ..decoded.placed(&world)
+            });
         }
         Ok(())
     }
 
-    /// A primitive's attributes, triangles and tangents, checked; `None`
-    /// (with a warning) for points and lines.
-    fn decode(&mut self, prim: &gltf::Primitive, label: &str) -> Result<Option<DecodedPrimitive>, LoadError> {
+    /// A primitive's attributes, triangles and tangents, checked, in
+    /// object space; `None` (with a warning) for points and lines.
+    fn decode(&mut self, prim: &gltf::Primitive, label: &str) -> Result<Option<MeshDesc>, LoadError> {
         use gltf::mesh::Mode;
         let mode = prim.mode();
         if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
@@ -1108,18 +1085,28 @@ impl Loader<'_> {
             .materials
             .get(material as usize)
             .is_some_and(|m| m.normal_texture.is_some());
-        let tangents = if normal_mapped {
-            let attributes = (&v.positions[..], v.normals.as_deref(), v.uvs.as_deref());
-            self.corner_tangents(prim, attributes, &tris, label)
-        } else {
-            None
-        };
-        Ok(Some(DecodedPrimitive {
-            vertices: v,
+        let Vertices {
+            positions,
+            normals,
+            uvs,
+            uvs1,
+            colors,
+        } = v;
+        let mut mesh = MeshDesc {
+            positions,
+            normals,
+            uvs,
+            tangents: None,
+            uvs1,
+            colors,
             triangles: tris,
-            tangents,
             material,
-        }))
+            instance: 0,
+        };
+        if normal_mapped {
+            self.add_tangents(prim, &mut mesh, label);
+        }
+        Ok(Some(mesh))
     }
 
     /// A primitive's vertex attributes (object space); an attribute whose
@@ -1170,47 +1157,32 @@ impl Loader<'_> {
         })
     }
 
-    /// Appends a decoded primitive's triangles to the scene, moved to
-    /// world space by `world`.
-    fn push_triangles(&mut self, d: &DecodedPrimitive, world: Placement) {
-        self.desc.triangles.reserve(d.triangles.len());
-        for k in 0..d.triangles.len() {
-            let t = object_triangle(d, k, self.instances).placed(&world);
-            self.desc.triangles.push(t);
-        }
-    }
-
-    /// Object-space tangents at each corner of `tris` for a normal-mapped
-    /// primitive: its `TANGENT` attribute, else MikkTSpace's from the
-    /// positions, normals and UVs. `None` (with a warning: the map is then
-    /// ignored there) without UVs or when MikkTSpace fails.
-    fn corner_tangents(
-        &mut self,
-        prim: &gltf::Primitive,
-        (positions, normals, uvs): (&[Vec3], Option<&[Vec3]>, Option<&[Vec2]>),
-        tris: &[[u32; 3]],
-        label: &str,
-    ) -> Option<Vec<[Vec4; 3]>> {
+    /// Tangents for a normal-mapped primitive: its `TANGENT` attribute,
+    /// else MikkTSpace's from the positions, normals and UVs (a vertex
+    /// whose corners get different ones is split). None (with a warning:
+    /// the map is then ignored there) without UVs or when MikkTSpace fails.
+    fn add_tangents(&mut self, prim: &gltf::Primitive, mesh: &mut MeshDesc, label: &str) {
         let data = buffer_data(self.buffers);
         let from_file: Option<Vec<Vec4>> = attributes::read(prim, &gltf::Semantic::Tangents, data)
             .map(|v| v.into_iter().map(Vec4::from_array).collect::<Vec<_>>())
-            .filter(|t| t.len() == positions.len() && t.iter().all(|v| v.is_finite()));
-        if let Some(t) = from_file {
-            return Some(tris.iter().map(|tri| tri.map(|i| t[i as usize])).collect());
+            .filter(|t| t.len() == mesh.positions.len() && t.iter().all(|v| v.is_finite()));
+        if from_file.is_some() {
+            mesh.tangents = from_file;
+            return;
         }
-        let Some(uvs) = uvs else {
+        let Some(uvs) = &mesh.uvs else {
             self.desc
                 .warnings
                 .push(format!("{label}: normal map ignored (no TEXCOORD_0 to orient it)"));
-            return None;
+            return;
         };
-        let generated = super::tangents::mikktspace_tangents(positions, normals, uvs, tris);
-        if generated.is_none() {
-            self.desc
+        match super::tangents::mikktspace_tangents(&mesh.positions, mesh.normals.as_deref(), uvs, &mesh.triangles) {
+            Some(corners) => super::tangents::split_by_tangent(mesh, &corners),
+            None => self
+                .desc
                 .warnings
-                .push(format!("{label}: normal map ignored (no tangent frame from its UVs)"));
+                .push(format!("{label}: normal map ignored (no tangent frame from its UVs)")),
         }
-        generated
     }
 
     /// A primitive's POSITION attribute, all of it.

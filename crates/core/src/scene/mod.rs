@@ -19,7 +19,7 @@ mod tangents;
 mod texture;
 
 pub use camera::Camera;
-pub use description::{MeshInstance, PunctualLight, SceneDescription, Sphere, TriangleDesc};
+pub use description::{MeshDesc, MeshInstance, PunctualLight, SceneDescription, Sphere, TriangleDesc};
 pub use environment::{
     DEFAULT_ENVIRONMENT, Environment, EnvironmentChoice, EnvironmentError, environment_bytes, has_own_light,
     light_scene, load_environment,
@@ -41,9 +41,9 @@ use glam::{Vec2, Vec3, Vec4};
 
 /// Per-triangle shading data, in BVH order (index = BVH primitive slot).
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
 struct TriangleShading {
-    normals: [Vec3; 3],
+    /// The corners' vertices in [`Scene`]'s vertex tables.
+    vertices: [u32; 3],
     /// The slot's unit geometric normal and [`SurfaceHit::offset_scale`]
     /// (in its mesh's space), computed once: the cross product's square
     /// root and division were a quarter of `surface_on`'s time.
@@ -60,11 +60,11 @@ struct TriangleShading {
     normal_codes: [[u8; 2]; 2],
 }
 
-// What every hit reads, in one cache line: a hit's shading data is a
-// miss to memory when the scene outgrows the cache (cornell-glass's 164k
-// triangles), so a second line was a second miss. The texture
-// coordinates, which only texture lookups read, are in `Scene::uvs0`.
-const _: () = assert!(std::mem::size_of::<TriangleShading>() == 64);
+// What every hit reads: a hit's shading data is a miss to memory when the
+// scene outgrows the cache (cornell-glass's 164k triangles). The vertex
+// attributes, per vertex and in the order the slots first use them, are
+// the rest; shared vertices make them ~6× smaller than per corner.
+const _: () = assert!(std::mem::size_of::<TriangleShading>() == 40);
 
 /// Summary counts for `photonmap info`.
 #[derive(Clone, Debug, Default)]
@@ -123,12 +123,15 @@ pub struct Scene {
     culls_back_faces: bool,
     /// Lit by the white default environment (the file has no light).
     pub default_environment: bool,
-    /// Per BVH slot, each empty when no triangle has it: corner tangents
+    /// Vertex attributes, indexed by [`TriangleShading::vertices`], each
+    /// empty when no triangle has it: unit normals (zero where a mesh has
+    /// none: the corner takes its triangle's geometric normal), tangents
     /// (normal maps), the two UV sets, vertex colours.
-    tangents: Vec<[Vec4; 3]>,
-    uvs0: Vec<[Vec2; 3]>,
-    uvs1: Vec<[Vec2; 3]>,
-    colors: Vec<[Vec4; 3]>,
+    normals: Vec<Vec3>,
+    tangents: Vec<Vec4>,
+    uvs0: Vec<Vec2>,
+    uvs1: Vec<Vec2>,
+    colors: Vec<Vec4>,
 }
 
 impl Scene {

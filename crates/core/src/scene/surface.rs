@@ -269,7 +269,8 @@ impl Scene {
     fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32, arrival: Arrival) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
-        let mut n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
+        let normals = self.corner_normals(s);
+        let mut n_interp = b0 * normals[0] + b1 * normals[1] + b2 * normals[2];
         let (n_geo, offset_scale) = match self.accel.placement(instance) {
             None => (s.n_geo, s.offset_scale),
             Some(p) => {
@@ -310,14 +311,14 @@ impl Scene {
     /// `instance`.
     fn mapped_normal(&self, material: u32, prim: u32, instance: u32, bary: Vec2, n_interp: Vec3, n_geo: Vec3) -> Vec3 {
         let m = &self.materials[material as usize];
-        let (Some(map), Some(t)) = (m.normal_texture, self.tangents.get(prim as usize)) else {
+        let (Some(map), Some(t)) = (m.normal_texture, self.corners(&self.tangents, prim)) else {
             return n_interp;
         };
         // Data, not colour: read at full resolution (see `lookup`).
         let Some(texel) = self.lookup_at(Some(map), prim, bary, false, 0.0) else {
             return n_interp;
         };
-        let mut tangent = interpolate(t, bary);
+        let mut tangent = interpolate(&t, bary);
         if let Some(p) = self.accel.placement(instance) {
             tangent = p.tangent(tangent);
         }
@@ -379,18 +380,18 @@ impl Scene {
         lod_scale: f32,
     ) -> Option<glam::Vec4> {
         let t = tex?;
-        let corners = match (t.tex_coord, self.uvs1.get(prim as usize)) {
+        let corners = match (t.tex_coord, self.corners(&self.uvs1, prim)) {
             (1, Some(uv1)) => uv1,
             _ => self.uv0_corners(prim),
         };
-        let uv = t.transform.apply(interpolate(corners, bary));
+        let uv = t.transform.apply(interpolate(&corners, bary));
         let tx = self.textures.get(t.texture)?;
         if lod_scale == 0.0 {
             return Some(tx.sample(uv, srgb));
         }
         // The level whose texels are the footprint's size: log2 of the
         // footprint in texels, √(footprint² · texel area / world area).
-        let [a, b, c] = *corners;
+        let [a, b, c] = corners;
         let uv_area2 = (b - a).perp_dot(c - a).abs() * t.transform.area_scale();
         let texels2 = uv_area2 * tx.width as f32 * tx.height as f32;
         let lod = 0.5 * (lod_scale * texels2).log2();
@@ -400,20 +401,47 @@ impl Scene {
     /// The hit's texture coordinates in its first UV set (`TEXCOORD_0`;
     /// zero where the mesh has none), before any texture transform.
     pub fn uv(&self, hit: &SurfaceHit) -> Vec2 {
-        interpolate(self.uv0_corners(hit.prim), hit.bary)
+        interpolate(&self.uv0_corners(hit.prim), hit.bary)
     }
 
     /// Slot `prim`'s corner coordinates in the first UV set (zero where
     /// no mesh has one): what texture lookups and [`Self::uv`] read.
-    fn uv0_corners(&self, prim: u32) -> &[Vec2; 3] {
-        self.uvs0.get(prim as usize).unwrap_or(&[Vec2::ZERO; 3])
+    fn uv0_corners(&self, prim: u32) -> [Vec2; 3] {
+        self.corners(&self.uvs0, prim).unwrap_or([Vec2::ZERO; 3])
+    }
+
+    /// Vertex table `table` at slot `prim`'s corners; `None` when the
+    /// scene has no such attribute (an empty table).
+    #[inline]
+    fn corners<T: Copy>(&self, table: &[T], prim: u32) -> Option<[T; 3]> {
+        (!table.is_empty()).then(|| self.shading[prim as usize].vertices.map(|v| table[v as usize]))
+    }
+
+    /// The unit normals at a slot's corners, each turned to the side of
+    /// its geometric normal (a vertex shared by triangles facing apart
+    /// serves each on its side); the geometric normal where there is none.
+    #[inline]
+    fn corner_normals(&self, s: &TriangleShading) -> [Vec3; 3] {
+        let ng = s.n_geo;
+        if self.normals.is_empty() {
+            return [ng; 3];
+        }
+        s.vertices.map(|v| {
+            let n = self.normals[v as usize];
+            if n == Vec3::ZERO {
+                ng
+            } else if n.dot(ng) < 0.0 {
+                -n
+            } else {
+                n
+            }
+        })
     }
 
     /// `COLOR_0` at the hit (white without vertex colours).
     fn vertex_color(&self, prim: u32, bary: Vec2) -> Vec4 {
-        self.colors
-            .get(prim as usize)
-            .map_or(Vec4::ONE, |c| interpolate(c, bary))
+        self.corners(&self.colors, prim)
+            .map_or(Vec4::ONE, |c| interpolate(&c, bary))
     }
 
     /// The BSDF at a hit, with textures applied.

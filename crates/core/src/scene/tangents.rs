@@ -4,7 +4,9 @@
 //! reference implementation's port, so the map's normals come out as the
 //! baker meant them.
 
+use super::MeshDesc;
 use glam::{Vec2, Vec3, Vec4};
+use std::collections::HashMap;
 
 /// One primitive's triangles as mikktspace reads them (object space).
 struct Mesh<'a> {
@@ -88,6 +90,48 @@ pub(super) fn reference_tangents(
         out: vec![[Vec4::ZERO; 3]; triangles.len()],
     };
     mikktspace::generate_tangents(&mut mesh).then_some(mesh.out)
+}
+
+/// `mesh.tangents` from tangents per triangle corner: a vertex whose
+/// corners got different ones (MikkTSpace's groups differ where the UV
+/// mapping's orientation flips) is copied, once per further tangent, and
+/// those corners moved to the copy.
+pub(crate) fn split_by_tangent(mesh: &mut MeshDesc, corners: &[[Vec4; 3]]) {
+    let n = mesh.positions.len();
+    let bits = |t: Vec4| t.to_array().map(f32::to_bits);
+    let mut tangents = vec![Vec4::ZERO; n];
+    let mut set = vec![false; n];
+    let mut copies: HashMap<(u32, [u32; 4]), u32> = HashMap::new();
+    let mut sources: Vec<u32> = Vec::new();
+    for (tri, ts) in mesh.triangles.iter_mut().zip(corners) {
+        for (v, &t) in tri.iter_mut().zip(ts) {
+            let i = *v as usize;
+            if !set[i] {
+                (set[i], tangents[i]) = (true, t);
+            } else if bits(tangents[i]) != bits(t) {
+                *v = *copies.entry((*v, bits(t))).or_insert_with(|| {
+                    sources.push(*v);
+                    tangents.push(t);
+                    (n + sources.len() - 1) as u32
+                });
+            }
+        }
+    }
+    fn extend<T: Copy>(table: &mut Vec<T>, sources: &[u32]) {
+        let copied: Vec<T> = sources.iter().map(|&v| table[v as usize]).collect();
+        table.extend(copied);
+    }
+    extend(&mut mesh.positions, &sources);
+    for table in [&mut mesh.normals].into_iter().flatten() {
+        extend(table, &sources);
+    }
+    for table in [&mut mesh.uvs, &mut mesh.uvs1].into_iter().flatten() {
+        extend(table, &sources);
+    }
+    if let Some(table) = &mut mesh.colors {
+        extend(table, &sources);
+    }
+    mesh.tangents = Some(tangents);
 }
 
 /// The normal a tangent-space normal map texel `rgb` (in [0, 1], linear)

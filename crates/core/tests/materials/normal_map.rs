@@ -62,7 +62,7 @@ fn normal_mapped_plane(dir: &Path, rgb: [u8; 3]) -> SceneDescription {
     let mut desc = load_gltf(&path).unwrap();
     assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
     assert!(
-        desc.triangles.iter().all(|t| t.tangents.is_some()),
+        desc.world_triangles().all(|t| t.tangents.is_some()),
         "MikkTSpace tangents"
     );
     // Light from above and the +x side; a camera looking straight down.
@@ -82,6 +82,7 @@ fn normal_mapped_plane(dir: &Path, rgb: [u8; 3]) -> SceneDescription {
 /// The same plane, its normals set to `n` and no normal map.
 fn tilted_plane(mut desc: SceneDescription, n: Vec3) -> SceneDescription {
     desc.materials[0].normal_texture = None;
+    desc.loosen_world_meshes();
     for t in &mut desc.triangles {
         (t.normals, t.tangents) = (Some([n; 3]), None);
     }
