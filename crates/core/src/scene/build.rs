@@ -159,24 +159,28 @@ pub(super) fn fixed_bsdf(m: &Material, vertex_colours: bool) -> Option<Bsdf> {
     (!textured && !vertex_colours).then(|| m.bsdf(ShadingParams::of(m)))
 }
 
-/// The vertices in the order the BVH's slots first use them, so the
-/// vertices of nearby slots lie near each other: `(new index of each
-/// vertex (u32::MAX: unused), old index of each new one)`.
-fn vertex_order(order: &[u32], triangles: &[[u32; 3]], vertices: usize) -> (Vec<u32>, Vec<u32>) {
+/// Each BVH slot's corners with the vertices renumbered in the order the
+/// slots first use them, so the vertices of nearby slots lie near each
+/// other; and the old index of each new vertex.
+fn slot_vertices(order: &[u32], triangles: &[[u32; 3]], vertices: usize) -> (Vec<[u32; 3]>, Vec<u32>) {
     let mut new = vec![u32::MAX; vertices];
     let mut old = Vec::with_capacity(vertices);
-    for &t in order {
-        for v in triangles[t as usize] {
-            if new[v as usize] == u32::MAX {
-                new[v as usize] = old.len() as u32;
-                old.push(v);
-            }
-        }
-    }
-    (new, old)
+    let slots = order
+        .iter()
+        .map(|&t| {
+            triangles[t as usize].map(|v| {
+                if new[v as usize] == u32::MAX {
+                    new[v as usize] = old.len() as u32;
+                    old.push(v);
+                }
+                new[v as usize]
+            })
+        })
+        .collect();
+    (slots, old)
 }
 
-/// A vertex table in [`vertex_order`]'s order (empty stays empty).
+/// A vertex table in [`slot_vertices`]' order (empty stays empty).
 fn in_vertex_order<T: Copy>(old: &[u32], table: Vec<T>) -> Vec<T> {
     if table.is_empty() {
         return table;
@@ -189,7 +193,7 @@ fn in_vertex_order<T: Copy>(old: &[u32], table: Vec<T>) -> Vec<T> {
 pub(super) fn triangle_shading(
     accel: &Accel,
     order: &[u32],
-    (tables, new_vertex): (&VertexTables, &[u32]),
+    tables: &VertexTables,
     materials: &[Material],
     stats: &mut SceneStats,
 ) -> (Vec<TriangleShading>, Vec<Light>) {
@@ -199,6 +203,16 @@ pub(super) fn triangle_shading(
         let orig = orig as usize;
         let tri = accel.triangle(slot as u32);
         let ng = tri.normal();
+        let normals = tables.triangles[orig].map(|v| match tables.normals.get(v as usize) {
+            Some(&n) if n != Vec3::ZERO => {
+                if n.dot(ng) < 0.0 {
+                    -n
+                } else {
+                    n
+                }
+            }
+            _ => ng,
+        });
         let material_id = tables.materials[orig];
         let material = &materials[material_id as usize];
         let mut light = u32::MAX;
@@ -216,7 +230,7 @@ pub(super) fn triangle_shading(
             stats.specular_triangles += 1;
         }
         shading.push(TriangleShading {
-            vertices: tables.triangles[orig].map(|v| new_vertex[v as usize]),
+            normals,
             n_geo: ng,
             offset_scale: offset_scale(&tri),
             material: material_id,
@@ -398,7 +412,7 @@ struct Geometry {
     accel: Accel,
     shading: Vec<TriangleShading>,
     lights: Vec<Light>,
-    normals: Vec<Vec3>,
+    slot_vertices: Vec<[u32; 3]>,
     tangents: Vec<Vec4>,
     uvs0: Vec<Vec2>,
     uvs1: Vec<Vec2>,
@@ -428,23 +442,28 @@ impl Geometry {
         let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
         let (accel, order) = Accel::build_instanced(world.iter().flat_map(corners), mesh_positions, &placements);
         drop(world);
-        let (new_vertex, old_vertex) = vertex_order(&order, &tables.triangles, vertices);
-        let (shading, lights) = triangle_shading(&accel, &order, (&tables, &new_vertex), materials, stats);
-        drop(new_vertex);
+        let (shading, lights) = triangle_shading(&accel, &order, &tables, materials, stats);
         crate::accel::huge_pages::advise(&shading);
         let VertexTables {
-            normals,
             tangents,
             uvs,
             uvs1,
             colors,
+            triangles,
             ..
         } = tables;
+        let none = tangents.is_empty() && colors.is_empty() && uvs.is_empty() && uvs1.is_empty();
+        let (slot_vertices, old_vertex) = if none {
+            (Vec::new(), Vec::new())
+        } else {
+            slot_vertices(&order, &triangles, vertices)
+        };
+        drop(triangles);
         Geometry {
             accel,
             shading,
             lights,
-            normals: in_vertex_order(&old_vertex, normals),
+            slot_vertices,
             tangents: in_vertex_order(&old_vertex, tangents),
             uvs0: in_vertex_order(&old_vertex, uvs),
             uvs1: in_vertex_order(&old_vertex, uvs1),
@@ -485,7 +504,7 @@ impl Scene {
             accel,
             shading,
             mut lights,
-            normals,
+            slot_vertices,
             tangents,
             uvs0,
             uvs1,
@@ -526,7 +545,7 @@ impl Scene {
             has_unlit,
             culls_back_faces,
             default_environment,
-            normals,
+            slot_vertices,
             tangents,
             uvs0,
             uvs1,

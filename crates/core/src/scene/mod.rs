@@ -41,9 +41,10 @@ use glam::{Vec2, Vec3, Vec4};
 
 /// Per-triangle shading data, in BVH order (index = BVH primitive slot).
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 struct TriangleShading {
-    /// The corners' vertices in [`Scene`]'s vertex tables.
-    vertices: [u32; 3],
+    /// Unit normals at the corners, each on the side of `n_geo`.
+    normals: [Vec3; 3],
     /// The slot's unit geometric normal and [`SurfaceHit::offset_scale`]
     /// (in its mesh's space), computed once: the cross product's square
     /// root and division were a quarter of `surface_on`'s time.
@@ -60,11 +61,13 @@ struct TriangleShading {
     normal_codes: [[u8; 2]; 2],
 }
 
-// What every hit reads: a hit's shading data is a miss to memory when the
-// scene outgrows the cache (cornell-glass's 164k triangles). The vertex
-// attributes, per vertex and in the order the slots first use them, are
-// the rest; shared vertices make them ~6× smaller than per corner.
-const _: () = assert!(std::mem::size_of::<TriangleShading>() == 40);
+// What every hit reads, in one cache line: a hit's shading data is a
+// miss to memory when the scene outgrows the cache (cornell-glass's 164k
+// triangles), so a second line was a second miss. Normals read through
+// a vertex table instead made cornell-glass's path tracer 7 % slower.
+// The other vertex attributes, which only texture lookups, normal maps
+// and vertex colours read, are per vertex (`Scene::slot_vertices`).
+const _: () = assert!(std::mem::size_of::<TriangleShading>() == 64);
 
 /// Summary counts for `photonmap info`.
 #[derive(Clone, Debug, Default)]
@@ -123,11 +126,12 @@ pub struct Scene {
     culls_back_faces: bool,
     /// Lit by the white default environment (the file has no light).
     pub default_environment: bool,
-    /// Vertex attributes, indexed by [`TriangleShading::vertices`], each
-    /// empty when no triangle has it: unit normals (zero where a mesh has
-    /// none: the corner takes its triangle's geometric normal), tangents
-    /// (normal maps), the two UV sets, vertex colours.
-    normals: Vec<Vec3>,
+    /// Each slot's corners in the vertex tables below (empty when they
+    /// are all empty).
+    slot_vertices: Vec<[u32; 3]>,
+    /// Vertex attributes in the order the slots first use them, each
+    /// empty when no triangle has it: tangents (normal maps), the two UV
+    /// sets, vertex colours.
     tangents: Vec<Vec4>,
     uvs0: Vec<Vec2>,
     uvs1: Vec<Vec2>,

@@ -269,8 +269,7 @@ impl Scene {
     fn surface_on(&self, tri: &Triangle, instance: u32, prim: u32, b1: f32, b2: f32, arrival: Arrival) -> SurfaceHit {
         let s = &self.shading[prim as usize];
         let b0 = 1.0 - b1 - b2;
-        let normals = self.corner_normals(s);
-        let mut n_interp = b0 * normals[0] + b1 * normals[1] + b2 * normals[2];
+        let mut n_interp = b0 * s.normals[0] + b1 * s.normals[1] + b2 * s.normals[2];
         let (n_geo, offset_scale) = match self.accel.placement(instance) {
             None => (s.n_geo, s.offset_scale),
             Some(p) => {
@@ -414,28 +413,13 @@ impl Scene {
     /// scene has no such attribute (an empty table).
     #[inline]
     fn corners<T: Copy>(&self, table: &[T], prim: u32) -> Option<[T; 3]> {
-        (!table.is_empty()).then(|| self.shading[prim as usize].vertices.map(|v| table[v as usize]))
-    }
-
-    /// The unit normals at a slot's corners, each turned to the side of
-    /// its geometric normal (a vertex shared by triangles facing apart
-    /// serves each on its side); the geometric normal where there is none.
-    #[inline]
-    fn corner_normals(&self, s: &TriangleShading) -> [Vec3; 3] {
-        let ng = s.n_geo;
-        if self.normals.is_empty() {
-            return [ng; 3];
+        // Written out: `[T; 3]::map` was left a call (5 % of the path
+        // tracer's time on cornell-glass).
+        if table.is_empty() {
+            return None;
         }
-        s.vertices.map(|v| {
-            let n = self.normals[v as usize];
-            if n == Vec3::ZERO {
-                ng
-            } else if n.dot(ng) < 0.0 {
-                -n
-            } else {
-                n
-            }
-        })
+        let [a, b, c] = self.slot_vertices[prim as usize];
+        Some([table[a as usize], table[b as usize], table[c as usize]])
     }
 
     /// `COLOR_0` at the hit (white without vertex colours).
