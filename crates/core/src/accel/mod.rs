@@ -12,6 +12,7 @@
 
 use glam::{Vec3, Vec3A};
 use obvhs::{BvhBuildParams, aabb::Aabb, bvh2::builder::build_bvh2, bvh2::builder::build_bvh2_from_tris};
+use rayon::prelude::*;
 use std::time::Duration;
 
 pub(crate) mod huge_pages;
@@ -131,9 +132,9 @@ struct Leaves {
 }
 
 impl Leaves {
-    /// Builds a BVH over `tris` (input indices from `input_base`), its
-    /// slots and leaves appended after those already here.
-    fn add(&mut self, tris: Vec<obvhs::triangle::Triangle>, input_base: u32) -> Option<(WideBvh, u32)> {
+    /// Builds a BVH over `tris` (`input(k)`: the input index of
+    /// `tris[k]`), its slots and leaves appended after those already here.
+    fn add(&mut self, tris: Vec<obvhs::triangle::Triangle>, input: impl Fn(u32) -> u32) -> Option<(WideBvh, u32)> {
         if tris.is_empty() {
             return None;
         }
@@ -168,7 +169,7 @@ impl Leaves {
                 let t = &tris[order[s as usize] as usize];
                 tris_here.push([t.v0.into(), t.v1.into(), t.v2.into()]);
                 self.slot_pack.push(pack_base + p as u32);
-                self.order.push(input_base + order[s as usize]);
+                self.order.push(input(order[s as usize]));
             }
             self.packs.push(TriPack::new(tris_here.into_iter()));
         }
@@ -176,6 +177,83 @@ impl Leaves {
         bvh.map_leaves(|leaf| codes[leaf as usize]);
         Some((bvh, pack_base))
     }
+
+    /// The world's BVH over `n` triangles (`corners(i)`: triangle `i`'s):
+    /// in one obvhs build up to [`BUILD_PART`] triangles, else in parts of
+    /// that many, consecutive in Morton order of their centres (so each
+    /// part is a compact region), each built alone and all joined under a
+    /// tree over the parts' boxes. Must come first (its packs start at 0).
+    /// `part`: [`BUILD_PART`] but in tests.
+    fn add_world(&mut self, n: usize, corners: impl Fn(u32) -> [Vec3; 3] + Sync, part: usize) -> Option<WideBvh> {
+        debug_assert!(self.packs.is_empty());
+        let part_tris = |ids: &mut dyn Iterator<Item = u32>| obvhs_triangles(ids.map(&corners));
+        if n <= part {
+            return self.add(part_tris(&mut (0..n as u32)), |k| k).map(|(bvh, _)| bvh);
+        }
+        let by_morton = morton_order(n, &corners);
+        let mut parts = Vec::new();
+        let mut boxes = Vec::new();
+        for ids in by_morton.chunks(part) {
+            let tris = part_tris(&mut ids.iter().copied());
+            let mut b = Bounds::EMPTY;
+            tris.iter()
+                .flat_map(|t| [t.v0, t.v1, t.v2])
+                .for_each(|v| b.grow(v.into()));
+            boxes.push(Aabb::new(b.min.into(), b.max.into()));
+            let (mut bvh, pack_base) = self.add(tris, |k| ids[k as usize])?;
+            // Its leaves name packs from its own first: make them global.
+            bvh.map_leaves(|code| code + (pack_base << LANE_BITS));
+            parts.push(bvh);
+        }
+        let params = BvhBuildParams {
+            max_prims_per_leaf: 1,
+            ..BvhBuildParams::medium_build()
+        };
+        let top = build_bvh2(&boxes, params, &mut Duration::default());
+        Some(WideBvh::joined(&top, parts))
+    }
+}
+
+/// Most triangles one obvhs build takes: its builder needs ≈ 270 bytes a
+/// triangle at its peak (the 10 M-triangle scale scene: 2.7 GB, the
+/// load's peak), so a larger world is built in parts ([`Leaves::add_world`]).
+/// Parts of 2²⁰ keep that under 300 MB; the join adds one level of a tree
+/// over the parts.
+const BUILD_PART: usize = 1 << 20;
+
+/// The triangles `0..n` sorted by the Morton code of their centres (10
+/// bits an axis over the centres' box; ties keep input order).
+fn morton_order(n: usize, corners: &(impl Fn(u32) -> [Vec3; 3] + Sync)) -> Vec<u32> {
+    let centre = |i: u32| {
+        let [a, b, c] = corners(i);
+        (a + b + c) / 3.0
+    };
+    let (lo, hi) = (0..n as u32).into_par_iter().map(|i| (centre(i), centre(i))).reduce(
+        || (Vec3::INFINITY, Vec3::NEG_INFINITY),
+        |(a, b), (c, d)| (a.min(c), b.max(d)),
+    );
+    let scale = Vec3::splat(1023.0) / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    let mut keyed: Vec<(u32, u32)> = (0..n as u32)
+        .into_par_iter()
+        .map(|i| {
+            let q = ((centre(i) - lo) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0));
+            (morton3(q.x as u32, q.y as u32, q.z as u32), i)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Interleaves the low 10 bits of `x`, `y`, `z` (x lowest).
+fn morton3(x: u32, y: u32, z: u32) -> u32 {
+    fn spread(mut v: u32) -> u32 {
+        v &= 0x3ff;
+        v = (v | (v << 16)) & 0x0300_00ff;
+        v = (v | (v << 8)) & 0x0300_f00f;
+        v = (v | (v << 4)) & 0x030c_30c3;
+        (v | (v << 2)) & 0x0924_9249
+    }
+    spread(x) | spread(y) << 1 | spread(z) << 2
 }
 
 /// Packs for `leaves` (their `(first, count)` in the tree's leaf order):
@@ -240,21 +318,36 @@ impl Accel {
     /// `order`, where `order[slot]` is the input index of the triangle now
     /// at `slot`.
     pub fn build(triangles: impl IntoIterator<Item = [Vec3; 3]>) -> (Accel, Vec<u32>) {
-        Accel::build_instanced(triangles, Vec::new(), &[])
+        let tris: Vec<[Vec3; 3]> = triangles.into_iter().collect();
+        Accel::build_instanced(tris.len(), |i| tris[i as usize], Vec::new(), &[])
     }
 
-    /// [`Accel::build`] with shared meshes: `meshes[k]` in its object
-    /// space, placed once per `(k, placement)` in `instances`. `order`
-    /// indexes the world's triangles, then each mesh's, as one list.
+    /// [`Accel::build`] with shared meshes: the world's `world_len`
+    /// triangles (`world(i)`: triangle `i`'s corners), and `meshes[k]` in
+    /// its object space, placed once per `(k, placement)` in `instances`.
+    /// `order` indexes the world's triangles, then each mesh's, as one
+    /// list.
     pub fn build_instanced(
-        world: impl IntoIterator<Item = [Vec3; 3]>,
+        world_len: usize,
+        world: impl Fn(u32) -> [Vec3; 3] + Sync,
         meshes: Vec<Vec<[Vec3; 3]>>,
         instances: &[(u32, Placement)],
     ) -> (Accel, Vec<u32>) {
+        Accel::build_in_parts(world_len, world, meshes, instances, BUILD_PART)
+    }
+
+    /// [`Accel::build_instanced`], the world built in parts of `part`
+    /// triangles when it has more.
+    fn build_in_parts(
+        world_len: usize,
+        world: impl Fn(u32) -> [Vec3; 3] + Sync,
+        meshes: Vec<Vec<[Vec3; 3]>>,
+        instances: &[(u32, Placement)],
+        part: usize,
+    ) -> (Accel, Vec<u32>) {
         let mut leaves = Leaves::default();
-        let world = obvhs_triangles(world);
-        let mut input_base = world.len() as u32;
-        let world = leaves.add(world, 0).map(|(bvh, _)| bvh);
+        let mut input_base = world_len as u32;
+        let world = leaves.add_world(world_len, world, part);
         let mut shared = Vec::with_capacity(meshes.len());
         let mut boxes = Vec::new();
         let mut placed = Vec::new();
@@ -269,7 +362,10 @@ impl Accel {
                     boxes.push(placed_box(&tris, &placement));
                     placed.push(Instance { mesh, placement });
                 }
-                let (bvh, pack_base) = leaves.add(tris, input_base).expect("a mesh with triangles has a tree");
+                let base = input_base;
+                let (bvh, pack_base) = leaves
+                    .add(tris, |k| base + k)
+                    .expect("a mesh with triangles has a tree");
                 shared.push(SharedMesh { bvh, pack_base });
             }
             input_base += n;
@@ -689,6 +785,14 @@ mod tests {
 
     #[test]
     fn closest_hit_matches_brute_force() {
+        // One obvhs build, and the world built in parts of 37 (14 parts,
+        // the last short) joined under a tree over them.
+        for part in [BUILD_PART, 37] {
+            closest_hits_match_brute_force(part);
+        }
+    }
+
+    fn closest_hits_match_brute_force(part: usize) {
         let mut rng = Rng::for_key(42, 0, 0);
         let mut tris = Vec::new();
         for _ in 0..500 {
@@ -697,8 +801,17 @@ mod tests {
             let b = c + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
             tris.push([c, a, b]);
         }
-        let (accel, order) = Accel::build(tris.clone());
-        assert_eq!(order.len(), tris.len());
+        let (accel, order) = Accel::build_in_parts(tris.len(), |i| tris[i as usize], Vec::new(), &[], part);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(
+            sorted,
+            (0..tris.len() as u32).collect::<Vec<_>>(),
+            "order is a permutation"
+        );
+        for slot in 0..tris.len() as u32 {
+            assert_eq!(accel.vertices(slot), tris[order[slot as usize] as usize], "slot {slot}");
+        }
         for _ in 0..2000 {
             let o = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 1.0;
             let d = crate::sampling::uniform_sphere(rng.uniform2());
@@ -759,7 +872,7 @@ mod tests {
         for (k, p) in &instances {
             flat.extend(meshes[*k as usize].iter().map(|t| t.map(|v| p.point(v))));
         }
-        let (accel, order) = Accel::build_instanced(world, meshes, &instances[..]);
+        let (accel, order) = Accel::build_instanced(world.len(), |i| world[i as usize], meshes, &instances[..]);
         assert_eq!(accel.len(), 150 + 80 + 40, "the unplaced mesh is not stored");
         assert_eq!(order.len(), accel.len());
         assert_eq!(accel.instance_count(), 4);
@@ -788,7 +901,7 @@ mod tests {
     fn one_placed_mesh_alone_is_hit() {
         let tri = vec![[Vec3::ZERO, Vec3::X, Vec3::Y]];
         let p = Placement::new(glam::Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0))).unwrap();
-        let (accel, _) = Accel::build_instanced(Vec::new(), vec![tri], &[(0, p)]);
+        let (accel, _) = Accel::build_instanced(0, |_| unreachable!(), vec![tri], &[(0, p)]);
         let hit = accel.intersect(&Ray::new(Vec3::new(0.2, 0.2, 0.0), -Vec3::Z)).unwrap();
         assert!((hit.t - 2.0).abs() < 1e-6 && hit.instance == 0);
         assert!(accel.occluded(Vec3::new(0.2, 0.2, 0.0), -Vec3::Z, 3.0));

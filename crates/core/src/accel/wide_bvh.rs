@@ -518,6 +518,40 @@ fn leaf_range(child: u32) -> (u32, u32) {
 }
 
 impl WideBvh {
+    /// Trees built apart, joined: `top` is an obvhs tree over their root
+    /// boxes, one part a leaf; each of its leaves becomes an edge to that
+    /// part's root. The parts' leaves keep their index fields.
+    pub(super) fn joined(top: &Bvh2, parts: Vec<WideBvh>) -> WideBvh {
+        let (head, leaves) = WideBvh::from_bvh2(top);
+        let mut nodes = head.nodes;
+        let top_len = nodes.len();
+        let mut roots = Vec::with_capacity(parts.len());
+        for part in parts {
+            let base = nodes.len() as u32;
+            roots.push(base);
+            nodes.extend(part.nodes.into_iter().map(|mut n| {
+                for slot in 0..WIDTH {
+                    if n.used & (1 << slot) != 0 && n.child[slot] & LEAF == 0 {
+                        n.child[slot] += base;
+                    }
+                }
+                n
+            }));
+        }
+        for n in &mut nodes[..top_len] {
+            for slot in 0..WIDTH {
+                let c = n.child[slot];
+                if n.used & (1 << slot) != 0 && c & LEAF != 0 {
+                    let (leaf, count) = leaf_range(c);
+                    assert_eq!(count, 1, "one part a leaf");
+                    let part = top.primitive_indices[leaves[leaf as usize].0 as usize];
+                    n.child[slot] = roots[part as usize];
+                }
+            }
+        }
+        WideBvh { nodes }
+    }
+
     /// Replaces each leaf's index field `i` (as [`Self::from_bvh2`]
     /// numbered it) by `code(i)`, keeping its count: see [`LANE_BITS`].
     pub(super) fn map_leaves(&mut self, code: impl Fn(u32) -> u32) {

@@ -89,6 +89,7 @@ impl Recentred<'_> {
 /// load order. A table no mesh has is empty; a mesh without one that
 /// others have is filled as [`MeshDesc::of_triangles`] fills it.
 pub(super) struct VertexTables {
+    positions: Vec<Vec3>,
     normals: Vec<Vec3>,
     uvs: Vec<Vec2>,
     tangents: Vec<Vec4>,
@@ -101,15 +102,18 @@ pub(super) struct VertexTables {
 impl VertexTables {
     /// The tables of `parts` (the world's meshes, then each shared
     /// mesh), in the order [`Accel::build_instanced`] numbers triangles;
-    /// the attributes are moved out of the meshes (their positions and
-    /// triangles stay, for the BVH).
+    /// everything is moved out of the meshes.
     fn of(parts: &mut [&mut MeshDesc]) -> VertexTables {
         let mut triangles = Vec::with_capacity(parts.iter().map(|m| m.triangles.len()).sum());
         let mut materials = Vec::with_capacity(triangles.capacity());
         let mut base = 0u32;
-        for m in parts.iter() {
-            triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
-            materials.extend(std::iter::repeat_n(m.material, m.triangles.len()));
+        for m in parts.iter_mut() {
+            triangles.extend(
+                std::mem::take(&mut m.triangles)
+                    .into_iter()
+                    .map(|t| t.map(|i| i + base)),
+            );
+            materials.extend(std::iter::repeat_n(m.material, triangles.len() - materials.len()));
             base += m.positions.len() as u32;
         }
         // Unit normals, zero where there is none (the corner then takes
@@ -118,12 +122,22 @@ impl VertexTables {
         normals
             .iter_mut()
             .for_each(|n| *n = n.try_normalize().unwrap_or(Vec3::ZERO));
+        let uvs = table(parts, |m| &mut m.uvs, Vec2::ZERO);
+        let tangents = table(parts, |m| &mut m.tangents, Vec4::ZERO);
+        let uvs1 = table(parts, |m| &mut m.uvs1, Vec2::ZERO);
+        let colors = table(parts, |m| &mut m.colors, Vec4::ONE);
+        // Last: the tables above fill by the positions' count.
+        let mut positions = Vec::with_capacity(base as usize);
+        parts
+            .iter_mut()
+            .for_each(|m| positions.extend(std::mem::take(&mut m.positions)));
         VertexTables {
+            positions,
             normals,
-            uvs: table(parts, |m| &mut m.uvs, Vec2::ZERO),
-            tangents: table(parts, |m| &mut m.tangents, Vec4::ZERO),
-            uvs1: table(parts, |m| &mut m.uvs1, Vec2::ZERO),
-            colors: table(parts, |m| &mut m.colors, Vec4::ONE),
+            uvs,
+            tangents,
+            uvs1,
+            colors,
             triangles,
             materials,
         }
@@ -431,17 +445,19 @@ impl Geometry {
         materials: &[Material],
         stats: &mut SceneStats,
     ) -> Geometry {
-        let mut parts: Vec<&mut MeshDesc> = world.iter_mut().chain(meshes.iter_mut()).collect();
-        let tables = VertexTables::of(&mut parts);
-        let vertices = parts.iter().map(|m| m.positions.len()).sum();
         let mesh_positions: Vec<Vec<[Vec3; 3]>> = meshes.iter().map(|m| corners(m).collect()).collect();
+        let world_triangles = world.iter().map(|m| m.triangles.len()).sum::<usize>();
         stats.instances = instances.len();
         stats.instanced_triangles = instances.iter().map(|i| meshes[i.mesh as usize].triangles.len()).sum();
-        stats.triangles = world.iter().map(|m| m.triangles.len()).sum::<usize>() + stats.instanced_triangles;
-        drop(meshes);
+        stats.triangles = world_triangles + stats.instanced_triangles;
+        let mut parts: Vec<&mut MeshDesc> = world.iter_mut().chain(meshes.iter_mut()).collect();
+        let mut tables = VertexTables::of(&mut parts);
+        drop((world, meshes));
+        let vertices = tables.positions.len();
         let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
-        let (accel, order) = Accel::build_instanced(world.iter().flat_map(corners), mesh_positions, &placements);
-        drop(world);
+        let world_corners = |i: u32| tables.triangles[i as usize].map(|v| tables.positions[v as usize]);
+        let (accel, order) = Accel::build_instanced(world_triangles, world_corners, mesh_positions, &placements);
+        tables.positions = Vec::new();
         let (shading, lights) = triangle_shading(&accel, &order, &tables, materials, stats);
         crate::accel::huge_pages::advise(&shading);
         let VertexTables {
