@@ -580,7 +580,12 @@ mod tests {
 
     fn quad(z: f32) -> MeshDesc {
         MeshDesc {
-            positions: vec![Vec3::new(0.0, 0.0, z), Vec3::new(1.0, 0.0, z), Vec3::new(1.0, 1.0, z), Vec3::new(0.0, 1.0, z)],
+            positions: vec![
+                Vec3::new(0.0, 0.0, z),
+                Vec3::new(1.0, 0.0, z),
+                Vec3::new(1.0, 1.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ],
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             ..Default::default()
         }
@@ -607,13 +612,25 @@ mod tests {
             assert_eq!(len, 13);
         }
         assert!(t.uvs1.is_empty(), "no mesh has a second UV set");
-        assert_eq!(t.triangles, vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7], [9, 10, 11], [9, 11, 12]]);
+        assert_eq!(
+            t.triangles,
+            vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7], [9, 10, 11], [9, 11, 12]]
+        );
         assert_eq!(t.materials, vec![1, 1, 0, 0, 0, 0]);
         assert_eq!(t.normals[0], Vec3::Z, "unit normals");
         assert_eq!((t.normals[4], t.normals[12]), (Vec3::ZERO, Vec3::ZERO), "none: zero");
-        assert_eq!((t.tangents[3], t.tangents[4]), (Vec4::new(1.0, 0.0, 0.0, -1.0), Vec4::ZERO));
-        assert_eq!((t.uvs[3], t.uvs[4], t.uvs[8], t.uvs[9]), (Vec2::ZERO, Vec2::ZERO, Vec2::splat(4.0), Vec2::ZERO));
-        assert_eq!((t.colors[0], t.colors[5], t.colors[9]), (Vec4::ONE, Vec4::splat(0.5), Vec4::ONE));
+        assert_eq!(
+            (t.tangents[3], t.tangents[4]),
+            (Vec4::new(1.0, 0.0, 0.0, -1.0), Vec4::ZERO)
+        );
+        assert_eq!(
+            (t.uvs[3], t.uvs[4], t.uvs[8], t.uvs[9]),
+            (Vec2::ZERO, Vec2::ZERO, Vec2::splat(4.0), Vec2::ZERO)
+        );
+        assert_eq!(
+            (t.colors[0], t.colors[5], t.colors[9]),
+            (Vec4::ONE, Vec4::splat(0.5), Vec4::ONE)
+        );
         assert_eq!(t.positions[9], Vec3::new(0.0, 0.0, 2.0));
     }
 }
