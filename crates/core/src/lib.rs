@@ -30,6 +30,7 @@ pub mod integrator;
 pub mod material;
 pub mod metrics;
 pub mod photon;
+pub mod progress;
 pub mod rng;
 pub mod sampling;
 pub mod scene;
@@ -56,7 +57,17 @@ pub fn load_scene(path: &std::path::Path) -> Result<Scene, LoadError> {
 
 /// [`load_scene`] with the environment `choice` (`--env`).
 pub fn load_scene_lit(path: &std::path::Path, choice: &scene::EnvironmentChoice) -> Result<Scene, LoadError> {
-    let mut desc = scene::load_gltf(path)?;
+    load_scene_reporting(path, choice, &progress::LoadProgress::new())
+}
+
+/// [`load_scene_lit`], reporting to `progress` as it goes (a viewer's
+/// progress bar).
+pub fn load_scene_reporting(
+    path: &std::path::Path,
+    choice: &scene::EnvironmentChoice,
+    progress: &progress::LoadProgress,
+) -> Result<Scene, LoadError> {
+    let mut desc = scene::load_gltf_with_progress(path, progress)?;
     scene::light_scene(&mut desc, choice)?;
-    Ok(Scene::build(desc))
+    Ok(Scene::build_reporting(desc, progress))
 }

@@ -664,6 +664,27 @@ fn a_mesh_placed_by_many_nodes_is_stored_once() {
     assert_eq!(scene.accel.len(), 128, "stored once");
 }
 
+/// A load reports each primitive placement (its corners) as it decodes it, then the
+/// BVH and the rest, and ends done (what the viewer's progress bar reads).
+#[test]
+fn a_load_reports_its_progress_to_the_end() {
+    use photonmap::progress::{LoadProgress, LoadStage};
+    let dir = tempfile::tempdir().unwrap();
+    let path = placed_grid_file(dir.path());
+    let progress = LoadProgress::new();
+    let desc = photonmap::scene::load_gltf_with_progress(&path, &progress).unwrap();
+    let corners = 3 * 128 * 3;
+    assert_eq!(
+        progress.get(),
+        (LoadStage::Meshes, corners, corners),
+        "three placements of 128 triangles"
+    );
+    assert_eq!(progress.describe(), format!("decoding meshes {corners}/{corners}"));
+    let scene = Scene::build_reporting(desc, &progress);
+    assert_eq!((progress.get(), progress.fraction()), ((LoadStage::Done, 1, 1), 1.0));
+    assert_eq!(scene.stats.instances, 3);
+}
+
 /// [`placed_grid_file`] as loaded, and with every placement written out
 /// as world-space triangles.
 fn placed_grid_and_written_out(dir: &Path) -> (SceneDescription, SceneDescription) {

@@ -10,6 +10,7 @@ use crate::worker::{Job, PassUpdate, Worker};
 use eframe::egui::{self, Vec2 as EVec2};
 use photonmap::glam::Vec2;
 use photonmap::integrator::{Accumulation, probe_pixel};
+use photonmap::progress::LoadProgress;
 use photonmap::scene::EnvironmentChoice;
 use photonmap::{LoadError, Scene};
 use std::collections::VecDeque;
@@ -41,7 +42,7 @@ pub struct ViewerApp {
     /// The pixels last uploaded: new rows of a pass are drawn into them
     /// (a 1080p image is not composed again for each batch of rows).
     shown_image: Option<DisplayImage>,
-    loading: Option<(PathBuf, Receiver<Result<Scene, LoadError>>)>,
+    loading: Option<Loading>,
     frame_times: VecDeque<f32>,
     /// Time spent inside `ui` per frame (the UI thread's own work).
     ui_times: VecDeque<f32>,
@@ -203,13 +204,25 @@ impl ViewerApp {
         let (tx, rx) = std::sync::mpsc::channel();
         let p = path.clone();
         let environment = self.state.environment.clone();
+        let progress = Arc::new(LoadProgress::new());
+        let reported = Arc::clone(&progress);
         let spawned = std::thread::Builder::new()
             .name("photonmap-load".into())
             .spawn(move || {
-                let _ = tx.send(photonmap::load_scene_lit(&p, &environment));
+                let _ = tx.send(photonmap::load_scene_reporting(&p, &environment, &reported));
             });
         match spawned {
-            Ok(_) => self.loading = Some((path, rx)),
+            Ok(_) => {
+                // The cores go to the load; the image on screen stays.
+                if let Some(w) = &self.worker {
+                    w.set_paused(true);
+                }
+                self.loading = Some(Loading {
+                    path,
+                    result: rx,
+                    progress,
+                });
+            }
             Err(e) => self.state.error = Some(format!("{}: could not start loading: {e}", path.display())),
         }
     }
@@ -260,20 +273,22 @@ impl ViewerApp {
     }
 
     fn poll_loading(&mut self) {
-        let Some((path, rx)) = &self.loading else {
+        let Some(Loading { path, result, .. }) = &self.loading else {
             return;
         };
-        match rx.try_recv() {
-            Ok(result) => {
-                let path = path.clone();
-                self.loading = None;
-                self.finish_load(path, result);
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => {}
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                self.state.error = Some(format!("{}: the loader stopped unexpectedly", path.display()));
-                self.loading = None;
-            }
+        let result = match result.try_recv() {
+            Err(std::sync::mpsc::TryRecvError::Empty) => return,
+            Ok(result) => Some(result),
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => None,
+        };
+        let path = path.clone();
+        self.loading = None;
+        if let Some(w) = &self.worker {
+            w.set_paused(self.state.paused);
+        }
+        match result {
+            Some(result) => self.finish_load(path, result),
+            None => self.state.error = Some(format!("{}: the loader stopped unexpectedly", path.display())),
         }
     }
 
@@ -466,7 +481,7 @@ impl ViewerApp {
         }
         self.state.refresh_memory();
         let mut commands = Vec::new();
-        let loading = self.loading.is_some();
+        let loading = self.loading.as_ref().map(|l| &*l.progress);
         egui::Panel::top("menu").show(ui, |ui| commands.extend(panels::menu::show(ui, &self.state, loading)));
         egui::Panel::left("settings")
             .default_size(270.0)
@@ -506,6 +521,14 @@ impl eframe::App for ViewerApp {
         let s: Vec<String> = self.state.recent.iter().map(|p| p.display().to_string()).collect();
         storage.set_string(RECENT_KEY, s.join("\n"));
     }
+}
+
+/// A scene loading on a helper thread.
+struct Loading {
+    path: PathBuf,
+    result: Receiver<Result<Scene, LoadError>>,
+    /// How far it has got (the menu bar's progress bar).
+    progress: Arc<LoadProgress>,
 }
 
 /// Everything the displayed pixels depend on.

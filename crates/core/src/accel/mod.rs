@@ -183,12 +183,22 @@ impl Leaves {
     /// that many, consecutive in Morton order of their centres (so each
     /// part is a compact region), each built alone and all joined under a
     /// tree over the parts' boxes. Must come first (its packs start at 0).
-    /// `part`: [`BUILD_PART`] but in tests.
-    fn add_world(&mut self, n: usize, corners: impl Fn(u32) -> [Vec3; 3] + Sync, part: usize) -> Option<WideBvh> {
+    /// `part`: [`BUILD_PART`] but in tests; `parts_done(done, total)`
+    /// as each part is built.
+    fn add_world(
+        &mut self,
+        (n, corners): (usize, impl Fn(u32) -> [Vec3; 3] + Sync),
+        part: usize,
+        parts_done: &dyn Fn(usize, usize),
+    ) -> Option<WideBvh> {
         debug_assert!(self.packs.is_empty());
         let part_tris = |ids: &mut dyn Iterator<Item = u32>| obvhs_triangles(ids.map(&corners));
+        let total = n.div_ceil(part).max(1);
+        parts_done(0, total);
         if n <= part {
-            return self.add(part_tris(&mut (0..n as u32)), |k| k).map(|(bvh, _)| bvh);
+            let tree = self.add(part_tris(&mut (0..n as u32)), |k| k).map(|(bvh, _)| bvh);
+            parts_done(1, 1);
+            return tree;
         }
         let by_morton = morton_order(n, &corners);
         let mut parts = Vec::new();
@@ -204,6 +214,7 @@ impl Leaves {
             // Its leaves name packs from its own first: make them global.
             bvh.map_leaves(|code| code + (pack_base << LANE_BITS));
             parts.push(bvh);
+            parts_done(parts.len(), total);
         }
         let params = BvhBuildParams {
             max_prims_per_leaf: 1,
@@ -333,21 +344,30 @@ impl Accel {
         meshes: Vec<Vec<[Vec3; 3]>>,
         instances: &[(u32, Placement)],
     ) -> (Accel, Vec<u32>) {
-        Accel::build_in_parts(world_len, world, meshes, instances, BUILD_PART)
+        Accel::build_reporting((world_len, world, &|_, _| {}), meshes, instances)
     }
 
-    /// [`Accel::build_instanced`], the world built in parts of `part`
+    /// [`Accel::build_instanced`] calling `parts_done(done, total)` as the
+    /// world's tree is built (one step a part, [`BUILD_PART`]).
+    pub fn build_reporting(
+        world: (usize, impl Fn(u32) -> [Vec3; 3] + Sync, &dyn Fn(usize, usize)),
+        meshes: Vec<Vec<[Vec3; 3]>>,
+        instances: &[(u32, Placement)],
+    ) -> (Accel, Vec<u32>) {
+        Accel::build_in_parts(world, meshes, instances, BUILD_PART)
+    }
+
+    /// [`Accel::build_reporting`], the world built in parts of `part`
     /// triangles when it has more.
     fn build_in_parts(
-        world_len: usize,
-        world: impl Fn(u32) -> [Vec3; 3] + Sync,
+        (world_len, world, parts_done): (usize, impl Fn(u32) -> [Vec3; 3] + Sync, &dyn Fn(usize, usize)),
         meshes: Vec<Vec<[Vec3; 3]>>,
         instances: &[(u32, Placement)],
         part: usize,
     ) -> (Accel, Vec<u32>) {
         let mut leaves = Leaves::default();
         let mut input_base = world_len as u32;
-        let world = leaves.add_world(world_len, world, part);
+        let world = leaves.add_world((world_len, world), part, parts_done);
         let mut shared = Vec::with_capacity(meshes.len());
         let mut boxes = Vec::new();
         let mut placed = Vec::new();
@@ -801,7 +821,16 @@ mod tests {
             let b = c + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5;
             tris.push([c, a, b]);
         }
-        let (accel, order) = Accel::build_in_parts(tris.len(), |i| tris[i as usize], Vec::new(), &[], part);
+        let steps = std::cell::RefCell::new(Vec::new());
+        let record = |done, total| steps.borrow_mut().push((done, total));
+        let world = (tris.len(), |i: u32| tris[i as usize], &record as &dyn Fn(usize, usize));
+        let (accel, order) = Accel::build_in_parts(world, Vec::new(), &[], part);
+        let parts = tris.len().div_ceil(part);
+        let want: Vec<(usize, usize)> = match parts {
+            1 => vec![(0, 1), (1, 1)],
+            _ => (0..=parts).map(|k| (k, parts)).collect(),
+        };
+        assert_eq!(*steps.borrow(), want, "one step a part");
         let mut sorted = order.clone();
         sorted.sort_unstable();
         assert_eq!(

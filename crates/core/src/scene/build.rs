@@ -11,6 +11,7 @@ use crate::accel::Accel;
 use crate::codec::encode_direction;
 use crate::geometry::{Bounds, Placement};
 use crate::material::{Bsdf, Material, ShadingParams};
+use crate::progress::{LoadProgress, LoadStage};
 use glam::{Vec2, Vec3, Vec4};
 
 /// Drops the triangles not worth tracing from `mesh`: degenerate and
@@ -441,9 +442,9 @@ impl Geometry {
     fn build(
         mut world: Vec<MeshDesc>,
         mut meshes: Vec<MeshDesc>,
-        instances: &[MeshInstance],
-        materials: &[Material],
+        (instances, materials): (&[MeshInstance], &[Material]),
         stats: &mut SceneStats,
+        progress: &LoadProgress,
     ) -> Geometry {
         let mesh_positions: Vec<Vec<[Vec3; 3]>> = meshes.iter().map(|m| corners(m).collect()).collect();
         let world_triangles = world.iter().map(|m| m.triangles.len()).sum::<usize>();
@@ -456,7 +457,9 @@ impl Geometry {
         let vertices = tables.positions.len();
         let placements: Vec<(u32, Placement)> = instances.iter().map(|i| (i.mesh, i.placement)).collect();
         let world_corners = |i: u32| tables.triangles[i as usize].map(|v| tables.positions[v as usize]);
-        let (accel, order) = Accel::build_instanced(world_triangles, world_corners, mesh_positions, &placements);
+        let parts_done = |done, total| progress.set(LoadStage::Bvh, done, total);
+        let world_tree = (world_triangles, world_corners, &parts_done as &dyn Fn(usize, usize));
+        let (accel, order) = Accel::build_reporting(world_tree, mesh_positions, &placements);
         tables.positions = Vec::new();
         let (shading, lights) = triangle_shading(&accel, &order, &tables, materials, stats);
         crate::accel::huge_pages::advise(&shading);
@@ -492,6 +495,11 @@ impl Scene {
     /// Builds the BVH and the light sampler. Degenerate triangles (zero area,
     /// non-finite vertices) are dropped and counted in `stats`.
     pub fn build(desc: SceneDescription) -> Scene {
+        Scene::build_reporting(desc, &LoadProgress::new())
+    }
+
+    /// [`Scene::build`], reporting to `progress` as it goes.
+    pub fn build_reporting(desc: SceneDescription, progress: &LoadProgress) -> Scene {
         let World {
             desc,
             bounds,
@@ -515,7 +523,8 @@ impl Scene {
             default_environment,
         } = desc;
         let specular_bounds = specular_object_bounds(&world_meshes, &meshes, &instances, &materials);
-        let geometry = Geometry::build(world_meshes, meshes, &instances, &materials, &mut stats);
+        let geometry = Geometry::build(world_meshes, meshes, (&instances, &materials), &mut stats, progress);
+        progress.set(LoadStage::Finishing, 0, 1);
         let Geometry {
             accel,
             shading,
@@ -570,6 +579,7 @@ impl Scene {
         if default_environment {
             scene.light_an_enclosed_camera();
         }
+        progress.set(LoadStage::Done, 1, 1);
         scene
     }
 }

@@ -9,6 +9,7 @@ use super::{Camera, Filter, MeshDesc, MeshInstance, Mipmaps, PunctualLight, Scen
 use crate::Rgb;
 use crate::geometry::Placement;
 use crate::material::{AlphaMode, Material, TextureRef, UvTransform, absorption_coefficient};
+use crate::progress::{LoadProgress, LoadStage};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use gltf::khr_lights_punctual::Kind as LightKind;
 use std::collections::HashMap;
@@ -51,6 +52,12 @@ pub const MIN_INSTANCED_TRIANGLES: usize = 64;
 
 /// Loads a glTF or GLB file.
 pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
+    load_gltf_with_progress(path, &LoadProgress::new())
+}
+
+/// [`load_gltf`], reporting to `progress` as it goes (a viewer's bar).
+pub fn load_gltf_with_progress(path: &Path, progress: &LoadProgress) -> Result<SceneDescription, LoadError> {
+    progress.set(LoadStage::Reading, 0, 1);
     let bytes = std::fs::read(path).map_err(|reason| LoadError::Io {
         path: path.to_path_buf(),
         reason,
@@ -62,7 +69,7 @@ pub fn load_gltf(path: &Path) -> Result<SceneDescription, LoadError> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    load_gltf_slice(&bytes, base, path, &name)
+    load_slice(&bytes, (base, path, &name), progress)
 }
 
 /// Loads from bytes. External URIs resolve against `base` (none: only
@@ -72,6 +79,15 @@ pub fn load_gltf_slice(
     base: Option<&Path>,
     path: &Path,
     name: &str,
+) -> Result<SceneDescription, LoadError> {
+    load_slice(bytes, (base, path, name), &LoadProgress::new())
+}
+
+/// [`load_gltf_slice`] reporting to `progress`.
+fn load_slice(
+    bytes: &[u8],
+    (base, path, name): (Option<&Path>, &Path, &str),
+    progress: &LoadProgress,
 ) -> Result<SceneDescription, LoadError> {
     let (invalid, parse_err) = (invalid_in(path), parse_error_in(path));
     check_glb_header(bytes).map_err(invalid)?;
@@ -106,7 +122,7 @@ pub fn load_gltf_slice(
     // (found by tests/loader_mutations.rs); `precheck` rejects the known
     // ones, and this turns any other into an error instead of a crash.
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        load_document(root, blob, base, path, name, warnings)
+        load_document(root, blob, (base, path, name), warnings, progress)
     }))
     .unwrap_or_else(|_| {
         Err(invalid(
@@ -324,10 +340,9 @@ fn precheck_primitive(root: &gltf::json::Root, prim: &gltf::json::mesh::Primitiv
 fn load_document(
     root: gltf::json::Root,
     blob: Option<Vec<u8>>,
-    base: Option<&Path>,
-    path: &Path,
-    name: &str,
+    (base, path, name): (Option<&Path>, &Path, &str),
     warnings: Vec<String>,
+    progress: &LoadProgress,
 ) -> Result<SceneDescription, LoadError> {
     let (invalid, parse_err) = (invalid_in(path), parse_error_in(path));
     let document = gltf::Document::from_json(root).map_err(parse_err)?;
@@ -349,6 +364,7 @@ fn load_document(
         decoded: HashMap::new(),
         uses: HashMap::new(),
         shared: HashMap::new(),
+        progress: (progress, 0, 0),
     };
     for m in document.materials() {
         let mat = loader.material(&m)?;
@@ -370,6 +386,13 @@ fn load_document(
     for node in scene.nodes() {
         count_mesh_uses(&node, 0, &mut loader.uses);
     }
+    let size = |m: &usize| {
+        document
+            .meshes()
+            .nth(*m)
+            .map_or(0, |m| m.primitives().map(|p| corner_count(&p)).sum())
+    };
+    loader.progress.2 = loader.uses.iter().map(|(m, uses)| uses * size(m)).sum();
     let mut camera = None;
     for node in scene.nodes() {
         loader.node(&node, Mat4::IDENTITY, 0, &mut camera)?;
@@ -480,6 +503,9 @@ impl TextureUse {
 }
 
 struct Loader<'a> {
+    /// Where to report, the primitive placements' corners (index counts)
+    /// done and in all.
+    progress: (&'a LoadProgress, usize, usize),
     path: PathBuf,
     buffers: &'a [gltf::buffer::Data],
     desc: SceneDescription,
@@ -1024,6 +1050,9 @@ impl Loader<'_> {
             }
         };
         self.instances += 1;
+        let (progress, done, total) = &mut self.progress;
+        *done += corner_count(prim);
+        progress.set(LoadStage::Meshes, *done, *total);
         let placed_often = self.uses.get(&mesh).is_some_and(|&n| n >= 2);
         if placed_often && decoded.triangles.len() >= MIN_INSTANCED_TRIANGLES {
             let mesh = match self.shared.get(&key) {
@@ -1204,6 +1233,14 @@ impl Loader<'_> {
         }
         Ok(positions)
     }
+}
+
+/// A primitive's size for the progress bar: its index count (its vertex
+/// count without indices), as the file declares it.
+fn corner_count(prim: &gltf::Primitive) -> usize {
+    prim.indices()
+        .or_else(|| prim.get(&gltf::Semantic::Positions))
+        .map_or(0, |a| a.count())
 }
 
 /// What the gltf crate's readers take to find a buffer's bytes.

@@ -24,7 +24,7 @@ pub use environment::{
     DEFAULT_ENVIRONMENT, Environment, EnvironmentChoice, EnvironmentError, environment_bytes, has_own_light,
     light_scene, load_environment,
 };
-pub use gltf_loader::{load_gltf, load_gltf_slice};
+pub use gltf_loader::{load_gltf, load_gltf_slice, load_gltf_with_progress};
 pub use headlight::ENCLOSED_CAMERA;
 pub use light::{Light, LightSample, LightSampler, spot_falloff};
 pub use load_error::LoadError;

@@ -4,6 +4,7 @@ use crate::command::Command;
 use crate::state::ViewerState;
 use crate::view::View;
 use eframe::egui;
+use photonmap::progress::LoadProgress;
 
 fn pick_scene() -> Option<std::path::PathBuf> {
     rfd::FileDialog::new()
@@ -76,8 +77,8 @@ fn file_menu(ui: &mut egui::Ui, state: &ViewerState, out: &mut Vec<Command>) {
     }
 }
 
-/// The menu bar; `loading` shows a spinner while a scene loads.
-pub fn show(ui: &mut egui::Ui, state: &ViewerState, loading: bool) -> Vec<Command> {
+/// The menu bar; `loading`: a scene loading, shown as a progress bar.
+pub fn show(ui: &mut egui::Ui, state: &ViewerState, loading: Option<&LoadProgress>) -> Vec<Command> {
     let mut out = Vec::new();
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("File", |ui| file_menu(ui, state, &mut out));
@@ -105,9 +106,13 @@ pub fn show(ui: &mut egui::Ui, state: &ViewerState, loading: bool) -> Vec<Comman
         {
             out.push(Command::SetCamera(state.scene.home()));
         }
-        if loading {
+        if let Some(progress) = loading {
             ui.spinner();
-            ui.label("Loading…");
+            ui.add(
+                egui::ProgressBar::new(progress.fraction())
+                    .desired_width(220.0)
+                    .text(format!("Loading: {}", progress.describe())),
+            );
         }
         ui.separator();
         ui.weak(state.scene.name());
