@@ -98,11 +98,13 @@ impl LoadProgress {
         start + (end - start) * within
     }
 
-    /// What is being done, for a progress bar: "decoding meshes 3/10".
+    /// What is being done, for a progress bar: "building the BVH 3/10",
+    /// or for steps too many to count in a bar "decoding meshes 45 %".
     pub fn describe(&self) -> String {
         match self.get() {
             (stage, _, total) if total <= 1 => stage.label().to_string(),
-            (stage, done, total) => format!("{} {done}/{total}", stage.label()),
+            (stage, done, total) if total <= 100 => format!("{} {done}/{total}", stage.label()),
+            (stage, done, total) => format!("{} {} %", stage.label(), 100 * u64::from(done) / u64::from(total)),
         }
     }
 }
@@ -134,5 +136,7 @@ mod tests {
         assert_eq!(last, 1.0);
         p.set(LoadStage::Meshes, 3, 4);
         assert_eq!(p.describe(), "decoding meshes 3/4");
+        p.set(LoadStage::Meshes, 4_500_000, 10_000_000);
+        assert_eq!(p.describe(), "decoding meshes 45 %");
     }
 }

@@ -679,7 +679,7 @@ fn a_load_reports_its_progress_to_the_end() {
         (LoadStage::Meshes, corners, corners),
         "three placements of 128 triangles"
     );
-    assert_eq!(progress.describe(), format!("decoding meshes {corners}/{corners}"));
+    assert_eq!(progress.describe(), "decoding meshes 100 %");
     let scene = Scene::build_reporting(desc, &progress);
     assert_eq!((progress.get(), progress.fraction()), ((LoadStage::Done, 1, 1), 1.0));
     assert_eq!(scene.stats.instances, 3);

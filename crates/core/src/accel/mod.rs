@@ -348,7 +348,7 @@ impl Accel {
     }
 
     /// [`Accel::build_instanced`] calling `parts_done(done, total)` as the
-    /// world's tree is built (one step a part, [`BUILD_PART`]).
+    /// world's tree is built (one step a part of 2²⁰ triangles).
     pub fn build_reporting(
         world: (usize, impl Fn(u32) -> [Vec3; 3] + Sync, &dyn Fn(usize, usize)),
         meshes: Vec<Vec<[Vec3; 3]>>,

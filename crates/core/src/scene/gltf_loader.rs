@@ -393,6 +393,8 @@ fn load_document(
             .map_or(0, |m| m.primitives().map(|p| corner_count(&p)).sum())
     };
     loader.progress.2 = loader.uses.iter().map(|(m, uses)| uses * size(m)).sum();
+    // Shown from the first primitive on: a big one takes seconds.
+    progress.set(LoadStage::Meshes, 0, loader.progress.2);
     let mut camera = None;
     for node in scene.nodes() {
         loader.node(&node, Mat4::IDENTITY, 0, &mut camera)?;
