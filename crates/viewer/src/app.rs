@@ -217,6 +217,7 @@ impl ViewerApp {
                 if let Some(w) = &self.worker {
                     w.set_paused(true);
                 }
+                self.state.loading = Some(path.clone());
                 self.loading = Some(Loading {
                     path,
                     result: rx,
@@ -283,6 +284,7 @@ impl ViewerApp {
         };
         let path = path.clone();
         self.loading = None;
+        self.state.loading = None;
         if let Some(w) = &self.worker {
             w.set_paused(self.state.paused);
         }

@@ -250,6 +250,8 @@ pub struct ViewerState {
     /// until dismissed.
     pub error: Option<String>,
     pub notice: Option<String>,
+    /// A scene file loading (the render of this one waits for it).
+    pub loading: Option<PathBuf>,
     /// Hide wall-clock readings (frame times, time to first image) so a
     /// snapshot of injected state is the same on every run.
     pub deterministic: bool,
@@ -278,6 +280,7 @@ impl ViewerState {
             probe: None,
             error: None,
             notice: None,
+            loading: None,
             deterministic: false,
             memory_available: photonmap::sysinfo::memory_available(),
         }

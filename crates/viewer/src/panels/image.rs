@@ -80,6 +80,11 @@ fn empty_message(state: &ViewerState) -> String {
     }
     if state.render.shown().passes > 0 {
         "This view needs the photon mapper".into()
+    } else if let Some(path) = &state.loading {
+        let name = path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into());
+        format!("Loading {name}…")
     } else {
         "Rendering the first pass…".into()
     }
