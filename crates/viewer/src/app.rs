@@ -217,12 +217,8 @@ impl ViewerApp {
                 if let Some(w) = &self.worker {
                     w.set_paused(true);
                 }
-                self.state.loading = Some(path.clone());
-                self.loading = Some(Loading {
-                    path,
-                    result: rx,
-                    progress,
-                });
+                self.state.loading = Some(path);
+                self.loading = Some(Loading { result: rx, progress });
             }
             Err(e) => self.state.error = Some(format!("{}: could not start loading: {e}", path.display())),
         }
@@ -274,7 +270,7 @@ impl ViewerApp {
     }
 
     fn poll_loading(&mut self) {
-        let Some(Loading { path, result, .. }) = &self.loading else {
+        let Some(Loading { result, .. }) = &self.loading else {
             return;
         };
         let result = match result.try_recv() {
@@ -282,9 +278,8 @@ impl ViewerApp {
             Ok(result) => Some(result),
             Err(std::sync::mpsc::TryRecvError::Disconnected) => None,
         };
-        let path = path.clone();
         self.loading = None;
-        self.state.loading = None;
+        let path = self.state.loading.take().unwrap_or_default();
         if let Some(w) = &self.worker {
             w.set_paused(self.state.paused);
         }
@@ -525,9 +520,8 @@ impl eframe::App for ViewerApp {
     }
 }
 
-/// A scene loading on a helper thread.
+/// A scene loading on a helper thread (its file: `ViewerState::loading`).
 struct Loading {
-    path: PathBuf,
     result: Receiver<Result<Scene, LoadError>>,
     /// How far it has got (the menu bar's progress bar).
     progress: Arc<LoadProgress>,

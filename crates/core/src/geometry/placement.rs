@@ -90,7 +90,7 @@ impl Placement {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::TriangleDesc;
+    use crate::scene::{MeshDesc, TriangleDesc};
     use glam::{Quat, Vec2};
 
     fn desc() -> TriangleDesc {
@@ -133,7 +133,7 @@ mod tests {
     fn a_mirrored_triangle_keeps_its_front_side() {
         let p = Placement::new(Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))).unwrap();
         assert!(p.mirrors());
-        let t = desc().placed(&p);
+        let t = MeshDesc::of_triangles(&[desc()])[0].placed(&p).triangle(0);
         let [a, b, c] = t.positions;
         let winding = (b - a).cross(c - a).normalize();
         for n in t.normals.unwrap() {

@@ -21,13 +21,10 @@ pub(super) fn keep_valid_triangles(mesh: &mut MeshDesc, materials: usize, stats:
     let before = mesh.triangles.len();
     let p = &mesh.positions;
     mesh.triangles.retain(|t| {
-        let Some([a, b, c]) = t
-            .iter()
-            .all(|&i| (i as usize) < p.len())
-            .then(|| t.map(|i| p[i as usize]))
-        else {
+        if t.iter().any(|&i| i as usize >= p.len()) {
             return false;
-        };
+        }
+        let [a, b, c] = t.map(|i| p[i as usize]);
         let finite = a.is_finite() && b.is_finite() && c.is_finite();
         let area2 = (b - a).cross(c - a).length();
         finite && !area2.is_nan() && area2 > 0.0 && area2.is_finite()

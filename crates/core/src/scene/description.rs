@@ -31,29 +31,6 @@ pub struct TriangleDesc {
     pub instance: u32,
 }
 
-impl TriangleDesc {
-    /// This object-space triangle placed in world space by `p`. A mirroring placement
-    /// swaps vertices 1 and 2 (and their attributes), so the winding — the
-    /// front side — stays the outward one.
-    pub fn placed(&self, p: &Placement) -> TriangleDesc {
-        let mut placed = TriangleDesc {
-            positions: self.positions.map(|q| p.point(q)),
-            normals: self.normals.map(|ns| ns.map(|n| p.normal(n))),
-            tangents: self.tangents.map(|ts| ts.map(|c| p.tangent(c))),
-            ..*self
-        };
-        if p.mirrors() {
-            placed.positions.swap(1, 2);
-            swap_corners(&mut placed.normals);
-            swap_corners(&mut placed.uvs);
-            swap_corners(&mut placed.uvs1);
-            swap_corners(&mut placed.tangents);
-            swap_corners(&mut placed.colors);
-        }
-        placed
-    }
-}
-
 /// Triangles that share vertices: each vertex attribute a table over all
 /// the vertices (or absent), one material, one object. What the loader
 /// makes of a glTF primitive: ~25 bytes a triangle on a grid-like mesh,
@@ -98,26 +75,27 @@ impl MeshDesc {
         (0..self.triangles.len()).map(|k| self.triangle(k))
     }
 
-    /// This mesh placed by `p` (the rule of [`TriangleDesc::placed`]: a
-    /// mirroring placement swaps each triangle's corners 1 and 2).
-    pub fn placed(&self, p: &Placement) -> MeshDesc {
-        let mut triangles = self.triangles.clone();
+    /// Moves this mesh to where `p` places it. A mirroring placement
+    /// swaps each triangle's corners 1 and 2, so the winding — the front
+    /// side — stays the outward one.
+    pub fn place(&mut self, p: &Placement) {
+        self.positions.iter_mut().for_each(|q| *q = p.point(*q));
+        for n in self.normals.iter_mut().flatten() {
+            *n = p.normal(*n);
+        }
+        for t in self.tangents.iter_mut().flatten() {
+            *t = p.tangent(*t);
+        }
         if p.mirrors() {
-            triangles.iter_mut().for_each(|t| t.swap(1, 2));
+            self.triangles.iter_mut().for_each(|t| t.swap(1, 2));
         }
-        MeshDesc {
-            positions: self.positions.iter().map(|&q| p.point(q)).collect(),
-            normals: self
-                .normals
-                .as_ref()
-                .map(|ns| ns.iter().map(|&n| p.normal(n)).collect()),
-            tangents: self
-                .tangents
-                .as_ref()
-                .map(|ts| ts.iter().map(|&t| p.tangent(t)).collect()),
-            triangles,
-            ..self.clone()
-        }
+    }
+
+    /// A copy of this mesh placed by `p` ([`MeshDesc::place`]).
+    pub fn placed(&self, p: &Placement) -> MeshDesc {
+        let mut m = self.clone();
+        m.place(p);
+        m
     }
 
     /// Loose triangles as meshes: one per run of triangles with the same
@@ -150,13 +128,6 @@ impl MeshDesc {
                 }
             })
             .collect()
-    }
-}
-
-/// Corners 1 and 2 of a per-corner attribute exchanged.
-fn swap_corners<T>(corners: &mut Option<[T; 3]>) {
-    if let Some(c) = corners {
-        c.swap(1, 2);
     }
 }
 

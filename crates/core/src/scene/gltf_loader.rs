@@ -386,13 +386,15 @@ fn load_document(
     for node in scene.nodes() {
         count_mesh_uses(&node, 0, &mut loader.uses);
     }
-    let size = |m: &usize| {
-        document
-            .meshes()
-            .nth(*m)
-            .map_or(0, |m| m.primitives().map(|p| corner_count(&p)).sum())
-    };
-    loader.progress.2 = loader.uses.iter().map(|(m, uses)| uses * size(m)).sum();
+    let sizes: Vec<usize> = document
+        .meshes()
+        .map(|m| m.primitives().map(|p| corner_count(&p)).sum())
+        .collect();
+    loader.progress.2 = loader
+        .uses
+        .iter()
+        .map(|(&m, uses)| uses * sizes.get(m).unwrap_or(&0))
+        .sum();
     // Shown from the first primitive on: a big one takes seconds.
     progress.set(LoadStage::Meshes, 0, loader.progress.2);
     let mut camera = None;
@@ -1040,6 +1042,7 @@ impl Loader<'_> {
         world: Placement,
     ) -> Result<(), LoadError> {
         let key = (mesh, prim.index());
+        let placed_often = self.uses.get(&mesh).is_some_and(|&n| n >= 2);
         let decoded: Rc<MeshDesc> = match self.decoded.get(&key) {
             Some(d) => Rc::clone(d),
             None => {
@@ -1047,7 +1050,11 @@ impl Loader<'_> {
                     return Ok(());
                 };
                 let d = Rc::new(d);
-                self.decoded.insert(key, Rc::clone(&d));
+                // Kept for the other placements; one placed once is
+                // moved to world space in place below, not copied.
+                if placed_often {
+                    self.decoded.insert(key, Rc::clone(&d));
+                }
                 d
             }
         };
@@ -1055,7 +1062,6 @@ impl Loader<'_> {
         let (progress, done, total) = &mut self.progress;
         *done += corner_count(prim);
         progress.set(LoadStage::Meshes, *done, *total);
-        let placed_often = self.uses.get(&mesh).is_some_and(|&n| n >= 2);
         if placed_often && decoded.triangles.len() >= MIN_INSTANCED_TRIANGLES {
             let mesh = match self.shared.get(&key) {
                 Some(&m) => m,
@@ -1072,10 +1078,10 @@ impl Loader<'_> {
                 id: self.instances,
             });
         } else {
-            self.desc.world_meshes.push(MeshDesc {
-                instance: self.instances,
-                ..decoded.placed(&world)
-            });
+            let mut placed = Rc::try_unwrap(decoded).unwrap_or_else(|d| (*d).clone());
+            placed.place(&world);
+            placed.instance = self.instances;
+            self.desc.world_meshes.push(placed);
         }
         Ok(())
     }

@@ -122,7 +122,7 @@ pub(crate) fn split_by_tangent(mesh: &mut MeshDesc, corners: &[[Vec4; 3]]) {
         table.extend(copied);
     }
     extend(&mut mesh.positions, &sources);
-    for table in [&mut mesh.normals].into_iter().flatten() {
+    if let Some(table) = &mut mesh.normals {
         extend(table, &sources);
     }
     for table in [&mut mesh.uvs, &mut mesh.uvs1].into_iter().flatten() {
@@ -161,6 +161,39 @@ mod tests {
     /// A flat quad in the xy plane with u along +x: MikkTSpace's tangent
     /// points along +u; a texel of "straight up" gives the normal back and
     /// one tilted towards +u tilts the normal towards the tangent.
+    /// A vertex whose corners got two tangents is split in two: every
+    /// corner then reads its own tangent and, as before, its position,
+    /// normal, UVs and colour; a vertex with one tangent is not copied.
+    #[test]
+    fn a_vertex_with_two_tangents_is_split() {
+        let mut mesh = MeshDesc {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            normals: Some(vec![Vec3::Z; 4]),
+            uvs: Some(vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]),
+            colors: Some((0..4).map(|k| Vec4::splat(k as f32)).collect()),
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            ..Default::default()
+        };
+        let (a, b) = (Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, -1.0));
+        let corners = [[a, a, a], [b, a, b]];
+        let before: Vec<_> = mesh.triangle_descs().collect();
+        split_by_tangent(&mut mesh, &corners);
+        assert_eq!(
+            mesh.positions.len(),
+            5,
+            "vertex 0 copied once; vertex 2 got one tangent twice"
+        );
+        for (k, t) in before.iter().enumerate() {
+            let after = mesh.triangle(k);
+            assert_eq!(after.tangents, Some(corners[k]));
+            assert_eq!(
+                (after.positions, after.normals, after.uvs, after.colors),
+                (t.positions, t.normals, t.uvs, t.colors)
+            );
+        }
+        assert_eq!(mesh.triangles[1][2], 3, "vertex 3 has one tangent: kept");
+    }
+
     #[test]
     fn a_flat_quads_tangents_follow_u_and_map_texels_to_the_frame() {
         let positions = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
